@@ -76,7 +76,7 @@ class Hand:
     @classmethod
     def from_json(cls, path: str | PathLike) -> Hand:
         """Read a ``hand.json`` and the piece meshes it names (relative to its folder)."""
-        import trimesh
+        from .. import _core  # assimp: no trimesh import on the grasp-DB hit path
 
         path = Path(path)
         if not path.is_file():
@@ -96,7 +96,7 @@ class Hand:
             mesh_path = path.parent / p["mesh"]
             if not mesh_path.is_file():
                 raise InputError(f"{path}: pieces[{i}].mesh not found: {mesh_path}")
-            m = trimesh.load(mesh_path, force="mesh", process=True)
+            m = _core.load_mesh(str(mesh_path), 1.0)
             moves = int(p.get("moves", 0))
             if moves not in (-1, 0, 1):
                 raise InputError(f"{path}: pieces[{i}].moves must be -1, 0 or 1, got {moves}")

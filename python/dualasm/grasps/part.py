@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import _core
 from .._core import MeshError
 
 #: A part whose bounding box is longer than this (m) is taken as a unit mistake.
@@ -23,7 +24,8 @@ MIN_PART_EXTENT = 1e-3
 class Part:
     """A checked triangle mesh in the part frame, in metres.
 
-    ``vertices`` (V, 3) float64 m and ``faces`` (F, 3) int64 as given (before welding).
+    ``vertices`` (V, 3) float64 m and ``faces`` (F, 3) int64 as given (before welding);
+    a file is read by the core's assimp loader, which only merges bit-identical corners.
     ``mesh_sha256`` hashes the vertices (m, float64 little-endian) and faces (int64), so
     the same geometry has the same hash whatever file it came from. Computed on first use
     (a grasp-DB lookup needs none of them): ``mesh``, a welded :class:`trimesh.Trimesh` of
@@ -92,29 +94,24 @@ def load_part(mesh, *, unit: float = 1.0, name: str | None = None) -> Part:
     :class:`dualasm.MeshError` for a missing or unreadable file, no triangles, non-finite
     vertices, face indices out of range, or a size that suggests a wrong ``unit``.
     """
-    import trimesh
-
     if not (isinstance(unit, (int, float)) and math.isfinite(unit) and unit > 0):
         raise MeshError(f"unit must be a positive number of metres per mesh unit, got {unit!r}")
     unit = float(unit)
     source = ""
+    if isinstance(mesh, Part):
+        return mesh
     if isinstance(mesh, (str, PathLike)):
         path = Path(mesh)
         source = str(path.resolve())
-        label = str(path)
+        label, default_name = str(path), path.stem
         if not path.is_file():
             raise MeshError(f"mesh file not found: {path}")
-        try:
-            loaded = trimesh.load(path, force="mesh", process=False)
-        except Exception as e:  # trimesh raises many types for unreadable files
-            raise MeshError(f"{path}: cannot read the mesh ({type(e).__name__}: {e})") from None
+        # assimp in the core: no trimesh/scipy import on a grasp-DB hit.
+        loaded = _core.load_mesh(str(path), 1.0)
         V, F = np.asarray(loaded.vertices), np.asarray(loaded.faces)
-        default_name = path.stem
-    elif isinstance(mesh, trimesh.Trimesh):
+    elif hasattr(mesh, "vertices") and hasattr(mesh, "faces"):  # trimesh.Trimesh and alike
         V, F = np.asarray(mesh.vertices), np.asarray(mesh.faces)
         label, default_name = "mesh", "part"
-    elif isinstance(mesh, Part):
-        return mesh
     else:
         try:
             V, F = mesh

@@ -448,18 +448,6 @@ def _figure(w_in: float, h_in: float, dpi: int = 100):
     return fig
 
 
-def _legend(fig, plan, parts) -> None:
-    from matplotlib.patches import Patch
-
-    handles = []
-    for name, (_, color) in parts.items():
-        holder = [a for a, g in plan.grasps.items() if g.part == name]
-        label = f"{name} ({holder[0]} hand)" if holder else name
-        handles.append(Patch(facecolor=color, label=label))
-    handles.append(Patch(facecolor=COLOR_TABLE, label="table"))
-    fig.legend(handles=handles, loc="lower center", ncol=len(handles), frameon=False, fontsize=10)
-
-
 class PlanRenderer:
     """Draws one plan: builds the scene once, then renders states of it."""
 
@@ -519,19 +507,17 @@ class PlanRenderer:
     # ------------------------------------------------------------------ the pictures
     def assembly_figure(self):
         """assembly.png: the robot holding both parts at the chosen assembly pose — a view
-        of the whole robot and a close-up of the parts."""
+        of the whole robot and a close-up of the parts. A :class:`dualasm._canvas.Page`."""
+        from ._canvas import Page
+
         plan = self.plan
         wide = front_left_camera((0.22, 0.0, 0.2), distance=2.0)
         close = self.closeup_camera()
-        fig = _figure(14, 6.3)
+        pw, ph, margin, top = 680, 510, 13, 104
+        page = Page(2 * pw + 3 * margin, top + ph + 44)
         for k, (cam, label) in enumerate([(wide, "robot"), (close, "close-up of the parts")]):
-            ax = fig.add_axes((0.005 + 0.5 * k, 0.07, 0.49, 0.78))
-            ax.imshow(self.image(None, camera=cam, size=(800, 600)), interpolation="nearest")
-            ax.set_xticks([])
-            ax.set_yticks([])
-            for sp in ax.spines.values():
-                sp.set_color("0.8")
-            ax.set_title(label, fontsize=10, color="0.3")
+            img = self.image(None, camera=cam, size=(pw, ph))
+            page.panel(img, margin + k * (pw + margin), top, label, title_color=(0.3, 0.3, 0.3))
         if plan.assembly is not None:
             p = plan.assembly.T_world_A[:3, 3]
             sub = (
@@ -540,116 +526,122 @@ class PlanRenderer:
             )
         else:
             sub = plan.message or "no assembly pose"
-        fig.suptitle(f"Assembly pose [{plan.status.value}]", fontsize=15, y=0.98)
-        fig.text(0.5, 0.905, sub, ha="center", fontsize=10, color="0.3")
-        _legend(fig, plan, self.parts)
-        return fig
+        cx = page.image.width / 2
+        page.text(cx, 12, f"Assembly pose [{plan.status.value}]", size=22)
+        page.text(cx, 48, sub, size=14, color=(0.3, 0.3, 0.3))
+        page.legend(self._legend_entries(), cx, top + ph + 24)
+        return page
+
+    def _legend_entries(self) -> list[tuple[str, tuple]]:
+        out = []
+        for name, (_, color) in self.parts.items():
+            holder = [a for a, g in self.plan.grasps.items() if g.part == name]
+            out.append((f"{name} ({holder[0]} hand)" if holder else name, color))
+        return out + [("table", COLOR_TABLE)]
 
     def keyframes_figure(self):
-        """keyframes.png: one panel per segment end (robot, hands, parts at that sample)."""
+        """keyframes.png: one panel per segment end (robot, hands, parts at that sample).
+        A :class:`dualasm._canvas.Page`."""
+        from ._canvas import Page
+
         traj = self.plan.trajectory
         if traj is None or not traj.segments:
             raise InputError("plan has no trajectory segments to draw keyframes of")
         panels = [(0, "start")] + [(s.end, s.name) for s in traj.segments]
-        n = len(panels)
-        cols = min(4, n)
-        rows = int(np.ceil(n / cols))
-        head, title_h, pw, ph = 0.55, 0.3, 4.2, 3.15  # inches
-        fig = _figure(pw * cols, head + rows * (ph + title_h))
-        H = fig.get_figheight()
+        cols = min(4, len(panels))
+        rows = -(-len(panels) // cols)
+        pw, ph, gap, head, title_h = 432, 324, 10, 52, 28
+        page = Page(cols * pw + (cols + 1) * gap, head + rows * (title_h + ph) + gap)
         cam = front_left_camera((0.27, 0.0, 0.12), distance=1.8)
         for k, (idx, name) in enumerate(panels):
             r, c = divmod(k, cols)
-            bottom = 1 - (head + (r + 1) * (ph + title_h) - 0.02) / H
-            ax = fig.add_axes((c / cols + 0.003, bottom, 1 / cols - 0.006, ph / H))
-            ax.imshow(self.image(idx, camera=cam, size=(560, 420)), interpolation="nearest")
-            ax.set_xticks([])
-            ax.set_yticks([])
-            for sp in ax.spines.values():
-                sp.set_color("0.8")
             held = [a for k2, a in enumerate(ARMS) if traj.attached[idx, k2]]
             note = f", holding ({' + '.join(held)})" if held else ""
-            ax.set_title(f"{k}. {name}  t = {traj.times[idx]:.2f} s{note}", fontsize=10)
-        fig.suptitle(
-            f"Keyframes: the end of each segment  ({traj.duration:.2f} s in total)",
-            fontsize=13,
-            y=1 - 0.12 / H,
-            va="top",
-        )
-        return fig
+            img = self.image(idx, camera=cam, size=(pw, ph))
+            page.panel(img, gap + c * (pw + gap), head + r * (title_h + ph) + title_h,
+                       f"{k}. {name}  t = {traj.times[idx]:.2f} s{note}")  # fmt: skip
+        page.text(page.image.width / 2, 12,
+                  f"Keyframes: the end of each segment  ({traj.duration:.2f} s in total)",
+                  size=19)  # fmt: skip
+        return page
 
     def joints_figure(self):
-        """joints.png: the 12 joint angles (deg) and the two jaw widths (mm) over time,
-        with joint limits dashed and segment boundaries dotted."""
-        plan, traj = self.plan, self.plan.trajectory
-        if traj is None:
-            raise InputError("plan has no trajectory to plot")
-        fig = _figure(12, 13)
-        gs = fig.add_gridspec(
-            7, 2, hspace=0.45, wspace=0.18, left=0.07, right=0.98, top=0.9, bottom=0.05
-        )
-        t = traj.times
-        for k, arm in enumerate(ARMS):
-            lo, hi = self.robot.joint_limits(arm)
-            for j in range(6):
-                ax = fig.add_subplot(gs[j, k])
-                deg = np.rad2deg(traj.q[:, 6 * k + j])
-                ax.plot(t, deg, color="C0" if k == 0 else "C1", lw=1.6)
-                ax.axhline(np.rad2deg(lo[j]), color="C3", ls="--", lw=1)
-                ax.axhline(np.rad2deg(hi[j]), color="C3", ls="--", lw=1)
-                span = np.rad2deg(hi[j] - lo[j])
-                ax.set_ylim(np.rad2deg(lo[j]) - 0.08 * span, np.rad2deg(hi[j]) + 0.08 * span)
-                ax.set_xlim(t[0], t[-1])
-                ax.set_ylabel(f"{plan.joint_names[6 * k + j]}\n[deg]", fontsize=8)
-                ax.tick_params(labelsize=7)
-                self._segment_lines(ax, label=(j == 0))
-                if j == 0:
-                    ax.set_title(f"{arm} arm (limits dashed)", fontsize=11, pad=30)
-            ax = fig.add_subplot(gs[6, k])
-            ax.plot(t, 1000 * traj.gripper_widths[:, k], color="0.2", lw=1.6)
-            held = traj.attached[:, k]
-            if held.any():
-                ax.fill_between(
-                    t,
-                    0,
-                    HAND_OPEN * 1000,
-                    where=held,
-                    color="C2",
-                    alpha=0.15,
-                    step="post",
-                    label="holding its part",
-                )
-                ax.legend(fontsize=7, loc="upper right", frameon=False)
-            ax.set_ylim(-3, HAND_OPEN * 1000 + 5)
-            ax.set_xlim(t[0], t[-1])
-            ax.set_ylabel(f"{arm} jaw\n[mm]", fontsize=8)
-            ax.set_xlabel("time [s]", fontsize=9)
-            ax.tick_params(labelsize=7)
-            self._segment_lines(ax, label=False)
-        fig.suptitle("Joint angles over time against their limits", fontsize=14)
-        return fig
-
-    def _segment_lines(self, ax, *, label: bool) -> None:
-        traj = self.plan.trajectory
-        for s in traj.segments:
-            ax.axvline(traj.times[s.end], color="0.6", ls=":", lw=0.9)
-            if label:
-                ax.text(
-                    traj.times[s.start],
-                    1.03,
-                    s.name,
-                    transform=ax.get_xaxis_transform(),
-                    ha="left",
-                    va="bottom",
-                    rotation=35,
-                    rotation_mode="anchor",
-                    fontsize=7,
-                    color="0.35",
-                )
+        """joints.png (see :func:`joints_figure`)."""
+        return joints_figure(self.plan, self.robot)
 
     def funnel_figure(self):
         """funnel.png: candidates surviving each stage (bars), with the main reasons."""
         return funnel_figure(self.plan)
+
+
+def joints_figure(plan, robot):
+    """joints.png: the 12 joint angles (deg) and the two jaw widths (mm) over time,
+    with joint limits dashed and segment boundaries dotted. The y ticks are the limits
+    themselves, and only the bottom row labels time: matplotlib's cost is mostly text."""
+    from matplotlib.ticker import NullLocator
+
+    traj = plan.trajectory
+    if traj is None:
+        raise InputError("plan has no trajectory to plot")
+    fig = _figure(12, 13)
+    gs = fig.add_gridspec(
+        7, 2, hspace=0.3, wspace=0.18, left=0.07, right=0.98, top=0.9, bottom=0.05
+    )
+    t = traj.times
+    for k, arm in enumerate(ARMS):
+        lo, hi = np.rad2deg(robot.joint_limits(arm))
+        for j in range(7):
+            ax = fig.add_subplot(gs[j, k])
+            ax.set_xlim(t[0], t[-1])
+            ax.xaxis.set_minor_locator(NullLocator())
+            ax.tick_params(labelsize=7, labelbottom=(j == 6))
+            _segment_lines(ax, traj, label=(j == 0))
+            if j == 6:
+                _jaw_axes(ax, traj, k, arm)
+                continue
+            ax.plot(t, np.rad2deg(traj.q[:, 6 * k + j]), color=f"C{k}", lw=1.6)
+            for limit in (lo[j], hi[j]):
+                ax.axhline(limit, color="C3", ls="--", lw=1)
+            span = hi[j] - lo[j]
+            ax.set_ylim(lo[j] - 0.08 * span, hi[j] + 0.08 * span)
+            ax.set_yticks([lo[j], hi[j]], [f"{lo[j]:.0f}", f"{hi[j]:.0f}"])
+            ax.set_ylabel(f"{plan.joint_names[6 * k + j]}\n[deg]", fontsize=8)
+            if j == 0:
+                ax.set_title(f"{arm} arm (limits dashed)", fontsize=11, pad=30)
+    fig.suptitle("Joint angles over time against their limits", fontsize=14)
+    return fig
+
+
+def _jaw_axes(ax, traj, k: int, arm: str) -> None:
+    t = traj.times
+    ax.plot(t, 1000 * traj.gripper_widths[:, k], color="0.2", lw=1.6)
+    held = traj.attached[:, k]
+    if held.any():
+        ax.fill_between(t, 0, HAND_OPEN * 1000, where=held, color="C2", alpha=0.15,
+                        step="post", label="holding its part")  # fmt: skip
+        ax.legend(fontsize=7, loc="upper right", frameon=False)
+    ax.set_ylim(-3, HAND_OPEN * 1000 + 5)
+    ax.set_yticks([0, HAND_OPEN * 1000], ["0", f"{HAND_OPEN * 1000:.0f}"])
+    ax.set_ylabel(f"{arm} jaw\n[mm]", fontsize=8)
+    ax.set_xlabel("time [s]", fontsize=9)
+
+
+def _segment_lines(ax, traj, *, label: bool) -> None:
+    for s in traj.segments:
+        ax.axvline(traj.times[s.end], color="0.6", ls=":", lw=0.9)
+        if label:
+            ax.text(
+                traj.times[s.start],
+                1.03,
+                s.name,
+                transform=ax.get_xaxis_transform(),
+                ha="left",
+                va="bottom",
+                rotation=35,
+                rotation_mode="anchor",
+                fontsize=7,
+                color="0.35",
+            )
 
 
 def funnel_figure(plan):
@@ -698,22 +690,78 @@ def funnel_figure(plan):
 
 
 def save_figure(fig, path: str | PathLike) -> Path:
-    """Write a matplotlib figure as PNG (100 dpi)."""
+    """Write a picture as PNG: a :class:`dualasm._canvas.Page` or a matplotlib figure
+    (100 dpi)."""
+    if not hasattr(fig, "savefig"):
+        return fig.save(path)
     p = Path(path)
     fig.savefig(p, dpi=100, facecolor=fig.get_facecolor())
     return p
 
 
-def save_plan_pictures(plan, out_dir: str | PathLike, *, robot=None, backend=None):
+def save_plan_pictures(plan, out_dir: str | PathLike, *, robot=None, backend=None,
+                       parallel: bool = True) -> dict[str, Path]:  # fmt: skip
     """Write assembly.png, keyframes.png and joints.png (those two only with a
-    trajectory) and funnel.png into ``out_dir``. Returns picture name → path."""
+    trajectory) and funnel.png into ``out_dir``. Returns picture name → path.
+
+    With ``parallel`` (and ``fork`` available), the two matplotlib plots are drawn in a
+    forked process while this one renders the scene pictures: on two cores that hides
+    most of matplotlib's import and text layout."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    written = {"funnel.png": save_figure(funnel_figure(plan), out / "funnel.png")}
+    robot = robot or plan.make_robot()
+
+    def plots() -> dict[str, Path]:
+        done = {"funnel.png": save_figure(funnel_figure(plan), out / "funnel.png")}
+        if plan.trajectory is not None:
+            done["joints.png"] = save_figure(joints_figure(plan, robot), out / "joints.png")
+        return done
+
+    worker = _ForkedCall(plots) if parallel else None
     r = PlanRenderer(plan, robot, backend=backend)
-    written["assembly.png"] = save_figure(r.assembly_figure(), out / "assembly.png")
-    if plan.trajectory is not None:
-        if plan.trajectory.segments:
-            written["keyframes.png"] = save_figure(r.keyframes_figure(), out / "keyframes.png")
-        written["joints.png"] = save_figure(r.joints_figure(), out / "joints.png")
+    written = {"assembly.png": save_figure(r.assembly_figure(), out / "assembly.png")}
+    if plan.trajectory is not None and plan.trajectory.segments:
+        written["keyframes.png"] = save_figure(r.keyframes_figure(), out / "keyframes.png")
+    written.update(worker.result() if worker is not None else plots())
     return written
+
+
+class _ForkedCall:
+    """``fn()`` in a forked child; :meth:`result` returns its value (picklable) or raises
+    its error. Where ``fork`` is unavailable or the child dies, ``fn`` runs here instead."""
+
+    def __init__(self, fn):
+        import multiprocessing as mp
+
+        self._fn = fn
+        self._proc = self._pipe = None
+        if "fork" not in mp.get_all_start_methods():
+            return
+        ctx = mp.get_context("fork")
+        self._pipe, send = ctx.Pipe(duplex=False)
+        self._proc = ctx.Process(target=_send_result, args=(fn, send), daemon=True)
+        self._proc.start()
+        send.close()
+
+    def result(self):
+        if self._proc is None:
+            return self._fn()
+        try:
+            value, error = self._pipe.recv()
+        except EOFError:  # the child died without answering (killed, out of memory)
+            value, error = self._fn(), None
+        finally:
+            self._proc.join()
+            self._pipe.close()
+        if error is not None:
+            raise RuntimeError(f"drawing the plots failed in the worker process: {error}")
+        return value
+
+
+def _send_result(fn, conn) -> None:
+    try:
+        conn.send((fn(), None))
+    except Exception as e:  # reported to the parent, which raises it
+        conn.send((None, f"{type(e).__name__}: {e}"))
+    finally:
+        conn.close()

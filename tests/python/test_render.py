@@ -123,3 +123,21 @@ def test_infeasible_plan_pictures(robot, tmp_path):
 def test_unknown_backend_is_an_input_error():
     with pytest.raises(dualasm.InputError, match="render backend 'vulkan'"):
         render.backend_name("vulkan")
+
+
+def test_parallel_and_serial_pictures_are_identical(plan, robot, tmp_path):
+    serial = render.save_plan_pictures(plan, tmp_path / "serial", robot=robot, parallel=False)
+    forked = render.save_plan_pictures(plan, tmp_path / "forked", robot=robot, parallel=True)
+    assert set(serial) == set(forked)
+    for name, path in serial.items():
+        assert path.read_bytes() == forked[name].read_bytes(), name
+
+
+def test_forked_call_returns_the_value_or_raises_the_childs_error():
+    assert render._ForkedCall(lambda: {"x": 42}).result() == {"x": 42}
+
+    def fails():
+        raise ValueError("out of ink")
+
+    with pytest.raises(RuntimeError, match="ValueError: out of ink"):
+        render._ForkedCall(fails).result()

@@ -20,7 +20,12 @@ Array as_array(const py::handle& h, const std::string& what) {
   return a;
 }
 
-Eigen::VectorXd to_vector(const py::handle& h, int n, const std::string& what,
+std::string join(const std::vector<std::string>& names) {
+  return names.empty() ? "" : names.front() + ".." + names.back();
+}
+}  // namespace
+
+Eigen::VectorXd to_vector(const py::handle& h, Eigen::Index n, const std::string& what,
                           const std::string& hint) {
   Array a = as_array(h, what);
   if (a.ndim() != 1 || a.shape(0) != n) {
@@ -33,10 +38,16 @@ Eigen::VectorXd to_vector(const py::handle& h, int n, const std::string& what,
   return v;
 }
 
-std::string join(const std::vector<std::string>& names) {
-  return names.empty() ? "" : names.front() + ".." + names.back();
+Eigen::MatrixXd to_rows(const py::handle& h, const std::string& what, const std::string& hint) {
+  Array a = as_array(h, what);
+  if (a.ndim() != 2 || a.shape(0) < 1 || a.shape(1) < 1)
+    throw InputError(what + " has shape " + shape_of(a) + ", expected (N, n) with N, n ≥ 1" + hint);
+  Eigen::MatrixXd M =
+      Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+          a.data(), a.shape(0), a.shape(1));
+  if (!M.allFinite()) throw InputError(what + " has non-finite entries (NaN or inf)");
+  return M;
 }
-}  // namespace
 
 Vector6 to_q6(const py::handle& q, const RobotModel& model, Arm arm, const std::string& what) {
   const std::string hint = ": the " + std::string(to_string(arm)) + " arm has 6 joints (" +

@@ -29,6 +29,12 @@ std::vector<Eigen::Isometry3d> to_poses(const py::handle& T, const std::string& 
 Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> to_matrix(
     const py::handle& a, Eigen::Index cols, const std::string& what);
 
+/// (n,) array of finite values; `hint` ends the size-mismatch message.
+Eigen::VectorXd to_vector(const py::handle& a, Eigen::Index n, const std::string& what,
+                          const std::string& hint = "");
+/// (N, n) array of finite values with N, n ≥ 1 (any n); `hint` ends the shape message.
+Eigen::MatrixXd to_rows(const py::handle& a, const std::string& what, const std::string& hint = "");
+
 py::array_t<double> from_pose(const Eigen::Isometry3d& T);
 py::array_t<double> from_poses(const std::vector<Eigen::Isometry3d>& T);
 

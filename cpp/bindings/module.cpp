@@ -11,6 +11,7 @@ void bind_mesh(py::module_& m);
 void bind_hand(py::module_& m);
 void bind_scene(py::module_& m);
 void bind_motion_planner(py::module_& m);
+void bind_time_parameterization(py::module_& m);
 void bind_assembly_search(py::module_& m);
 }  // namespace dualasm::bindings
 
@@ -25,5 +26,6 @@ PYBIND11_MODULE(_core, m) {
   bind_hand(m);
   bind_scene(m);
   bind_motion_planner(m);
+  bind_time_parameterization(m);
   bind_assembly_search(m);
 }

@@ -6,7 +6,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AssemblySearch', 'AssemblySolution', 'CallbackValidator', 'Clearance', 'CollisionMesh', 'CollisionScene', 'FunnelStage', 'HandModel', 'HeldParts', 'IkSolver', 'InputError', 'MeshDiagnostics', 'MeshError', 'MotionPlanResult', 'MotionPlanner', 'PlanStatus', 'RobotModel', 'SceneValidator', 'SearchResult', 'StateValidator', 'StraightLinePlanner', 'StraightLineResult', 'TriangleMesh', 'UrdfError', 'assembly_ik_seed', 'densify_path', 'kdl_ik_batch', 'load_mesh', 'mesh_cache_size', 'path_length', 'side_ok', 'symmetry_ok']
+__all__: list[str] = ['AssemblySearch', 'AssemblySolution', 'CallbackValidator', 'ClampedCubicSpline', 'Clearance', 'CollisionMesh', 'CollisionScene', 'FunnelStage', 'HandModel', 'HeldParts', 'IkSolver', 'InputError', 'MeshDiagnostics', 'MeshError', 'MotionPlanResult', 'MotionPlanner', 'PlanStatus', 'RobotModel', 'SceneValidator', 'SearchResult', 'StateValidator', 'StraightLinePlanner', 'StraightLineResult', 'TimedPath', 'TriangleMesh', 'UrdfError', 'assembly_ik_seed', 'chord_length_parameters', 'densify_path', 'kdl_ik_batch', 'load_mesh', 'mesh_cache_size', 'path_length', 'side_ok', 'symmetry_ok', 'time_optimal_trajectory']
 class InputError(ValueError):
     pass
 class UrdfError(InputError):
@@ -565,7 +565,7 @@ class MotionPlanResult:
 class MotionPlanner:
     """
     12-D dual-arm motion planner over OMPL (RealVectorStateSpace(12), bounds from the
-    URDF limits): rrt (the paper: goal bias 0.3, range 0.2 rad), rrtconnect, bitrrt,
+    URDF limits): rrt (the paper: goal bias 0.3), rrtconnect, bitrrt,
     rrtstar, prm; 500 random shortcuts; dense re-check of the returned path.
     """
     @typing.overload
@@ -581,8 +581,8 @@ class MotionPlanner:
     def plan(self, q_start: typing.Any, q_goal: typing.Any, *, planner: str = 'rrt', time_limit: typing.SupportsFloat | typing.SupportsIndex = 5.0, seed: typing.SupportsInt | typing.SupportsIndex = 0, range: typing.SupportsFloat | typing.SupportsIndex = 0.0, goal_bias: typing.SupportsFloat | typing.SupportsIndex = 0.3, resolution: typing.SupportsFloat | typing.SupportsIndex = 0.02, shortcut_attempts: typing.SupportsInt | typing.SupportsIndex = 500, shortcut_range_ratio: typing.SupportsFloat | typing.SupportsIndex = 0.33, reduce_vertices: bool = False, smooth: bool = False, smooth_steps: typing.SupportsInt | typing.SupportsIndex = 5, max_iterations: typing.SupportsInt | typing.SupportsIndex = 0) -> MotionPlanResult:
         """
         Plan from q_start to q_goal (12,) rad within time_limit s (planning and
-        simplification), GIL released. range (rad, 0 = default: 0.2 for rrt, OMPL's choice
-        for the others); resolution = largest joint step (rad) between checked states;
+        simplification), GIL released. range (rad, 0 = OMPL's choice, 20 % of the space's
+        extent); resolution = largest joint step (rad) between checked states;
         same seed -> the same path. Ctrl-C raises KeyboardInterrupt promptly.
         """
     def simplify(self, path: typing.Any, *, time_limit: typing.SupportsFloat | typing.SupportsIndex = 1.0, seed: typing.SupportsInt | typing.SupportsIndex = 0, resolution: typing.SupportsFloat | typing.SupportsIndex = 0.02, shortcut_attempts: typing.SupportsInt | typing.SupportsIndex = 500, shortcut_range_ratio: typing.SupportsFloat | typing.SupportsIndex = 0.33, reduce_vertices: bool = False, smooth: bool = False) -> numpy.typing.NDArray[numpy.float64]:
@@ -665,6 +665,91 @@ class StraightLinePlanner:
         (right, left; world frame) along straight lines (orientation by slerp). step (m),
         rotation_step (rad) between IK waypoints; max_joint_step (rad) rejects jumps;
         resolution (rad) between collision checks; line_tolerance (m).
+        """
+class ClampedCubicSpline:
+    """
+    Interpolating cubic spline with zero first derivative at both ends (scipy's
+    CubicSpline(bc_type='clamped')); the path TOPP-RA times.
+    """
+    def __call__(self, s: typing.Any, order: typing.SupportsInt | typing.SupportsIndex = 0) -> typing.Any:
+        """
+        Value (order 0) or derivative (1, 2) w.r.t. s at s (a number: (n,); (M,): (M, n));
+        s is clamped to the knots.
+        """
+    def __init__(self, knots: typing.Any, values: typing.Any) -> None:
+        """
+        Spline through values (N, n) at strictly increasing knots (N,), N ≥ 2.
+        """
+    @property
+    def dof(self) -> int:
+        """
+        n, values per knot.
+        """
+    @property
+    def knots(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+        """
+        The knots (N,).
+        """
+class TimedPath:
+    """
+    A path timed from rest to rest, sampled every dt (times slowdown).
+    """
+    def __repr__(self) -> str:
+        ...
+    @property
+    def duration(self) -> float:
+        """
+        s, the last sample time.
+        """
+    @property
+    def grid_points(self) -> int:
+        """
+        TOPP-RA grid size used.
+        """
+    @property
+    def message(self) -> str:
+        """
+        Why, when infeasible.
+        """
+    @property
+    def q(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        Positions (M, n) rad.
+        """
+    @property
+    def qd(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        Velocities (M, n) rad/s.
+        """
+    @property
+    def qdd(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        Accelerations (M, n) rad/s².
+        """
+    @property
+    def s(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+        """
+        Spline parameter (M,) at the samples, 0..1.
+        """
+    @property
+    def slowdown(self) -> float:
+        """
+        ≥ 1: uniform slow-down applied so every sample is within the limits.
+        """
+    @property
+    def solved(self) -> bool:
+        """
+        status == solved.
+        """
+    @property
+    def status(self) -> PlanStatus:
+        """
+        PlanStatus: solved or infeasible.
+        """
+    @property
+    def t(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+        """
+        Sample times (M,) s, from 0.
         """
 class AssemblySolution:
     """
@@ -831,6 +916,11 @@ class AssemblySearch:
         """
         The search's own single IK query (same solver and budget): (6,) rad or None.
         """
+    def parts_collide(self, T_A_B: typing.Any) -> bool:
+        """
+        The search's own part-vs-part query: whether A and B touch with B at T_A_B (4,4)
+        in A's frame (asked once per search for assembly and pre-assembly).
+        """
     def search(self, method: str, *, seed: typing.SupportsInt | typing.SupportsIndex = 0, workers: typing.SupportsInt | typing.SupportsIndex = 1, max_solutions: typing.SupportsInt | typing.SupportsIndex = 0, time_budget: typing.SupportsFloat | typing.SupportsIndex = 0.0, candidate_order: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex] = [], ik_max_attempts: typing.SupportsInt | typing.SupportsIndex = 7, side_constraint: bool = True, symmetry_filter: bool = True, workspace_test: bool = True, weights: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(4)"] = [1.0, 1.0, 1.0, 0.5]) -> SearchResult:
         """
         Run one search without the GIL (method 'method1' | 'method2' | 'exhaustive').
@@ -852,6 +942,11 @@ def assembly_ik_seed(seed: typing.SupportsInt | typing.SupportsIndex, arm: typin
     """
     The IK seed the search gives one target (arm 0 right / 1 left, part 0 A / 1 B,
     candidate -1 for table poses, pose 0 pre-grasp, 1 grasp, 2 assembly, 3 pre-assembly).
+    """
+def chord_length_parameters(waypoints: typing.Any) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+    """
+    Cumulative chord length of waypoints (N, n) divided by the total: (N,) from 0 to 1.
+    Coinciding consecutive waypoints (≤ 1e-12 rad apart) raise InputError.
     """
 def densify_path(path: typing.Any, resolution: typing.SupportsFloat | typing.SupportsIndex) -> numpy.typing.NDArray[numpy.float64]:
     """
@@ -886,5 +981,14 @@ def side_ok(arm: str, p_world: typing.Any, margin: typing.SupportsFloat | typing
 def symmetry_ok(p_right_tcp: typing.Any, p_left_tcp: typing.Any, margin: typing.SupportsFloat | typing.SupportsIndex) -> bool:
     """
     Symmetry prefilter: y(right TCP) <= y(left TCP) + margin (world frame, m).
+    """
+def time_optimal_trajectory(waypoints: typing.Any, velocity_limits: typing.Any, acceleration_limits: typing.Any, *, dt: typing.SupportsFloat | typing.SupportsIndex = 0.01, grid_points: typing.SupportsInt | typing.SupportsIndex = 0, velocity_margin: typing.SupportsFloat | typing.SupportsIndex = 0.98, acceleration_margin: typing.SupportsFloat | typing.SupportsIndex = 0.95) -> TimedPath:
+    """
+    Time-optimal timing (TOPP-RA) of the clamped cubic spline through waypoints (N, n) rad
+    (chord-length parameter), from rest to rest, within velocity_limits (n,) rad/s and
+    acceleration_limits (n,) rad/s², sampled every dt s. grid_points: TOPP-RA grid on s
+    (0: min(2000, max(100, 20 N))); TOPP-RA is given margin × the limits, and the samples
+    never exceed the full limits (else the timing is slowed uniformly, see slowdown).
+    Coinciding consecutive waypoints raise InputError. GIL released.
     """
 __version__: str = '0.1.0'

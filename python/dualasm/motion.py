@@ -3,9 +3,9 @@
 Both arms are one 12-D problem, ``q12 = [RARM_JOINT0..5, LARM_JOINT0..5]`` (rad), planned by
 the C++ :class:`_core.MotionPlanner` (OMPL; the paper's RRT with goal bias 0.3 and 500
 shortcuts by default). Straight approach / lift / insertion lines are IK-interpolated in C++
-(:class:`_core.StraightLinePlanner`). Every motion is time-parameterised by TOPP-RA within the
-URDF joint velocity limits and a configurable acceleration limit; as one 12-D path, both arms
-start and stop each segment together.
+(:class:`_core.StraightLinePlanner`). Every motion is time-parameterised by TOPP-RA (C++,
+:func:`_core.time_optimal_trajectory`) within the URDF joint velocity limits and a configurable
+acceleration limit; as one 12-D path, both arms start and stop each segment together.
 
 Validity ("scene") arguments accept a :class:`dualasm.StateValidator` (C++, fast; e.g. a
 collision scene's validator) or any Python callable ``f(q12) -> bool`` (slow, for tests and
@@ -231,38 +231,16 @@ def _dedupe(path: np.ndarray) -> np.ndarray:
     return path[keep]
 
 
-def _toppra(path: np.ndarray, vmax: np.ndarray, amax: np.ndarray, dt: float) -> Trajectory:
-    """TOPP-RA along a clamped cubic spline through the waypoints (arc-length parameter)."""
-    import toppra as ta
-    import toppra.algorithm as algo
-    import toppra.constraint as constraint
+def _time_optimal(path: np.ndarray, vmax: np.ndarray, amax: np.ndarray, dt: float) -> Trajectory:
+    """TOPP-RA (C++) along a clamped cubic spline through the waypoints (chord-length parameter).
 
-    logging.getLogger("toppra").setLevel(logging.WARNING)
-    s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))]
-    spline = ta.SplineInterpolator(s / s[-1], path, bc_type="clamped")
-    # A little margin: TOPP-RA meets the limits at its grid points; the samples are checked
-    # below and the time is stretched if they still exceed a limit.
-    vel = constraint.JointVelocityConstraint(np.c_[-0.98 * vmax, 0.98 * vmax])
-    acc = constraint.JointAccelerationConstraint(
-        np.c_[-0.95 * amax, 0.95 * amax],
-        discretization_scheme=constraint.DiscretizationType.Interpolation,
-    )
-    n_grid = int(min(2000, max(100, 20 * len(path))))
-    inst = algo.TOPPRA(
-        [vel, acc],
-        spline,
-        parametrizer="ParametrizeConstAccel",
-        gridpoints=np.linspace(0.0, 1.0, n_grid),
-    )
-    jnt = inst.compute_trajectory(0.0, 0.0)
-    if jnt is None:
-        raise RuntimeError("TOPP-RA found no parameterisation")
-    n = max(2, int(np.ceil(jnt.duration / dt)) + 1)
-    t = np.linspace(0.0, jnt.duration, n)
-    q, qd, qdd = jnt(t), jnt(t, 1), jnt(t, 2)
-    q[0], q[-1] = path[0], path[-1]
-    qd[0] = qd[-1] = 0.0
-    return _stretch(Trajectory(t, q, qd, qdd), vmax, amax)
+    TOPP-RA meets 0.98 × vmax and 0.95 × amax at its grid points; the C++ call slows the whole
+    timing if a sample between grid points still exceeds a full limit, _stretch re-checks it.
+    """
+    r = _core.time_optimal_trajectory(path, vmax, amax, dt=dt)
+    if not r.solved:
+        raise RuntimeError(f"TOPP-RA found no parameterisation: {r.message}")
+    return _stretch(Trajectory(r.t, r.q, r.qd, r.qdd), vmax, amax)
 
 
 def _stretch(traj: Trajectory, vmax: np.ndarray, amax: np.ndarray) -> Trajectory:
@@ -360,7 +338,7 @@ def time_parameterize(
         return _rest_to_rest(path[0], path[1], vmax, amax, dt)
     validator = None if validator is None else as_validator(validator)
     try:
-        traj = _toppra(path, vmax, amax, dt)
+        traj = _time_optimal(path, vmax, amax, dt)
         if _spline_ok(traj, path, validator, resolution, max_deviation):
             return traj
         _log.info("time_parameterize: the spline leaves the checked path; timing it exactly")

@@ -1,7 +1,8 @@
 // A cell controller's view of dualasm, without Python: load the bundled Nextage + 2F-85, build
 // the collision scene (table, hands), solve IK for two key TCP poses (both hands above the
-// parts' table positions, pointing down) and plan a collision-free 12-D motion from the
-// factory initial pose to them. Prints what it did; exits non-zero if anything fails.
+// parts' table positions, pointing down), plan a collision-free 12-D motion from the factory
+// initial pose to them and time it (TOPP-RA within the URDF velocity limits). Prints what it
+// did; exits non-zero if anything fails.
 #include <dualasm/collision/collision_scene.h>
 #include <dualasm/collision/hand_model.h>
 #include <dualasm/collision/triangle_mesh.h>
@@ -9,6 +10,7 @@
 #include <dualasm/kinematics/robot_model.h>
 #include <dualasm/planning/motion_planner.h>
 #include <dualasm/planning/scene_validator.h>
+#include <dualasm/planning/time_parameterization.h>
 
 #include <cmath>
 #include <cstdio>
@@ -105,5 +107,22 @@ int main() {
   std::printf("12-D plan: %s, %zu waypoints, %.2f -> %.2f rad after shortcutting, %.1f ms\n",
               to_string(plan.status), plan.path.size(), plan.raw_length, plan.length,
               1e3 * plan.total_time);
-  return plan.status == PlanStatus::Solved ? 0 : 1;
+  if (plan.status != PlanStatus::Solved) return 1;
+
+  // Time the path for the controller: samples every 10 ms within the URDF velocity limits and
+  // 2 rad/s² (the spline through the waypoints is re-checked against the scene here).
+  Eigen::MatrixXd waypoints(static_cast<Eigen::Index>(plan.path.size()), kDualDof);
+  for (std::size_t i = 0; i < plan.path.size(); ++i) waypoints.row(i) = plan.path[i].transpose();
+  TimeParameterizationOptions timing;
+  timing.velocity_limits.resize(kDualDof);
+  timing.velocity_limits << robot->velocity_limits(Arm::Right), robot->velocity_limits(Arm::Left);
+  timing.acceleration_limits = Eigen::VectorXd::Constant(kDualDof, 2.0);
+  const TimedPath trajectory = time_optimal_trajectory(waypoints, timing);
+  long invalid = 0;
+  for (Eigen::Index k = 0; k < trajectory.q.rows(); ++k)
+    invalid += !validator.is_valid(trajectory.q.row(k).transpose());
+  std::printf("timing: %s, %.2f s, %td samples every %.0f ms, %ld in collision\n",
+              to_string(trajectory.status), trajectory.duration(), trajectory.t.size(),
+              1e3 * timing.dt * trajectory.slowdown, invalid);
+  return trajectory.status == PlanStatus::Solved && invalid == 0 ? 0 : 1;
 }

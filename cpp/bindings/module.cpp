@@ -12,11 +12,14 @@ void bind_hand(py::module_& m);
 void bind_scene(py::module_& m);
 void bind_motion_planner(py::module_& m);
 void bind_assembly_search(py::module_& m);
+void bind_rasterizer(py::module_& m);
 }  // namespace dualasm::bindings
 
 PYBIND11_MODULE(_core, m) {
   using namespace dualasm::bindings;
-  m.doc() = "dualasm C++ core: robot model, IK, collision, assembly search, motion planning.";
+  m.doc() =
+      "dualasm C++ core: robot model, IK, collision, assembly search, motion planning, "
+      "rasterizer.";
   m.attr("__version__") = VERSION_INFO;
   bind_errors(m);
   bind_robot_model(m);
@@ -26,4 +29,5 @@ PYBIND11_MODULE(_core, m) {
   bind_scene(m);
   bind_motion_planner(m);
   bind_assembly_search(m);
+  bind_rasterizer(m);
 }

@@ -1,12 +1,12 @@
 """
-dualasm C++ core: robot model, IK, collision, assembly search, motion planning.
+dualasm C++ core: robot model, IK, collision, assembly search, motion planning, rasterizer.
 """
 from __future__ import annotations
 import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AssemblySearch', 'AssemblySolution', 'CallbackValidator', 'Clearance', 'CollisionMesh', 'CollisionScene', 'FunnelStage', 'HandModel', 'HeldParts', 'IkSolver', 'InputError', 'MeshDiagnostics', 'MeshError', 'MotionPlanResult', 'MotionPlanner', 'PlanStatus', 'RobotModel', 'SceneValidator', 'SearchResult', 'StateValidator', 'StraightLinePlanner', 'StraightLineResult', 'TriangleMesh', 'UrdfError', 'assembly_ik_seed', 'densify_path', 'kdl_ik_batch', 'load_mesh', 'mesh_cache_size', 'path_length', 'side_ok', 'symmetry_ok']
+__all__: list[str] = ['AssemblySearch', 'AssemblySolution', 'CallbackValidator', 'Clearance', 'CollisionMesh', 'CollisionScene', 'FunnelStage', 'HandModel', 'HeldParts', 'IkSolver', 'InputError', 'MeshDiagnostics', 'MeshError', 'MotionPlanResult', 'MotionPlanner', 'PlanStatus', 'Rasterizer', 'RobotModel', 'SceneValidator', 'SearchResult', 'StateValidator', 'StraightLinePlanner', 'StraightLineResult', 'TriangleMesh', 'UrdfError', 'assembly_ik_seed', 'densify_path', 'kdl_ik_batch', 'load_mesh', 'mesh_cache_size', 'path_length', 'side_ok', 'symmetry_ok']
 class InputError(ValueError):
     pass
 class UrdfError(InputError):
@@ -565,7 +565,7 @@ class MotionPlanResult:
 class MotionPlanner:
     """
     12-D dual-arm motion planner over OMPL (RealVectorStateSpace(12), bounds from the
-    URDF limits): rrt (the paper: goal bias 0.3, range 0.2 rad), rrtconnect, bitrrt,
+    URDF limits): rrt (the paper: goal bias 0.3), rrtconnect, bitrrt,
     rrtstar, prm; 500 random shortcuts; dense re-check of the returned path.
     """
     @typing.overload
@@ -581,8 +581,8 @@ class MotionPlanner:
     def plan(self, q_start: typing.Any, q_goal: typing.Any, *, planner: str = 'rrt', time_limit: typing.SupportsFloat | typing.SupportsIndex = 5.0, seed: typing.SupportsInt | typing.SupportsIndex = 0, range: typing.SupportsFloat | typing.SupportsIndex = 0.0, goal_bias: typing.SupportsFloat | typing.SupportsIndex = 0.3, resolution: typing.SupportsFloat | typing.SupportsIndex = 0.02, shortcut_attempts: typing.SupportsInt | typing.SupportsIndex = 500, shortcut_range_ratio: typing.SupportsFloat | typing.SupportsIndex = 0.33, reduce_vertices: bool = False, smooth: bool = False, smooth_steps: typing.SupportsInt | typing.SupportsIndex = 5, max_iterations: typing.SupportsInt | typing.SupportsIndex = 0) -> MotionPlanResult:
         """
         Plan from q_start to q_goal (12,) rad within time_limit s (planning and
-        simplification), GIL released. range (rad, 0 = default: 0.2 for rrt, OMPL's choice
-        for the others); resolution = largest joint step (rad) between checked states;
+        simplification), GIL released. range (rad, 0 = OMPL's choice, 20 % of the space's
+        extent); resolution = largest joint step (rad) between checked states;
         same seed -> the same path. Ctrl-C raises KeyboardInterrupt promptly.
         """
     def simplify(self, path: typing.Any, *, time_limit: typing.SupportsFloat | typing.SupportsIndex = 1.0, seed: typing.SupportsInt | typing.SupportsIndex = 0, resolution: typing.SupportsFloat | typing.SupportsIndex = 0.02, shortcut_attempts: typing.SupportsInt | typing.SupportsIndex = 500, shortcut_range_ratio: typing.SupportsFloat | typing.SupportsIndex = 0.33, reduce_vertices: bool = False, smooth: bool = False) -> numpy.typing.NDArray[numpy.float64]:
@@ -831,6 +831,11 @@ class AssemblySearch:
         """
         The search's own single IK query (same solver and budget): (6,) rad or None.
         """
+    def parts_collide(self, T_A_B: typing.Any) -> bool:
+        """
+        The search's own part-vs-part query: whether A and B touch with B at T_A_B (4,4)
+        in A's frame (asked once per search for assembly and pre-assembly).
+        """
     def search(self, method: str, *, seed: typing.SupportsInt | typing.SupportsIndex = 0, workers: typing.SupportsInt | typing.SupportsIndex = 1, max_solutions: typing.SupportsInt | typing.SupportsIndex = 0, time_budget: typing.SupportsFloat | typing.SupportsIndex = 0.0, candidate_order: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex] = [], ik_max_attempts: typing.SupportsInt | typing.SupportsIndex = 7, side_constraint: bool = True, symmetry_filter: bool = True, workspace_test: bool = True, weights: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(4)"] = [1.0, 1.0, 1.0, 0.5]) -> SearchResult:
         """
         Run one search without the GIL (method 'method1' | 'method2' | 'exhaustive').
@@ -847,6 +852,42 @@ class AssemblySearch:
     def num_candidates(self) -> int:
         """
         Number of candidate poses.
+        """
+class Rasterizer:
+    """
+    A CPU z-buffer rasterizer: meshes are added once, then drawn at any poses and camera
+    to an RGB image. Flat Lambert shading (ambient + a key light that moves with the
+    camera + a fill light fixed in the world), both sides of every face drawn, darker
+    silhouette and crease lines, antialiasing by supersampling. No GL, no display.
+    """
+    def __init__(self, *, background: typing.Any = ..., ambient: typing.SupportsFloat | typing.SupportsIndex = 0.28, key_direction_camera: typing.Any = ..., key_intensity: typing.SupportsFloat | typing.SupportsIndex = 0.75, fill_direction_world: typing.Any = ..., fill_intensity: typing.SupportsFloat | typing.SupportsIndex = 0.4, gamma: typing.SupportsFloat | typing.SupportsIndex = 2.2, edge_darkening: typing.SupportsFloat | typing.SupportsIndex = 0.4, crease_degrees: typing.SupportsFloat | typing.SupportsIndex = 40.0) -> None:
+        """
+        background: RGB 0..1 written as it is. A face of colour c with camera-facing normal
+        n is lit c * (ambient + key_intensity * max(0, n.key) + fill_intensity *
+        max(0, n.fill)), clipped to 1, then raised to 1/gamma. key_direction_camera points
+        towards the key light in the camera frame (OpenGL: -z forward, +y up);
+        fill_direction_world towards the fill light in the world. Silhouette and crease
+        (> crease_degrees) samples are darkened by edge_darkening (0..1; 0 = no lines).
+        """
+    def __len__(self) -> int:
+        """
+        Number of meshes added.
+        """
+    def __repr__(self) -> str:
+        ...
+    def add_mesh(self, mesh: typing.Any, color: typing.Any) -> int:
+        """
+        Add a mesh (TriangleMesh, trimesh-like or (V, F)) in its own frame, m, drawn in
+        color (RGB 0..1). Returns its index: render() takes one pose per mesh, in order.
+        """
+    def render(self, poses: typing.Any, T_world_camera: typing.Any, yfov: typing.SupportsFloat | typing.SupportsIndex, width: typing.SupportsInt | typing.SupportsIndex, height: typing.SupportsInt | typing.SupportsIndex, supersampling: typing.SupportsInt | typing.SupportsIndex = 2, znear: typing.SupportsFloat | typing.SupportsIndex = 0.05, zfar: typing.SupportsFloat | typing.SupportsIndex = 20.0) -> numpy.typing.NDArray[numpy.uint8]:
+        """
+        Draw every mesh at poses (N, 4, 4) T_world_mesh seen from T_world_camera (4, 4;
+        OpenGL convention: the camera looks along its -z, +y up) with vertical field of
+        view yfov (rad) into an RGB uint8 array (height, width, 3), row 0 at the top.
+        supersampling (1..4) samples per pixel side are box-filtered (antialiasing).
+        Geometry nearer than znear is clipped, farther than zfar (m) not drawn. Raises
+        InputError on sizes outside 1..8192 or a pose count that is not len(self).
         """
 def assembly_ik_seed(seed: typing.SupportsInt | typing.SupportsIndex, arm: typing.SupportsInt | typing.SupportsIndex, part: typing.SupportsInt | typing.SupportsIndex, grasp: typing.SupportsInt | typing.SupportsIndex, candidate: typing.SupportsInt | typing.SupportsIndex, pose: typing.SupportsInt | typing.SupportsIndex) -> int:
     """

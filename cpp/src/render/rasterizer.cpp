@@ -144,6 +144,18 @@ bool clip_span(const Edge& e, double row, double& lo, double& hi) {
   return lo <= hi;
 }
 
+/// Depth-tested fill of samples [a, b] of a row, all inside the triangle: branch-free (and the
+/// buffers restrict-qualified) so that it vectorises.
+void fill_span(std::int32_t* __restrict depth, std::uint32_t* __restrict face, int a, int b,
+               float z0, float dz, std::uint32_t id) {
+  for (int i = a; i <= b; ++i) {
+    const std::int32_t z = depth_key(z0 + dz * float(i)), d = depth[i];
+    const bool nearer = z > d;
+    depth[i] = nearer ? z : d;
+    face[i] = nearer ? id : face[i];
+  }
+}
+
 /// Z-buffered fill of the part of a triangle in a band (sample centres at +0.5): each row's
 /// span comes from the edges, with one sample of slack tested exactly, so big faces cost their
 /// area, not their bounding box.
@@ -159,6 +171,7 @@ void draw_triangle(const Band& band, const Triangle& t) {
   const DepthPlane plane = depth_plane(a, b, c, area);
   const float z_lo = float(std::min({a.inv_depth, b.inv_depth, c.inv_depth}));
   const float z_hi = float(std::max({a.inv_depth, b.inv_depth, c.inv_depth}));
+  const std::uint32_t id = t.face;
   for (int j = j0; j <= j1; ++j) {
     const double y = j + 0.5;
     const std::array<double, 3> row = {edges[0].row_term(y), edges[1].row_term(y),
@@ -173,8 +186,8 @@ void draw_triangle(const Band& band, const Triangle& t) {
     const int i0 = std::max(0, first - 1), i1 = std::min(band.width - 1, last + 1);
     const int sure0 = first + 1, sure1 = last - 1;
     const std::size_t offset = std::size_t(j - band.row0) * band.width;
-    std::int32_t* __restrict depth = band.depth + offset;
-    std::uint32_t* __restrict face = band.face + offset;
+    std::int32_t* depth = band.depth + offset;
+    std::uint32_t* face = band.face + offset;
     const float z0 = float(plane.at(0.5, y)), dz = float(plane.gx);
     auto inside = [&](int i) {
       const double x = i + 0.5;
@@ -185,18 +198,13 @@ void draw_triangle(const Band& band, const Triangle& t) {
       const std::int32_t z = depth_key(std::min(std::max(z0 + dz * float(i), z_lo), z_hi));
       if (z > depth[i]) {
         depth[i] = z;
-        face[i] = t.face;
+        face[i] = id;
       }
     };
     const int a = std::max(i0, sure0), b = std::min(i1, sure1);
     for (int i = i0; i <= std::min(i1, a - 1); ++i)
       if (inside(i)) plot(i);
-    for (int i = a; i <= b; ++i) {  // the interior: branch-free, so that it vectorises
-      const std::int32_t z = depth_key(z0 + dz * float(i)), d = depth[i];
-      const bool nearer = z > d;
-      depth[i] = nearer ? z : d;
-      face[i] = nearer ? t.face : face[i];
-    }
+    fill_span(depth, face, a, b, z0, dz, id);
     for (int i = std::max(i0, std::max(a, b + 1)); i <= i1; ++i)
       if (inside(i)) plot(i);
   }

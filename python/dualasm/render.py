@@ -5,10 +5,15 @@ The scene is the robot's collision primitives (boxes / cylinders / spheres / mes
 each TCP opened to a jaw width, the part meshes and the table top. Two backends draw it
 into an RGB image (H, W, 3) uint8:
 
-- ``"pyrender"``: OpenGL through EGL (``PYOPENGL_PLATFORM=egl``), no display needed,
-  ~50-100 ms a frame;
-- ``"matplotlib"``: mplot3d polygons, no GL at all (~1 s a frame), used automatically
-  when EGL cannot start (set ``DUALASM_RENDER_BACKEND`` to force one).
+- ``"raster"`` (the default, ``"auto"``): the C++ z-buffer rasterizer
+  (:class:`dualasm._core.Rasterizer`), flat shading, 2x2 supersampled; no GL, no display,
+  ~10 ms an 800x600 frame and nothing heavy to import;
+- ``"pyrender"``: OpenGL through EGL (``PYOPENGL_PLATFORM=egl``), ~50-100 ms a frame plus
+  ~1.5 s of imports and start-up; optional, for a cross-check.
+
+``backend=`` or ``$DUALASM_RENDER_BACKEND`` picks one (``auto``, ``raster``, ``pyrender``).
+The scene's meshes are :class:`dualasm.TriangleMesh` (boxes, cylinders and spheres built with
+numpy, files read by the C++ loader): drawing a plan imports neither trimesh nor scipy.
 
 On top of that, :func:`save_plan_pictures` writes the four pictures of a plan:
 ``assembly.png``, ``keyframes.png``, ``joints.png`` and ``funnel.png``. Heavy imports
@@ -29,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._core import InputError
+from ._core import InputError, Rasterizer, TriangleMesh, load_mesh
 from ._paths import data_dir
 
 log = logging.getLogger(__name__)
@@ -87,7 +92,7 @@ def front_left_camera(target=(0.25, 0.0, 0.15), distance: float = 1.9) -> Camera
 # ------------------------------------------------------------------------ geometry
 @dataclass
 class _Item:
-    mesh: object  # trimesh.Trimesh in its own frame
+    mesh: TriangleMesh  # in its own frame, m
     color: tuple[float, float, float]
 
 
@@ -112,20 +117,98 @@ def _rot_z_pi() -> np.ndarray:
     return np.diag([-1.0, -1.0, 1.0, 1.0])
 
 
+def _convex_mesh(vertices: np.ndarray, faces) -> TriangleMesh:
+    """A TriangleMesh of a convex solid around the origin, every face wound outwards (the
+    pyrender backend culls back faces and lights by the winding)."""
+    f = np.asarray(faces, np.int64)
+    a, b, c = (vertices[f[:, k]] for k in range(3))
+    inward = np.einsum("ij,ij->i", np.cross(b - a, c - a), a + b + c) < 0
+    f[inward] = f[inward][:, ::-1]
+    return TriangleMesh(vertices, f)
+
+
+def box_mesh(extents) -> TriangleMesh:
+    """A box of side lengths ``extents`` (3,) m centred at the origin, 12 triangles."""
+    half = np.asarray(extents, float) / 2
+    corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]) * half
+    faces = []
+    for axis in range(3):
+        b, c = (axis + 1) % 3, (axis + 2) % 3
+        for side in (0, 1):  # corner index bit of axis k is 4 >> k
+            quad = [
+                (side << (2 - axis)) | (u << (2 - b)) | (v << (2 - c))
+                for u, v in ((0, 0), (1, 0), (1, 1), (0, 1))
+            ]
+            faces += [quad[:3], [quad[0], quad[2], quad[3]]]
+    return _convex_mesh(corners, faces)
+
+
+def cylinder_mesh(radius: float, height: float, sections: int = 32) -> TriangleMesh:
+    """A cylinder along z centred at the origin (radius, height m), ``sections`` sides."""
+    a = 2 * np.pi * np.arange(sections) / sections
+    ring = np.column_stack([radius * np.cos(a), radius * np.sin(a)])
+    h = height / 2
+    v = np.vstack(
+        [
+            [0, 0, -h],
+            [0, 0, h],
+            np.c_[ring, -np.full(sections, h)],
+            np.c_[ring, np.full(sections, h)],
+        ]
+    )
+    k = np.arange(sections)
+    k1 = (k + 1) % sections
+    lo, hi = 2 + k, 2 + sections + k
+    lo1, hi1 = 2 + k1, 2 + sections + k1
+    faces = np.vstack(
+        [
+            np.c_[np.zeros(sections, int), lo1, lo],
+            np.c_[np.ones(sections, int), hi, hi1],
+            np.c_[lo, lo1, hi1],
+            np.c_[lo, hi1, hi],
+        ]
+    )
+    return _convex_mesh(v, faces)
+
+
+def sphere_mesh(radius: float, rings: int = 12, segments: int = 24) -> TriangleMesh:
+    """A latitude-longitude sphere of ``radius`` m centred at the origin."""
+    theta = np.pi * np.arange(1, rings) / rings
+    phi = 2 * np.pi * np.arange(segments) / segments
+    st, ct = np.sin(theta)[:, None], np.cos(theta)[:, None]
+    body = np.stack([st * np.cos(phi), st * np.sin(phi), ct * np.ones_like(phi)], -1)
+    v = radius * np.vstack([[0, 0, 1], [0, 0, -1], body.reshape(-1, 3)])
+    idx = 2 + np.arange((rings - 1) * segments).reshape(rings - 1, segments)
+    nxt = np.roll(idx, -1, axis=1)
+    faces = [
+        np.c_[np.zeros(segments, int), idx[0], nxt[0]],
+        np.c_[np.ones(segments, int), nxt[-1], idx[-1]],
+        np.c_[idx[:-1].ravel(), idx[1:].ravel(), nxt[1:].ravel()],
+        np.c_[idx[:-1].ravel(), nxt[1:].ravel(), nxt[:-1].ravel()],
+    ]
+    return _convex_mesh(v, np.vstack(faces))
+
+
+def _hand_unit(spec: dict, path: Path) -> float:
+    unit = spec.get("unit", "m")
+    if unit not in ("m", "mm"):
+        raise InputError(f'{path}: "unit" is {unit!r}, expected "m" or "mm"')
+    return 1.0 if unit == "m" else 0.001
+
+
 @functools.lru_cache(maxsize=4)
 def hand_model(folder: str | None = None) -> tuple[dict, tuple]:
-    """(hand.json dict, pieces) of the Robotiq 2F-85; each piece is (name, trimesh in the
-    TCP frame, moves in {-1, 0, +1}, rotate_z_180)."""
-    import trimesh
-
+    """(hand.json dict, pieces) of the Robotiq 2F-85; each piece is (name, TriangleMesh in
+    the TCP frame, moves in {-1, 0, +1}, rotate_z_180)."""
     root = Path(folder) if folder else data_dir() / "meshes" / "robotiq_2f85"
     spec_path = root / "hand.json"
     if not spec_path.is_file():
         raise InputError(f"hand description not found: {spec_path}")
     spec = json.loads(spec_path.read_text())
+    unit = _hand_unit(spec, spec_path)
     pieces = []
     for p in spec["pieces"]:
-        mesh = trimesh.load(root / p["mesh"], force="mesh")
+        mesh = load_mesh(str(root / p["mesh"]), unit)
         pieces.append((p["name"], mesh, int(p["moves"]), bool(p["rotate_z_180"])))
     return spec, tuple(pieces)
 
@@ -145,20 +228,18 @@ def hand_piece_poses(T_world_tcp: np.ndarray, width: float) -> list[np.ndarray]:
     return out
 
 
-def _primitive_mesh(geom: dict):
-    import trimesh
-
+def _primitive_mesh(geom: dict) -> TriangleMesh:
+    """The TriangleMesh (geometry frame, m) of one ``link_collision`` entry."""
     kind = geom["kind"]
     if kind == "box":
-        return trimesh.creation.box(extents=geom["box_size"])
+        return box_mesh(geom["box_size"])
     if kind == "cylinder":
-        return trimesh.creation.cylinder(radius=geom["radius"], height=geom["length"], sections=32)
+        return cylinder_mesh(geom["radius"], geom["length"], sections=32)
     if kind == "sphere":
-        return trimesh.creation.icosphere(subdivisions=2, radius=geom["radius"])
+        return sphere_mesh(geom["radius"])
     if kind == "mesh":
-        mesh = trimesh.load(geom["mesh_path"], force="mesh")
-        mesh.apply_scale(np.asarray(geom["mesh_scale"], float))
-        return mesh
+        mesh = load_mesh(str(geom["mesh_path"]))
+        return TriangleMesh(mesh.vertices * np.asarray(geom["mesh_scale"], float), mesh.faces)
     raise InputError(f"link geometry kind {kind!r} is not box, cylinder, sphere or mesh")
 
 
@@ -175,7 +256,8 @@ def _link_color(link: str, kind: str) -> tuple[float, float, float]:
 class SceneModel:
     """Everything that is drawn, built once: robot primitives, two hands, parts, table.
 
-    ``parts``: name → (trimesh in the part frame, m; RGB colour) ; ``table``: a
+    ``parts``: name → (mesh in the part frame, m: anything with ``.vertices`` (V, 3) and
+    ``.faces`` (F, 3), e.g. a :class:`dualasm.TriangleMesh`; RGB colour) ; ``table``: a
     :class:`dualasm.plan.Table` or None. :meth:`poses` gives every item's T_world_item
     (N, 4, 4) for a state, so a backend can keep its scene and only move nodes.
     """
@@ -202,18 +284,16 @@ class SceneModel:
         self.part_names = list(parts or {})
         for name in self.part_names:
             mesh, color = parts[name]
-            self.items.append(_Item(mesh, tuple(float(c) for c in color)))
+            self.items.append(_Item(_as_triangle_mesh(mesh), tuple(float(c) for c in color)))
         self._static: list[np.ndarray] = []
-        import trimesh
-
         if table is not None:
             T, ext = table.box()
-            self.items.append(_Item(trimesh.creation.box(extents=ext), COLOR_TABLE))
+            self.items.append(_Item(box_mesh(ext), COLOR_TABLE))
             self._static.append(T)
         if floor:
             T = np.eye(4)
             T[:3, 3] = [0.3, 0.0, -0.975]
-            self.items.append(_Item(trimesh.creation.box(extents=(3.0, 3.0, 0.01)), COLOR_FLOOR))
+            self.items.append(_Item(box_mesh((3.0, 3.0, 0.01)), COLOR_FLOOR))
             self._static.append(T)
 
     def poses(self, q12, widths=(HAND_OPEN, HAND_OPEN), part_poses: dict | None = None):
@@ -233,22 +313,62 @@ class SceneModel:
         return np.stack(out)
 
 
-def load_part_meshes(plan) -> dict:
-    """name → (trimesh in the part frame (m), colour) for the parts of a plan."""
-    import trimesh
+def _as_triangle_mesh(mesh) -> TriangleMesh:
+    if isinstance(mesh, TriangleMesh):
+        return mesh
+    return TriangleMesh(np.asarray(mesh.vertices, float), np.asarray(mesh.faces))
 
+
+def load_part_meshes(plan) -> dict:
+    """name → (TriangleMesh in the part frame (m), colour) for the parts of a plan."""
     out = {}
     for i, (name, part) in enumerate(plan.parts.items()):
         if not Path(part.mesh).is_file():
             raise InputError(f"part {name!r}: mesh file not found: {part.mesh}")
-        mesh = trimesh.load(part.mesh, force="mesh")
-        if part.scale != 1.0:
-            mesh.apply_scale(part.scale)
-        out[name] = (mesh, PART_COLORS[i % len(PART_COLORS)])
+        out[name] = (
+            load_mesh(str(part.mesh), float(part.scale)),
+            PART_COLORS[i % len(PART_COLORS)],
+        )
     return out
 
 
 # ------------------------------------------------------------------------ backends
+# Lighting of both backends: pyrender's numbers are physical intensities (its shading divides
+# by pi and adds a specular term); the rasterizer's Lambert terms give about the same look.
+_AMBIENT = 0.28
+_PYRENDER_KEY, _PYRENDER_FILL = 2.3, 1.2
+_RASTER_KEY, _RASTER_FILL = 0.75, 0.4
+_SUPERSAMPLING = 2  # samples per pixel side: clean edges at 800x600 in ~10 ms
+
+
+class _RasterBackend:
+    """The C++ rasterizer: one :class:`dualasm._core.Rasterizer` per SceneModel."""
+
+    def __init__(self):
+        self._scenes = weakref.WeakKeyDictionary()
+
+    def _rasterizer(self, model: SceneModel) -> Rasterizer:
+        if model not in self._scenes:
+            r = Rasterizer(
+                background=COLOR_BACKGROUND,
+                ambient=_AMBIENT,
+                key_direction_camera=_KEY_FROM_CAMERA[:3, 2],
+                key_intensity=_RASTER_KEY,
+                fill_direction_world=(0.0, 0.0, 1.0),
+                fill_intensity=_RASTER_FILL,
+            )
+            for it in model.items:
+                r.add_mesh(it.mesh, it.color)
+            self._scenes[model] = r
+        return self._scenes[model]
+
+    def render(self, model: SceneModel, poses, camera: Camera, size) -> np.ndarray:
+        w, h = size
+        return self._rasterizer(model).render(
+            poses, camera.T_world_camera(), camera.yfov, w, h, _SUPERSAMPLING
+        )
+
+
 class _PyrenderBackend:
     """Keeps one pyrender scene per SceneModel and one offscreen renderer per size."""
 
@@ -268,8 +388,11 @@ class _PyrenderBackend:
 
     def _scene(self, model: SceneModel):
         if model not in self._scenes:
+            import trimesh
+
             pr = self.pyrender
-            scene = pr.Scene(bg_color=[*COLOR_BACKGROUND, 1.0], ambient_light=[0.28, 0.28, 0.3])
+            a = _AMBIENT
+            scene = pr.Scene(bg_color=[*COLOR_BACKGROUND, 1.0], ambient_light=[a, a, a + 0.02])
             nodes = []
             for it in model.items:
                 mat = pr.MetallicRoughnessMaterial(
@@ -277,11 +400,13 @@ class _PyrenderBackend:
                     metallicFactor=0.0,
                     roughnessFactor=0.7,
                 )
-                nodes.append(scene.add(pr.Mesh.from_trimesh(it.mesh, material=mat, smooth=False)))
+                tm = trimesh.Trimesh(it.mesh.vertices, it.mesh.faces, process=False)
+                nodes.append(scene.add(pr.Mesh.from_trimesh(tm, material=mat, smooth=False)))
             cam = scene.add(pr.PerspectiveCamera(yfov=0.66, aspectRatio=4 / 3, znear=0.05, zfar=20))
-            key = scene.add(pr.DirectionalLight(color=[1.0, 1.0, 1.0], intensity=2.3))
+            key = scene.add(pr.DirectionalLight(color=[1.0, 1.0, 1.0], intensity=_PYRENDER_KEY))
             # fill light straight down (a directional light shines along its pose's -z)
-            scene.add(pr.DirectionalLight(color=[1.0, 1.0, 1.0], intensity=1.2), pose=np.eye(4))
+            fill = pr.DirectionalLight(color=[1.0, 1.0, 1.0], intensity=_PYRENDER_FILL)
+            scene.add(fill, pose=np.eye(4))
             self._scenes[model] = (scene, nodes, cam, key)
         return self._scenes[model]
 
@@ -300,113 +425,37 @@ class _PyrenderBackend:
         return np.ascontiguousarray(color[:, :, :3])
 
 
-_FINE: dict = {}
-
-
-def _fine_mesh(mesh, max_edge: float = 0.06):
-    """(vertices, faces, face normals) with no edge longer than ``max_edge`` (m, a few
-    levels at most), so the painter's sort of mplot3d orders big faces (table, torso)
-    correctly. Cached per mesh."""
-    key = id(mesh)
-    if key not in _FINE or _FINE[key][0] is not mesh:
-        import trimesh
-
-        v, f = np.asarray(mesh.vertices), np.asarray(mesh.faces)
-        n = np.asarray(mesh.face_normals)
-        for _ in range(6):
-            edges = np.linalg.norm(v[f[:, [1, 2, 0]]] - v[f], axis=2).max(axis=1)
-            if edges.max() <= max_edge:
-                break
-            big = edges > max_edge
-            v2, f2 = trimesh.remesh.subdivide(v, f[big])
-            v, f = v2, np.vstack([f[~big], f2])
-            n = np.vstack([n[~big], np.repeat(n[big], 4, axis=0)])
-        _FINE[key] = (mesh, v, f, n)
-    return _FINE[key][1:]
-
-
-def _render_matplotlib(model: SceneModel, poses, camera: Camera, size) -> np.ndarray:
-    """No-GL fallback: project the triangles with mplot3d, shade by face normal."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
-
-    w, h = size
-    fig = Figure(figsize=(w / 100, h / 100), dpi=100, facecolor=COLOR_BACKGROUND)
-    FigureCanvasAgg(fig)
-    ax = fig.add_axes((0, 0, 1, 1), projection="3d", facecolor=COLOR_BACKGROUND)
-    tris, cols = [], []
-    view = np.asarray(camera.eye, float) - np.asarray(camera.target, float)
-    light = view / np.linalg.norm(view) + np.array([0.0, 0.0, 0.6])
-    light /= np.linalg.norm(light)
-    for it, T in zip(model.items, poses):
-        if T[0, 3] > 1e3 or it.mesh.extents.max() > 2.0:
-            continue  # hidden, or the floor (mplot3d does not clip to the view)
-        verts, faces, normals = _fine_mesh(it.mesh)
-        v = verts @ T[:3, :3].T + T[:3, 3]
-        f = v[faces]
-        n = normals @ T[:3, :3].T
-        shade = 0.45 + 0.55 * np.clip(n @ light, 0.0, 1.0)
-        tris.append(f)
-        cols.append(np.clip(np.outer(shade, it.color), 0, 1))
-    ax.add_collection3d(
-        Poly3DCollection(
-            np.concatenate(tris),
-            facecolors=np.concatenate(cols),
-            edgecolors=np.concatenate(cols),
-            linewidths=0.3,
-        )
-    )
-    t = np.asarray(camera.target, float)
-    dist = np.linalg.norm(view)
-    r = dist * np.tan(camera.yfov / 2) * 0.8
-    ax.set_xlim(t[0] - r, t[0] + r)
-    ax.set_ylim(t[1] - r, t[1] + r)
-    ax.set_zlim(t[2] - r * h / w, t[2] + r * h / w)
-    ax.set_box_aspect((1, 1, h / w))
-    ax.view_init(
-        elev=np.degrees(np.arcsin(view[2] / dist)), azim=np.degrees(np.arctan2(view[1], view[0]))
-    )
-    ax.set_axis_off()
-    fig.canvas.draw()
-    img = np.asarray(fig.canvas.buffer_rgba())[:, :, :3]
-    return np.ascontiguousarray(img)
-
-
 _BACKEND: dict = {}
+BACKENDS = ("auto", "raster", "pyrender")
 
 
 def backend_name(prefer: str | None = None) -> str:
     """The backend that will draw: ``prefer``, else ``$DUALASM_RENDER_BACKEND``, else
-    ``"pyrender"`` when an EGL context starts, else ``"matplotlib"``."""
+    ``"auto"``, which is ``"raster"``. ``"pyrender"`` raises RuntimeError when EGL or
+    pyrender cannot start."""
     choice = prefer or os.environ.get("DUALASM_RENDER_BACKEND", "auto")
-    if choice not in ("auto", "pyrender", "matplotlib"):
-        raise InputError(f"render backend {choice!r}: expected auto, pyrender or matplotlib")
-    if choice == "matplotlib":
-        return "matplotlib"
+    if choice not in BACKENDS:
+        raise InputError(f"render backend {choice!r}: expected auto, raster or pyrender")
+    if choice in ("auto", "raster"):
+        if "raster" not in _BACKEND:
+            _BACKEND["raster"] = _RasterBackend()
+        return "raster"
     if "pyrender" not in _BACKEND:
         try:
             backend = _PyrenderBackend()
             backend.renderer(8, 8)  # starts EGL: fails here when there is none
             _BACKEND["pyrender"] = backend
-        except Exception as e:  # no EGL / no pyrender: the fallback is the point
-            if choice == "pyrender":
-                raise RuntimeError(f"pyrender backend unavailable: {e}") from e
-            log.info("pyrender unavailable (%s): drawing with matplotlib", e)
-            _BACKEND["pyrender"] = None
-    if _BACKEND["pyrender"] is None:
-        if choice == "pyrender":
-            raise RuntimeError("pyrender backend unavailable (EGL did not start)")
-        return "matplotlib"
+        except Exception as e:  # remembered: EGL is not retried on every frame
+            _BACKEND["pyrender"] = e
+    if isinstance(_BACKEND["pyrender"], Exception):
+        raise RuntimeError(f"pyrender backend unavailable: {_BACKEND['pyrender']}")
     return "pyrender"
 
 
 def render_model(model: SceneModel, poses, camera: Camera, size=(800, 600), *, backend=None):
     """Draw a :class:`SceneModel` at item poses (N, 4, 4) → RGB (H, W, 3) uint8."""
     size = (int(size[0]), int(size[1]))
-    if backend_name(backend) == "pyrender":
-        return _BACKEND["pyrender"].render(model, poses, camera, size)
-    return _render_matplotlib(model, poses, camera, size)
+    return _BACKEND[backend_name(backend)].render(model, poses, camera, size)
 
 
 def render_scene(
@@ -422,8 +471,9 @@ def render_scene(
     backend: str | None = None,
 ) -> np.ndarray:
     """One picture of the robot at q12 (12,) rad with its hands at ``widths`` (2,) m, the
-    ``parts`` (name → (trimesh, RGB)) at ``part_poses`` (name → T_world_part (4, 4)) and the
-    ``table``, seen by ``camera`` (default :func:`front_left_camera`). Returns (H, W, 3) uint8."""
+    ``parts`` (name → (mesh, RGB), see :class:`SceneModel`) at ``part_poses`` (name →
+    T_world_part (4, 4)) and the ``table``, seen by ``camera`` (default
+    :func:`front_left_camera`). Returns (H, W, 3) uint8."""
     model = SceneModel(robot, parts, table)
     cam = camera or front_left_camera()
     return render_model(model, model.poses(q12, widths, part_poses), cam, size, backend=backend)

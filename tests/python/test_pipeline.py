@@ -21,7 +21,7 @@ PEG_HOLE = bundled_tasks()["peg_hole"]
 
 
 def run_cli(*args, cwd, db):
-    env = {**os.environ, "DUALASM_GRASP_DB": str(db), "DUALASM_RENDER_BACKEND": "matplotlib"}
+    env = {**os.environ, "DUALASM_GRASP_DB": str(db), "DUALASM_RENDER_BACKEND": "raster"}
     return subprocess.run(
         [sys.executable, "-m", "dualasm", *args], cwd=cwd, env=env, capture_output=True,
         text=True, timeout=300,

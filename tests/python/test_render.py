@@ -1,8 +1,12 @@
-"""Pictures: the scene is drawn (robot, hands, parts, table), by both backends, and the four
-plan pictures are written."""
+"""Pictures: the scene is drawn (robot, hands, parts, table) by the C++ rasterizer and, where
+EGL works, by pyrender, the two agree on what covers which pixel, and the four plan pictures
+are written."""
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -39,6 +43,22 @@ def _part_pixels(img, k):
     return int(_near(img, render.PART_COLORS[k]).sum())
 
 
+def _pyrender_or_skip():
+    try:
+        render.backend_name("pyrender")
+    except RuntimeError as e:
+        pytest.skip(f"pyrender cannot draw here: {e}")
+
+
+def _foreground(img, bg, tol=60):
+    """Pixels mostly covered by something other than the background colour ``bg`` (0..1)."""
+    return np.abs(img.astype(float) - np.round(np.asarray(bg) * 255)).max(axis=2) > tol
+
+
+def _iou(a, b) -> float:
+    return float((a & b).sum() / max((a | b).sum(), 1))
+
+
 def test_hand_fingers_open_to_the_jaw_width():
     T = np.eye(4)
     T[:3, 3] = [0.3, -0.1, 0.2]
@@ -54,10 +74,10 @@ def test_hand_fingers_open_to_the_jaw_width():
         assert inner[-1] == pytest.approx(-w / 2, abs=1e-9)
 
 
-@pytest.mark.parametrize("backend", ["pyrender", "matplotlib"])
+@pytest.mark.parametrize("backend", ["raster", "pyrender"])
 def test_scene_shows_robot_parts_and_table(plan, robot, backend):
-    if backend == "pyrender" and render.backend_name() != "pyrender":
-        pytest.skip("EGL is not available here: only the matplotlib backend can draw")
+    if backend == "pyrender":
+        _pyrender_or_skip()
     r = render.PlanRenderer(plan, robot, backend=backend)
     t0 = time.perf_counter()
     img = r.image(None, camera=r.closeup_camera(0.8), size=(400, 300))
@@ -73,7 +93,82 @@ def test_scene_shows_robot_parts_and_table(plan, robot, backend):
     rgb = wide.astype(int)
     warm = (rgb[:, :, 0] - rgb[:, :, 2] > 8) & (rgb[:, :, 0] - rgb[:, :, 2] < 60)
     assert warm.mean() > 0.05, "no table (the only warm, pale surface)"
-    assert dt < (3.0 if backend == "pyrender" else 20.0)
+    assert dt < 3.0
+
+
+@pytest.mark.parametrize("view", ["wide", "close"])
+def test_raster_and_pyrender_cover_the_same_pixels(plan, robot, view, monkeypatch):
+    """Independent cross-check of the projection: same scene and camera, both backends; the
+    silhouettes (everything but the background; no floor) must agree, shading may differ.
+    The background is magenta, a colour no surface has, not even lit to white."""
+    _pyrender_or_skip()
+    magenta = (1.0, 0.0, 1.0)
+    monkeypatch.setattr(render, "COLOR_BACKGROUND", magenta)
+    r = render.PlanRenderer(plan, robot)
+    model = render.SceneModel(robot, r.parts, plan.table, floor=False)
+    poses = model.poses(*r.state(None))
+    cam = render.front_left_camera() if view == "wide" else r.closeup_camera()
+    raster = render.render_model(model, poses, cam, (400, 300), backend="raster")
+    gl = render.render_model(model, poses, cam, (400, 300), backend="pyrender")
+    assert _iou(_foreground(raster, magenta), _foreground(gl, magenta)) >= 0.95
+    for k in (0, 1):  # the parts land on the same pixels too (where they are big enough)
+        a, b = _near(raster, render.PART_COLORS[k]), _near(gl, render.PART_COLORS[k])
+        if a.sum() > 50:
+            assert _iou(a, b) > 0.85, f"part {k}"
+
+
+def test_raster_frames_are_deterministic(plan, robot):
+    a = render.PlanRenderer(plan, robot).image(3, size=(320, 240))
+    b = render.PlanRenderer(plan, robot).image(3, size=(320, 240))
+    np.testing.assert_array_equal(a, b)
+
+
+def test_raster_frame_is_fast(plan, robot):
+    r = render.PlanRenderer(plan, robot)
+    r.image(None)
+    times = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        r.image(None, size=(800, 600))
+        times.append(time.perf_counter() - t0)
+    assert min(times) < 0.1  # ~10 ms here; generous for a loaded machine
+
+
+def test_drawing_a_plan_imports_no_gl_trimesh_or_scipy(plan, robot, tmp_path):
+    plan.save(tmp_path, robot=robot, pictures=False)
+    code = (
+        "import sys\n"
+        "from dualasm.plan import Plan\n"
+        "from dualasm.render import PlanRenderer\n"
+        f"img = PlanRenderer(Plan.load({str(tmp_path)!r})).image(None, size=(200, 150))\n"
+        "assert img.shape == (150, 200, 3) and img.std() > 5\n"
+        "print([m for m in ('trimesh', 'pyrender', 'scipy', 'OpenGL') if m in sys.modules])\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "DUALASM_RENDER_BACKEND"}
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120
+    )
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[]"
+
+
+@pytest.mark.parametrize(
+    ("mesh", "volume"),
+    [
+        (render.box_mesh((0.1, 0.2, 0.3)), 0.006),
+        (render.cylinder_mesh(0.05, 0.2), 0.2 * 16 * 0.05**2 * np.sin(2 * np.pi / 32)),
+        (render.sphere_mesh(0.1), None),
+    ],
+    ids=["box", "cylinder", "sphere"],
+)
+def test_primitive_meshes_are_closed_and_wound_outwards(mesh, volume):
+    assert mesh.diagnostics().clean
+    v, f = mesh.vertices, mesh.faces
+    signed = np.einsum("ij,ij->i", v[f[:, 0]], np.cross(v[f[:, 1]], v[f[:, 2]])).sum() / 6
+    if volume is None:
+        assert 0.9 * 4 / 3 * np.pi * 0.1**3 < signed < 4 / 3 * np.pi * 0.1**3
+    else:
+        assert signed == pytest.approx(volume, rel=1e-9)
 
 
 def test_parts_move_between_frames(plan, robot):
@@ -120,6 +215,11 @@ def test_infeasible_plan_pictures(robot, tmp_path):
     assert set(written) == {"assembly.png", "funnel.png"}
 
 
-def test_unknown_backend_is_an_input_error():
-    with pytest.raises(dualasm.InputError, match="render backend 'vulkan'"):
-        render.backend_name("vulkan")
+def test_backend_choice(monkeypatch):
+    monkeypatch.delenv("DUALASM_RENDER_BACKEND", raising=False)
+    assert render.backend_name() == render.backend_name("auto") == "raster"
+    monkeypatch.setenv("DUALASM_RENDER_BACKEND", "raster")
+    assert render.backend_name() == "raster"
+    for bad in ("vulkan", "matplotlib"):
+        with pytest.raises(dualasm.InputError, match=f"render backend '{bad}'"):
+            render.backend_name(bad)

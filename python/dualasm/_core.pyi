@@ -1,12 +1,12 @@
 """
-dualasm C++ core: robot model, IK, collision, assembly search, motion planning.
+dualasm C++ core: robot model, IK, collision, assembly search, motion planning, rasterizer.
 """
 from __future__ import annotations
 import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AssemblySearch', 'AssemblySolution', 'CallbackValidator', 'ClampedCubicSpline', 'Clearance', 'CollisionMesh', 'CollisionScene', 'FunnelStage', 'HandModel', 'HeldParts', 'IkSolver', 'InputError', 'MeshDiagnostics', 'MeshError', 'MotionPlanResult', 'MotionPlanner', 'PlanStatus', 'RobotModel', 'SceneValidator', 'SearchResult', 'StateValidator', 'StraightLinePlanner', 'StraightLineResult', 'TimedPath', 'TriangleMesh', 'UrdfError', 'assembly_ik_seed', 'chord_length_parameters', 'densify_path', 'kdl_ik_batch', 'load_mesh', 'mesh_cache_size', 'path_length', 'side_ok', 'symmetry_ok', 'time_optimal_trajectory']
+__all__: list[str] = ['AssemblySearch', 'AssemblySolution', 'CallbackValidator', 'ClampedCubicSpline', 'Clearance', 'CollisionMesh', 'CollisionScene', 'FunnelStage', 'HandModel', 'HeldParts', 'IkSolver', 'InputError', 'MeshDiagnostics', 'MeshError', 'MotionPlanResult', 'MotionPlanner', 'PlanStatus', 'Rasterizer', 'RobotModel', 'SceneValidator', 'SearchResult', 'StateValidator', 'StraightLinePlanner', 'StraightLineResult', 'TimedPath', 'TriangleMesh', 'UrdfError', 'assembly_ik_seed', 'chord_length_parameters', 'densify_path', 'kdl_ik_batch', 'load_mesh', 'mesh_cache_size', 'path_length', 'side_ok', 'symmetry_ok', 'time_optimal_trajectory']
 class InputError(ValueError):
     pass
 class UrdfError(InputError):
@@ -937,6 +937,42 @@ class AssemblySearch:
     def num_candidates(self) -> int:
         """
         Number of candidate poses.
+        """
+class Rasterizer:
+    """
+    A CPU z-buffer rasterizer: meshes are added once, then drawn at any poses and camera
+    to an RGB image. Flat Lambert shading (ambient + a key light that moves with the
+    camera + a fill light fixed in the world), both sides of every face drawn, darker
+    silhouette and crease lines, antialiasing by supersampling. No GL, no display.
+    """
+    def __init__(self, *, background: typing.Any = ..., ambient: typing.SupportsFloat | typing.SupportsIndex = 0.28, key_direction_camera: typing.Any = ..., key_intensity: typing.SupportsFloat | typing.SupportsIndex = 0.75, fill_direction_world: typing.Any = ..., fill_intensity: typing.SupportsFloat | typing.SupportsIndex = 0.4, gamma: typing.SupportsFloat | typing.SupportsIndex = 2.2, edge_darkening: typing.SupportsFloat | typing.SupportsIndex = 0.4, crease_degrees: typing.SupportsFloat | typing.SupportsIndex = 40.0) -> None:
+        """
+        background: RGB 0..1 written as it is. A face of colour c with camera-facing normal
+        n is lit c * (ambient + key_intensity * max(0, n.key) + fill_intensity *
+        max(0, n.fill)), clipped to 1, then raised to 1/gamma. key_direction_camera points
+        towards the key light in the camera frame (OpenGL: -z forward, +y up);
+        fill_direction_world towards the fill light in the world. Silhouette and crease
+        (> crease_degrees) samples are darkened by edge_darkening (0..1; 0 = no lines).
+        """
+    def __len__(self) -> int:
+        """
+        Number of meshes added.
+        """
+    def __repr__(self) -> str:
+        ...
+    def add_mesh(self, mesh: typing.Any, color: typing.Any) -> int:
+        """
+        Add a mesh (TriangleMesh, trimesh-like or (V, F)) in its own frame, m, drawn in
+        color (RGB 0..1). Returns its index: render() takes one pose per mesh, in order.
+        """
+    def render(self, poses: typing.Any, T_world_camera: typing.Any, yfov: typing.SupportsFloat | typing.SupportsIndex, width: typing.SupportsInt | typing.SupportsIndex, height: typing.SupportsInt | typing.SupportsIndex, supersampling: typing.SupportsInt | typing.SupportsIndex = 2, znear: typing.SupportsFloat | typing.SupportsIndex = 0.05, zfar: typing.SupportsFloat | typing.SupportsIndex = 20.0) -> numpy.typing.NDArray[numpy.uint8]:
+        """
+        Draw every mesh at poses (N, 4, 4) T_world_mesh seen from T_world_camera (4, 4;
+        OpenGL convention: the camera looks along its -z, +y up) with vertical field of
+        view yfov (rad) into an RGB uint8 array (height, width, 3), row 0 at the top.
+        supersampling (1..4) samples per pixel side are box-filtered (antialiasing).
+        Geometry nearer than znear is clipped, farther than zfar (m) not drawn. Raises
+        InputError on sizes outside 1..8192 or a pose count that is not len(self).
         """
 def assembly_ik_seed(seed: typing.SupportsInt | typing.SupportsIndex, arm: typing.SupportsInt | typing.SupportsIndex, part: typing.SupportsInt | typing.SupportsIndex, grasp: typing.SupportsInt | typing.SupportsIndex, candidate: typing.SupportsInt | typing.SupportsIndex, pose: typing.SupportsInt | typing.SupportsIndex) -> int:
     """

@@ -67,6 +67,18 @@ class Page:
             self.text(left + w / 2, top - 8, title, size=title_size, color=title_color,
                       anchor="ms")  # fmt: skip
 
+    def rectangle(self, box, color) -> None:
+        """Fill ``box`` (left, top, right, bottom) px with ``color``."""
+        self._draw.rectangle(tuple(box), fill=_rgb255(color))
+
+    def line(self, points, color, width: int = 1) -> None:
+        """A polyline through ``points`` [(x, y), ...] px."""
+        self._draw.line([tuple(p) for p in points], fill=_rgb255(color), width=width)
+
+    def text_width(self, s: str, size: int = 14) -> float:
+        """Width of ``s`` in px at ``size``."""
+        return self._draw.textlength(s, font=font(size))
+
     def legend(self, entries, center_x: float, y: float, *, size: int = 14) -> None:
         """A row of colour swatches with labels, centred on ``center_x``; ``entries`` are
         (label, RGB) pairs."""

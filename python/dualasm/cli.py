@@ -51,6 +51,7 @@ def _reachability(robot, samples: int) -> dict[str, float]:
 
 def _run_plan(task_path, out_dir, args: argparse.Namespace) -> int:
     """Plan a task file into out_dir; print where the results are, or the funnel."""
+    import contextlib
     from pathlib import Path
 
     from .pipeline import Progress, make_robot, plan
@@ -61,8 +62,14 @@ def _run_plan(task_path, out_dir, args: argparse.Namespace) -> int:
     progress = Progress(mode)
     task = load_task(task_path)
     out = Path(out_dir or task.output or "dualasm-out")
-    result = plan(task, grasp_db=args.grasp_db, progress=progress)
-    written = result.save(out, robot=make_robot(task), pictures=not args.no_pictures)
+    with contextlib.ExitStack() as stack:
+        plots = None
+        if not args.no_pictures:  # matplotlib warms up in a child while planning runs
+            from .render import PlotWorker
+
+            plots = stack.enter_context(PlotWorker())
+        result = plan(task, grasp_db=args.grasp_db, progress=progress)
+        written = result.save(out, robot=make_robot(task), pictures=plots or False)
     ok = result.status == PlanStatus.SUCCESS
     if mode == "json":
         files = {k: str(v) for k, v in written.items()}

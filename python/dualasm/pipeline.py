@@ -139,8 +139,9 @@ def plan(
 
     progress.start("motion", f"{task.planner.name}, up to {max_motion_attempts} solutions")
     motion, solution, tried = _motion(task, robot, search, max_motion_attempts)
-    funnel.append(FunnelStage("motion planned", 1 if motion.solved else 0,
-                              {"motion failed": tried - (1 if motion.solved else 0)}))  # fmt: skip
+    failed = tried - (1 if motion.solved else 0)
+    reasons = {"motion failed": failed} if failed else {}
+    funnel.append(FunnelStage("motion planned", 1 if motion.solved else 0, reasons))
     timings["motion"] = progress.done(
         "motion",
         f"{motion.status} after {tried} solution(s), trajectory {motion.duration:.2f} s"
@@ -174,8 +175,13 @@ def _grasp_sets(task: Task, grasp_db) -> dict:
 
 
 def _grasp_reasons(gs) -> dict:
+    """Why hand poses of the grasp planner were dropped (the planner's counters)."""
     stats = getattr(gs, "stats", None) or {}
-    return {k: int(v) for k, v in stats.items() if isinstance(v, (int, np.integer))}
+    reasons = {
+        "hits the part open": stats.get("collide_open", 0),
+        "hits the part closed": stats.get("collide_grasp", 0),
+    }
+    return {k: int(v) for k, v in reasons.items() if int(v) > 0}
 
 
 def _search(task: Task, robot: Robot, grasp_sets: dict):

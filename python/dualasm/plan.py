@@ -448,13 +448,13 @@ class Plan:
             ) from None
 
     # ------------------------------------------------------------------ files
-    def save(
-        self, out_dir: str | PathLike, *, robot=None, pictures: bool = True
-    ) -> dict[str, Path]:
+    def save(self, out_dir: str | PathLike, *, robot=None, pictures=True) -> dict[str, Path]:
         """Write ``plan.json``, ``trajectory.csv`` (when there is a trajectory) and, with
         ``pictures``, ``assembly.png``, ``keyframes.png``, ``joints.png`` and ``funnel.png``
-        into ``out_dir`` (created). ``robot`` (a :class:`dualasm.Robot`) is rebuilt from
-        ``self.robot`` when not given. Returns name → path of every file written."""
+        into ``out_dir`` (created). ``pictures`` may be a started
+        :class:`dualasm.render.PlotWorker` to draw the plots with. ``robot`` (a
+        :class:`dualasm.Robot`) is rebuilt from ``self.robot`` when not given. Returns
+        name → path of every file written."""
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         written = {"plan": out / PLAN_FILE}
@@ -465,7 +465,8 @@ class Plan:
         if pictures:
             from .render import save_plan_pictures
 
-            written.update(save_plan_pictures(self, out, robot=robot))
+            plots = None if pictures is True else pictures
+            written.update(save_plan_pictures(self, out, robot=robot, plots=plots))
         return written
 
     @classmethod

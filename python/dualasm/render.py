@@ -16,8 +16,10 @@ The scene's meshes are :class:`dualasm.TriangleMesh` (boxes, cylinders and spher
 numpy, files read by the C++ loader): drawing a plan imports neither trimesh nor scipy.
 
 On top of that, :func:`save_plan_pictures` writes the four pictures of a plan:
-``assembly.png``, ``keyframes.png``, ``joints.png`` and ``funnel.png``. Heavy imports
-(pyrender, matplotlib) happen inside the functions, so ``import dualasm`` stays fast.
+``assembly.png``, ``keyframes.png`` and ``funnel.png`` are laid out with Pillow
+(:mod:`dualasm._canvas`), ``joints.png`` is a matplotlib plot drawn by a
+:class:`PlotWorker` process beside them. Heavy imports (pyrender, matplotlib) happen inside
+the functions, so ``import dualasm`` stays fast.
 Frames: world = robot base (WAIST, x forward, y left, z up); metres, radians.
 """
 
@@ -25,7 +27,6 @@ from __future__ import annotations
 
 import functools
 import json
-import logging
 import os
 import weakref
 from dataclasses import dataclass
@@ -36,8 +37,6 @@ import numpy as np
 
 from ._core import InputError, Rasterizer, TriangleMesh, load_mesh
 from ._paths import data_dir
-
-log = logging.getLogger(__name__)
 
 ARMS = ("right", "left")
 HAND_OPEN = 0.085  # m, 2F-85 stroke
@@ -624,11 +623,19 @@ class PlanRenderer:
         return funnel_figure(self.plan)
 
 
+def joint_limits(robot) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """arm → (lower (6,), upper (6,)) rad: what :func:`joints_figure` needs of a robot."""
+    return {arm: tuple(np.asarray(x, float) for x in robot.joint_limits(arm)) for arm in ARMS}
+
+
 def joints_figure(plan, robot):
     """joints.png: the 12 joint angles (deg) and the two jaw widths (mm) over time,
     with joint limits dashed and segment boundaries dotted. The y ticks are the limits
-    themselves, and only the bottom row labels time: matplotlib's cost is mostly text."""
+    themselves, and only the bottom row labels time: matplotlib's cost is mostly text.
+    ``robot``: a :class:`dualasm.Robot` or its :func:`joint_limits`."""
     from matplotlib.ticker import NullLocator
+
+    limits = robot if isinstance(robot, dict) else joint_limits(robot)
 
     traj = plan.trajectory
     if traj is None:
@@ -639,7 +646,7 @@ def joints_figure(plan, robot):
     )
     t = traj.times
     for k, arm in enumerate(ARMS):
-        lo, hi = np.rad2deg(robot.joint_limits(arm))
+        lo, hi = np.rad2deg(limits[arm])
         for j in range(7):
             ax = fig.add_subplot(gs[j, k])
             ax.set_xlim(t[0], t[-1])
@@ -695,48 +702,58 @@ def _segment_lines(ax, traj, *, label: bool) -> None:
 
 
 def funnel_figure(plan):
-    """The funnel as horizontal bars, first stage on top; each bar says its count and the
-    three most common rejection reasons of that stage."""
+    """funnel.png: candidates surviving each stage as horizontal bars, first stage on top,
+    each with its count and the three most common rejection reasons. The bar length is
+    logarithmic when the counts span more than 50×. A :class:`dualasm._canvas.Page`."""
+    from ._canvas import Page
+
     stages = plan.funnel
-    fig = _figure(11, 1.2 + 0.75 * max(len(stages), 1))
-    ax = fig.add_axes(
-        (0.24, 0.1 + 0.3 / fig.get_figheight(), 0.72, 1 - (1.15 + 0.2) / fig.get_figheight())
-    )
+    counts = [max(int(s.count), 0) for s in stages]
+    row, top, label_w, bar_w = 26, 62, 290, 470
+    page = Page(1100, top + row * max(len(stages), 1) + 56)
+    cx = page.image.width / 2
+    page.text(cx, 14, f"Funnel: candidates left after each stage  [{plan.status.value}]", size=19)
     if not stages:
-        ax.text(0.5, 0.5, "no funnel statistics", ha="center", va="center", transform=ax.transAxes)
-        ax.set_axis_off()
-    else:
-        counts = np.array([max(int(s.count), 0) for s in stages], float)
-        y = np.arange(len(stages))[::-1]
-        colors = ["C3" if c == 0 else "C0" for c in counts]
-        log_scale = (
-            counts.max() > 50 * max(counts[counts > 0].min(), 1) if (counts > 0).any() else False
+        page.text(cx, top + 10, "no funnel statistics", size=14, color=(0.4, 0.4, 0.4))
+        return page
+    length, caption, ticks = _bar_axis(counts, bar_w)
+    x0 = label_w + 10
+    for x, label in ticks:
+        page.line([(x0 + x, top - 6), (x0 + x, top + row * len(stages))], (0.88, 0.88, 0.88))
+        page.text(x0 + x, top + row * len(stages) + 6, label, size=11, color=(0.4, 0.4, 0.4))
+    for i, (stage, c) in enumerate(zip(stages, counts)):
+        y = top + i * row + row / 2
+        page.text(label_w, y, stage.stage, size=13, anchor="rm")
+        w = max(length(c), 3.0)
+        page.rectangle(
+            (x0, y - 8, x0 + w, y + 8), (0.84, 0.15, 0.16) if c == 0 else (0.12, 0.47, 0.71)
         )
-        ax.barh(y, np.maximum(counts, 0.8 if log_scale else 0), color=colors, height=0.6)
-        if log_scale:
-            ax.set_xscale("log")
-            ax.set_xlim(0.8, counts.max() * 40)
-        else:
-            ax.set_xlim(0, max(counts.max(), 1) * 1.9)
-        ax.set_yticks(y, [s.stage for s in stages], fontsize=10)
-        for yi, s, c in zip(y, stages, counts):
-            top = sorted(s.reasons.items(), key=lambda kv: (-kv[1], kv[0]))[:3]
-            why = "; ".join(f"{k}: {v}" for k, v in top)
-            ax.text(
-                max(c, 0.8 if log_scale else 0) * (1.08 if log_scale else 1.0)
-                + (0 if log_scale else 0.01 * ax.get_xlim()[1]),
-                yi,
-                f" {int(c)}" + (f"   rejected: {why}" if why else ""),
-                va="center",
-                fontsize=9,
-                color="0.15",
-            )
-        ax.set_xlabel("candidates surviving" + (" (log scale)" if log_scale else ""))
-        ax.spines[["top", "right"]].set_visible(False)
-    fig.suptitle(
-        f"Funnel: candidates left after each stage  [{plan.status.value}]", fontsize=13, y=0.98
-    )
-    return fig
+        reasons = sorted(((k, v) for k, v in stage.reasons.items() if v > 0),
+                         key=lambda kv: (-kv[1], kv[0]))[:3]  # fmt: skip
+        why = "; ".join(f"{k} {v}" if k == "rejected" else f"{k}: {v}" for k, v in reasons)
+        page.text(x0 + w + 8, y, f"{c}" + (f"    {why}" if why else ""), size=12, anchor="lm",
+                  color=(0.15, 0.15, 0.15))  # fmt: skip
+    page.text(x0 + bar_w / 2, top + row * len(stages) + 28, caption, size=12)
+    return page
+
+
+def _bar_axis(counts: list[int], width: float):
+    """(count → bar length px, caption, ticks [(x px, label)]): log10 (decade ticks) when
+    the counts span more than 50×, else linear."""
+    positive = [c for c in counts if c > 0] or [1]
+    hi = max(positive)
+    if hi > 50 * min(positive):
+        top = np.log10(hi) + 0.3
+
+        def length(c):
+            return width * (np.log10(c) + 0.3) / top if c > 0 else 0.0
+
+        ticks = [(length(10**k), f"{10**k:,}") for k in range(int(np.log10(hi)) + 1)]
+        return length, "candidates surviving (log scale)", ticks
+    step = 10 ** np.floor(np.log10(hi))
+    step = step / 2 if hi / step < 3 else step
+    ticks = [(width * v / hi, f"{v:,.0f}") for v in np.arange(0, hi + 1e-9, step)]
+    return (lambda c: width * c / hi), "candidates surviving", ticks
 
 
 def save_figure(fig, path: str | PathLike) -> Path:
@@ -750,68 +767,117 @@ def save_figure(fig, path: str | PathLike) -> Path:
 
 
 def save_plan_pictures(plan, out_dir: str | PathLike, *, robot=None, backend=None,
+                       plots: PlotWorker | None = None,
                        parallel: bool = True) -> dict[str, Path]:  # fmt: skip
     """Write assembly.png, keyframes.png and joints.png (those two only with a
     trajectory) and funnel.png into ``out_dir``. Returns picture name → path.
 
-    With ``parallel`` (and ``fork`` available), the two matplotlib plots are drawn in a
-    forked process while this one renders the scene pictures: on two cores that hides
-    most of matplotlib's import and text layout."""
+    The two matplotlib plots are drawn by ``plots`` (a :class:`PlotWorker` started before
+    planning, as the CLI does) or, with ``parallel``, by one started now, while this
+    process renders the scene pictures; ``parallel=False`` draws everything here."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     robot = robot or plan.make_robot()
-
-    def plots() -> dict[str, Path]:
-        done = {"funnel.png": save_figure(funnel_figure(plan), out / "funnel.png")}
-        if plan.trajectory is not None:
-            done["joints.png"] = save_figure(joints_figure(plan, robot), out / "joints.png")
-        return done
-
-    worker = _ForkedCall(plots) if parallel else None
+    worker = plots or PlotWorker(enabled=parallel)
+    worker.submit(plan, joint_limits(robot), out)
     r = PlanRenderer(plan, robot, backend=backend)
     written = {"assembly.png": save_figure(r.assembly_figure(), out / "assembly.png")}
+    written["funnel.png"] = save_figure(funnel_figure(plan), out / "funnel.png")
     if plan.trajectory is not None and plan.trajectory.segments:
         written["keyframes.png"] = save_figure(r.keyframes_figure(), out / "keyframes.png")
-    written.update(worker.result() if worker is not None else plots())
+    written.update(worker.result())
     return written
 
 
-class _ForkedCall:
-    """``fn()`` in a forked child; :meth:`result` returns its value (picklable) or raises
-    its error. Where ``fork`` is unavailable or the child dies, ``fn`` runs here instead."""
+def _draw_plots(plan, limits, out: Path) -> dict[str, Path]:
+    if plan.trajectory is None:
+        return {}
+    return {"joints.png": save_figure(joints_figure(plan, limits), out / "joints.png")}
 
-    def __init__(self, fn):
+
+class PlotWorker:
+    """A forked process that draws a plan's matplotlib plot (joints.png).
+
+    Started before planning, it imports matplotlib and warms its font cache meanwhile, so
+    on two cores the finished plan's plot costs little more than its drawing, beside the
+    scene pictures drawn here. One plan per worker: :meth:`submit`, then :meth:`result`.
+    Without ``fork`` (or ``enabled=False``, or if the child dies) the plots are drawn in
+    this process. A context manager: leaving it ends the child."""
+
+    def __init__(self, *, enabled: bool = True):
         import multiprocessing as mp
 
-        self._fn = fn
-        self._proc = self._pipe = None
-        if "fork" not in mp.get_all_start_methods():
-            return
-        ctx = mp.get_context("fork")
-        self._pipe, send = ctx.Pipe(duplex=False)
-        self._proc = ctx.Process(target=_send_result, args=(fn, send), daemon=True)
-        self._proc.start()
-        send.close()
+        self._proc = self._conn = self._job = self._last_job = None
+        if enabled and "fork" in mp.get_all_start_methods():
+            ctx = mp.get_context("fork")
+            self._conn, child = ctx.Pipe()
+            self._proc = ctx.Process(target=_plot_worker_main, args=(child,), daemon=True)
+            self._proc.start()
+            child.close()
 
-    def result(self):
-        if self._proc is None:
-            return self._fn()
-        try:
-            value, error = self._pipe.recv()
-        except EOFError:  # the child died without answering (killed, out of memory)
-            value, error = self._fn(), None
-        finally:
-            self._proc.join()
-            self._pipe.close()
+    def submit(self, plan, limits: dict, out: str | PathLike) -> None:
+        """Hand over the plan, its robot's :func:`joint_limits` and the output folder."""
+        self._job = self._last_job = (plan, limits, Path(out))
+        if self._proc is not None:
+            try:
+                self._conn.send(self._job)
+                self._job = None
+            except (OSError, ValueError):  # the child is gone: draw here
+                self.close()
+
+    def result(self) -> dict[str, Path]:
+        """Picture name → path once the plots are written; raises the child's error."""
+        value, error = None, None
+        if self._job is None and self._proc is not None:
+            try:
+                value, error = self._conn.recv()
+            except (EOFError, OSError):  # died without answering (killed, out of memory)
+                self._job = self._last_job
+            finally:
+                self.close()
+        if self._job is not None:
+            job, self._job = self._job, None
+            return _draw_plots(*job)
         if error is not None:
             raise RuntimeError(f"drawing the plots failed in the worker process: {error}")
         return value
 
+    def close(self) -> None:
+        if self._proc is not None:
+            self._conn.close()  # the child sees the pipe close and exits
+            self._proc.join(timeout=5)
+            if self._proc.is_alive():
+                self._proc.terminate()
+            self._proc = None
 
-def _send_result(fn, conn) -> None:
+    def __enter__(self) -> PlotWorker:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def _plot_worker_main(conn) -> None:
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+    _warm_matplotlib()
     try:
-        conn.send((fn(), None))
+        plan, limits, out = conn.recv()
+    except EOFError:
+        return
+    try:
+        conn.send((_draw_plots(plan, limits, out), None))
     except Exception as e:  # reported to the parent, which raises it
         conn.send((None, f"{type(e).__name__}: {e}"))
     finally:
         conn.close()
+
+
+def _warm_matplotlib() -> None:
+    """Import what the plots use and lay out some text, which loads the font cache."""
+    import matplotlib.ticker  # noqa: F401
+
+    fig = _figure(1, 1)
+    fig.text(0.5, 0.5, "warm-up", fontsize=9)
+    fig.canvas.draw()

@@ -199,7 +199,7 @@ def test_save_plan_pictures(plan, robot, tmp_path):
     assert set(written) == {"assembly.png", "keyframes.png", "joints.png", "funnel.png"}
     for name, path in written.items():
         img = matplotlib.image.imread(path)
-        assert img.shape[0] > 300 and img.shape[1] > 600, name
+        assert img.shape[0] > (150 if name == "funnel.png" else 300) and img.shape[1] > 600, name
         assert img[:, :, :3].std() > 0.05, f"{name} looks blank"
     assembly = (matplotlib.image.imread(written["assembly.png"])[:, :, :3] * 255).astype(np.uint8)
     assert _part_pixels(assembly, 0) > 200 and _part_pixels(assembly, 1) > 50
@@ -233,11 +233,37 @@ def test_parallel_and_serial_pictures_are_identical(plan, robot, tmp_path):
         assert path.read_bytes() == forked[name].read_bytes(), name
 
 
-def test_forked_call_returns_the_value_or_raises_the_childs_error():
-    assert render._ForkedCall(lambda: {"x": 42}).result() == {"x": 42}
+def test_plot_worker_started_early_draws_the_plots(plan, robot, tmp_path):
+    with render.PlotWorker() as worker:
+        worker.submit(plan, render.joint_limits(robot), tmp_path)
+        written = worker.result()
+    assert set(written) == {"joints.png"}
+    (tmp_path / "here").mkdir()
+    serial = render.PlotWorker(enabled=False)
+    serial.submit(plan, render.joint_limits(robot), tmp_path / "here")
+    for name, path in serial.result().items():
+        assert path.read_bytes() == written[name].read_bytes(), name
 
-    def fails():
-        raise ValueError("out of ink")
 
-    with pytest.raises(RuntimeError, match="ValueError: out of ink"):
-        render._ForkedCall(fails).result()
+def test_plot_worker_raises_the_childs_error(plan, tmp_path):
+    with render.PlotWorker() as worker:
+        worker.submit(plan, {}, tmp_path)  # no joint limits for the arms
+        with pytest.raises(RuntimeError, match="in the worker process: KeyError"):
+            worker.result()
+
+
+def test_funnel_bars_follow_the_counts(tmp_path):
+    stages = [FunnelStage("a", 4000), FunnelStage("b", 400, {"rejected": 3600}),
+              FunnelStage("c", 40), FunnelStage("d", 0, {"rejected": 40})]  # fmt: skip
+    page = render.funnel_figure(Plan(PlanStatus.INFEASIBLE, funnel=stages))
+    img = np.asarray(page.image).astype(int)
+    blue = (img[:, :, 2] - img[:, :, 0] > 80) & (img[:, :, 2] > 120)
+    red = (img[:, :, 0] - img[:, :, 2] > 80) & (img[:, :, 0] > 150)
+    rows = np.flatnonzero(blue.any(axis=1) | red.any(axis=1))
+    bands = np.split(rows, np.flatnonzero(np.diff(rows) > 1) + 1)
+    assert len(bands) == 4
+    widths = [int(blue[b].sum(axis=1).max()) for b in bands[:3]]
+    assert widths[0] > widths[1] > widths[2] > 0
+    # log scale: equal ratios give equal steps
+    assert abs((widths[0] - widths[1]) - (widths[1] - widths[2])) <= 2
+    assert red[bands[3]].any() and not blue[bands[3]].any()

@@ -371,6 +371,9 @@ def verify(p: Plan, robot: Robot, *, tol_pos: float = 1e-3, tol_rot: float = 1e-
     - every sample collision-free with the parts where they are at that sample (held parts
       moving with their TCP, the rest on the table), except contacts the motion intends:
       held parts with the table while lifting, the two parts while inserting;
+    - while inserting, B moves relative to A along one straight line without turning, so
+      the contact the check above allows between the parts is that of a straight insertion
+      (within ``tol_pos`` m off the line / ``tol_rot`` rad);
     - at the end, B relative to A equals ``T_A_B`` within ``tol_pos`` m / ``tol_rot`` rad.
     """
     from .scene import Scene
@@ -407,14 +410,45 @@ def verify(p: Plan, robot: Robot, *, tol_pos: float = 1e-3, tol_rot: float = 1e-
                 problems.append(f"sample {i} ({seg}, t={traj.times[i]:.2f} s) collides: {pairs}")
     if bad > 1:
         problems.append(f"{bad} samples collide in all")
+    problems += _insertion_problems(p, robot, tol_pos, tol_rot)
     final = part_poses_at(p, robot, len(traj.times) - 1)
     T_A_B = np.linalg.inv(final[base]) @ final[other]
     want = np.linalg.inv(p.assembly.T_world_A) @ p.assembly.T_world_B
     dp = np.linalg.norm(T_A_B[:3, 3] - want[:3, 3])
-    dr = np.arccos(np.clip((np.trace(want[:3, :3].T @ T_A_B[:3, :3]) - 1) / 2, -1, 1))
+    dr = _angle(want[:3, :3].T @ T_A_B[:3, :3])
     if dp > tol_pos or dr > tol_rot:
         problems.append(f"final B relative to A is off by {dp * 1e3:.2f} mm / {dr * 1e3:.2f} mrad")
     return problems
+
+
+def _insertion_problems(p: Plan, robot: Robot, tol_pos: float, tol_rot: float) -> list[str]:
+    """B relative to A over the 'insert' segment: on the line from its first to its last
+    relative position, with the last relative orientation."""
+    seg = next((s for s in p.trajectory.segments if s.name == "insert"), None)
+    if seg is None:
+        return []
+    base, other = p.assembly.base, p.assembly.other
+    rel = []
+    for i in range(seg.start, seg.end + 1):
+        poses = part_poses_at(p, robot, i)
+        rel.append(np.linalg.inv(poses[base]) @ poses[other])
+    start, end = rel[0][:3, 3], rel[-1][:3, 3]
+    axis = (start - end) / max(np.linalg.norm(start - end), 1e-12)
+    worst_off = worst_turn = 0.0
+    for T in rel:
+        d = T[:3, 3] - end
+        worst_off = max(worst_off, float(np.linalg.norm(d - (d @ axis) * axis)))
+        worst_turn = max(worst_turn, _angle(rel[-1][:3, :3].T @ T[:3, :3]))
+    if worst_off > tol_pos or worst_turn > tol_rot:
+        return [
+            f"insertion is not straight: B leaves the line by {worst_off * 1e3:.2f} mm and "
+            f"turns by {worst_turn * 1e3:.2f} mrad relative to A"
+        ]
+    return []
+
+
+def _angle(R: np.ndarray) -> float:
+    return float(np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1)))
 
 
 def _widths(traj, i) -> tuple[float, float]:

@@ -64,6 +64,17 @@ def test_demo_plan_reverifies(demo):
     assert {g.part for g in plan.grasps.values()} == {"block", "peg"}
 
 
+def test_verify_catches_an_insertion_that_turns(demo):
+    work, _ = demo
+    plan = dualasm.Plan.load(work / "dualasm-demo" / "plan.json")
+    robot = dualasm.Robot.nextage()
+    insert = next(s for s in plan.trajectory.segments if s.name == "insert")
+    mid = (insert.start + insert.end) // 2
+    plan.trajectory.q[mid, 11] += 0.02  # the left wrist turns the peg by 20 mrad mid-insertion
+    problems = verify(plan, robot)
+    assert any("insertion is not straight" in m and "turns by 20.00 mrad" in m for m in problems)
+
+
 def test_csv_matches_plan(demo):
     work, _ = demo
     plan = dualasm.Plan.load(work / "dualasm-demo" / "plan.json")

@@ -150,10 +150,35 @@ def build_parser() -> argparse.ArgumentParser:
     cm = sub.add_parser("cmake-dir", help="print the folder of dualasmConfig.cmake")
     cm.set_defaults(func=_cmd_cmake_dir)
     from .grasps.cli import add_grasps_commands
-    from .viewer import add_view_command
 
     add_grasps_commands(sub)
     add_view_command(sub)
+    return p
+
+
+def _cmd_view(args: argparse.Namespace) -> int:
+    from .viewer import DEFAULT_PORT, serve
+
+    port = DEFAULT_PORT if args.port is None else args.port
+    serve(args.plan, port=port, open_browser=args.open, host=args.host)
+    return EXIT_OK
+
+
+def add_view_command(subparsers) -> argparse.ArgumentParser:
+    """Register ``dualasm view PLAN [--port N] [--host H] [--open]`` on an argparse
+    subparsers object. The viewer (viser, numpy, the core) loads only when it runs, so that
+    ``dualasm --help`` stays fast."""
+    p = subparsers.add_parser(
+        "view",
+        help="replay a plan in the browser (viser, on localhost)",
+        description="Serve a browser viewer of OUT/plan.json: robot, hands, parts, table and "
+        "the chosen grasps, with a timeline (play, pause, scrub).",
+    )
+    p.add_argument("plan", help="plan.json written by `dualasm plan` (or its folder)")
+    p.add_argument("--port", type=int, default=None, help="port (default 8080)")
+    p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
+    p.add_argument("--open", action="store_true", help="open the page in the default browser")
+    p.set_defaults(func=_cmd_view)
     return p
 
 

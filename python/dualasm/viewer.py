@@ -13,7 +13,6 @@ Frames: world = robot base (WAIST, x forward, y left, z up); metres, radians, se
 
 from __future__ import annotations
 
-import argparse
 import threading
 import time
 from os import PathLike
@@ -357,25 +356,3 @@ def serve(
     finally:
         viewer.close()
     return viewer
-
-
-def _cmd_view(args: argparse.Namespace) -> int:
-    serve(args.plan, port=args.port, open_browser=args.open, host=args.host)
-    return 0
-
-
-def add_view_command(subparsers) -> argparse.ArgumentParser:
-    """Register ``dualasm view PLAN [--port N] [--host H] [--open]`` on an argparse
-    subparsers object (from ``ArgumentParser.add_subparsers``)."""
-    p = subparsers.add_parser(
-        "view",
-        help="replay a plan in the browser (viser, on localhost)",
-        description="Serve a browser viewer of OUT/plan.json: robot, hands, parts, table and "
-        "the chosen grasps, with a timeline (play, pause, scrub).",
-    )
-    p.add_argument("plan", help="plan.json written by `dualasm plan` (or its folder)")
-    p.add_argument("--port", type=int, default=DEFAULT_PORT, help="port (default 8080)")
-    p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
-    p.add_argument("--open", action="store_true", help="open the page in the default browser")
-    p.set_defaults(func=_cmd_view)
-    return p

@@ -98,10 +98,13 @@ def test_playback_advances_and_pauses(view):
 
 
 def test_view_command_is_registered():
+    from dualasm import cli
+
     p = argparse.ArgumentParser()
-    viewer.add_view_command(p.add_subparsers(dest="command"))
+    cli.add_view_command(p.add_subparsers(dest="command"))
     args = p.parse_args(["view", "OUT/plan.json", "--port", "9000"])
-    assert args.plan == "OUT/plan.json" and args.port == 9000 and args.func is viewer._cmd_view
+    assert args.plan == "OUT/plan.json" and args.port == 9000 and args.func is cli._cmd_view
+    assert p.parse_args(["view", "OUT"]).port is None  # the viewer's DEFAULT_PORT then
 
 
 def _chrome():

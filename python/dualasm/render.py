@@ -801,8 +801,12 @@ class PlotWorker:
     Started before planning, it imports matplotlib and warms its font cache meanwhile, so
     on two cores the finished plan's plot costs little more than its drawing, beside the
     scene pictures drawn here. One plan per worker: :meth:`submit`, then :meth:`result`.
-    Without ``fork`` (or ``enabled=False``, or if the child dies) the plots are drawn in
-    this process. A context manager: leaving it ends the child."""
+    Without ``fork`` (or ``enabled=False``, or if the child dies or takes longer than
+    :attr:`timeout`) the plots are drawn in this process. A context manager: leaving it
+    ends the child."""
+
+    #: s to wait for the child's plots before drawing them here instead.
+    timeout = 120.0
 
     def __init__(self, *, enabled: bool = True):
         import multiprocessing as mp
@@ -830,8 +834,11 @@ class PlotWorker:
         value, error = None, None
         if self._job is None and self._proc is not None:
             try:
+                if not self._conn.poll(self.timeout):
+                    self._proc.terminate()
+                    raise TimeoutError
                 value, error = self._conn.recv()
-            except (EOFError, OSError):  # died without answering (killed, out of memory)
+            except (EOFError, OSError):  # died or hung (killed, out of memory): draw here
                 self._job = self._last_job
             finally:
                 self.close()

@@ -267,3 +267,22 @@ def test_funnel_bars_follow_the_counts(tmp_path):
     # log scale: equal ratios give equal steps
     assert abs((widths[0] - widths[1]) - (widths[1] - widths[2])) <= 2
     assert red[bands[3]].any() and not blue[bands[3]].any()
+
+
+def test_plot_worker_that_hangs_is_replaced_by_drawing_here(plan, robot, tmp_path, monkeypatch):
+    import os
+
+    parent, draw = os.getpid(), render._draw_plots
+
+    def hangs_in_the_child(*args):
+        if os.getpid() != parent:
+            time.sleep(60)
+        return draw(*args)
+
+    monkeypatch.setattr(render, "_draw_plots", hangs_in_the_child)
+    worker = render.PlotWorker()
+    worker.timeout = 1.0
+    t0 = time.perf_counter()
+    worker.submit(plan, render.joint_limits(robot), tmp_path)
+    assert set(worker.result()) == {"joints.png"}
+    assert time.perf_counter() - t0 < 30

@@ -8,6 +8,7 @@ Usage: python bench/e2e.py [--repeats 3]
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import statistics
 import subprocess
@@ -49,6 +50,20 @@ def main() -> None:
     print(f"{'what':<38} {'median':>8} {'min':>8} {'max':>8}   (s, {args.repeats} runs)")
     for name, t in rows.items():
         print(f"{name:<38} {statistics.median(t):8.3f} {min(t):8.3f} {max(t):8.3f}")
+    print("one warm demo, stage by stage (--json; the rest is start-up and writing files):")
+    print("  " + stage_seconds([py, "-m", "dualasm", "demo", "--json"]))
+
+
+def stage_seconds(cmd) -> str:
+    with tempfile.TemporaryDirectory() as tmp:
+        env = {**os.environ, "DUALASM_GRASP_DB": str(Path(tmp) / "grasps.sqlite")}
+        subprocess.run(cmd, env=env, cwd=tmp, capture_output=True, check=True)  # fill the DB
+        t0 = time.perf_counter()
+        r = subprocess.run(cmd, env=env, cwd=tmp, capture_output=True, text=True, check=True)
+        wall = time.perf_counter() - t0
+    done = [json.loads(line) for line in r.stderr.splitlines() if line.startswith("{")]
+    parts = [f"{d['stage']} {d['seconds']:.3f}" for d in done if d.get("event") == "done"]
+    return ", ".join(parts) + f"; wall {wall:.3f} s"
 
 
 if __name__ == "__main__":

@@ -27,6 +27,7 @@ import numpy as np
 
 from . import _core
 from ._paths import data_dir
+from .hand import Hand, as_hand
 from .robot import Robot
 
 __all__ = [
@@ -310,9 +311,9 @@ class AssemblyTask:
         self.candidates = candidates or CandidateSettings()
         self.approach_distance = float(approach_distance)
         self.robot = robot or Robot.nextage()
-        self.hand = hand if hand is not None else _default_hand()
-        self._hand_model = getattr(self.hand, "model", self.hand)
-        self.open_width = float(self._hand_model.max_width if open_width is None else open_width)
+        self.hand = Hand.robotiq_2f85() if hand is None else as_hand(hand)
+        self._hand_model = self.hand.model
+        self.open_width = float(self.hand.max_width if open_width is None else open_width)
         self.allowed = (
             self.default_allowed(self.robot, self.hand)
             if allowed is None
@@ -388,12 +389,12 @@ class AssemblyTask:
         )
 
     @staticmethod
-    def default_allowed(robot: Robot, hand) -> list[tuple[str, str]]:
+    def default_allowed(robot: Robot, hand: Hand | None) -> list[tuple[str, str]]:
         """Link pairs of the robot alone (no hands, table or parts) that collide at its home
         pose: they overlap by design and are never reported."""
         from .scene import Scene
 
-        scene = Scene(robot, hand if hasattr(hand, "model") else None)
+        scene = Scene(robot, hand)
         hands = {"right_hand", "left_hand"}
         pairs = scene.colliding_pairs(robot.initial_pose, {})
         disabled = list(getattr(robot, "disabled_collisions", ()))  # from the robot's SRDF
@@ -493,12 +494,6 @@ def _check_pose(T, what: str) -> np.ndarray:
     if np.abs(R.T @ R - np.eye(3)).max() > 1e-6 or np.linalg.det(R) < 0:
         raise _core.InputError(f"{what} is not a rigid transform (orthonormal rotation, det +1)")
     return T.copy()
-
-
-def _default_hand():
-    from .scene import Hand  # the collision module (issue 3)
-
-    return Hand.robotiq_2f85()
 
 
 # ====================================================================== results

@@ -15,16 +15,13 @@ gives FCL's surface-only answer.
 
 from __future__ import annotations
 
-import json
 import warnings
-from collections.abc import Iterable, Mapping, Sequence
-from os import PathLike
-from pathlib import Path
+from collections.abc import Iterable, Mapping
 
 import numpy as np
 
 from . import _core
-from ._paths import data_dir
+from .hand import Hand, as_hand
 from .mesh import MeshLike, MeshWarning, as_mesh, warn_if_unclean
 
 ARMS = ("right", "left")
@@ -36,97 +33,19 @@ def _check_arm(arm: str) -> str:
     return arm
 
 
-class Hand:
-    """A parallel-jaw hand: convex pieces in the TCP frame, posed by the jaw width (m).
-
-    Piece placement at jaw width ``w``: ``T_tcp_piece = Trans(0, moves*w/2, 0) @ RotZ(pi)``
-    (the rotation only for pieces with ``rotate_z_180``). ``model`` is the
-    :class:`_core.HandModel` the C++ scene uses.
-    """
-
-    def __init__(self, model: _core.HandModel, info: Mapping | None = None):
-        self.model = model
-        self.info = dict(info or {})
-
-    @classmethod
-    def robotiq_2f85(cls) -> Hand:
-        """The bundled low-poly Robotiq 2F-85 (``meshes/robotiq_2f85/hand.json``)."""
-        return cls.from_json(data_dir() / "meshes" / "robotiq_2f85" / "hand.json")
-
-    @classmethod
-    def from_json(cls, path: str | PathLike) -> Hand:
-        """Read a hand description: ``{"name", "unit": "m", "max_width", "pieces": [{"name",
-        "mesh" (path relative to the file), "moves" (-1, 0, 1), "rotate_z_180"}]}``.
-        Raises :class:`dualasm.InputError` naming the file and field on bad input."""
-        path = Path(path)
-        try:
-            info = json.loads(path.read_text())
-        except FileNotFoundError:
-            raise _core.InputError(f'hand file "{path}" does not exist') from None
-        except json.JSONDecodeError as e:
-            raise _core.InputError(f'hand file "{path}" is not valid JSON: {e}') from None
-        unit = info.get("unit", "m")
-        if unit != "m":
-            raise _core.InputError(f'hand file "{path}": "unit" must be "m", got {unit!r}')
-        for key in ("max_width", "pieces"):
-            if key not in info:
-                raise _core.InputError(f'hand file "{path}" has no "{key}"')
-        pieces = []
-        for i, p in enumerate(info["pieces"]):
-            for key in ("name", "mesh", "moves"):
-                if key not in p:
-                    raise _core.InputError(f'hand file "{path}": pieces[{i}] has no "{key}"')
-            mesh_file = path.parent / p["mesh"]
-            mesh = as_mesh(mesh_file, what=f'hand "{path}" piece "{p["name"]}"')
-            pieces.append((p["name"], mesh, int(p["moves"]), bool(p.get("rotate_z_180", False))))
-        model = _core.HandModel(info.get("name", path.stem), pieces, float(info["max_width"]))
-        return cls(model, info)
-
-    @classmethod
-    def from_pieces(
-        cls, name: str, pieces: Sequence[tuple], max_width: float, *, unit: float = 1.0
-    ) -> Hand:
-        """Build from ``[(name, mesh, moves, rotate_z_180)]``; each mesh (TriangleMesh,
-        trimesh, (V, F) or a path) in the TCP frame with the jaw closed."""
-        out = []
-        for piece in pieces:
-            if len(piece) != 4:
-                raise _core.InputError(
-                    "hand pieces are (name, mesh, moves, rotate_z_180) tuples, got " + repr(piece)
-                )
-            pname, mesh, moves, rot = piece
-            out.append((pname, as_mesh(mesh, unit, f'hand "{name}" piece "{pname}"'), moves, rot))
-        return cls(_core.HandModel(name, out, float(max_width)))
-
-    @property
-    def name(self) -> str:
-        return self.model.name
-
-    @property
-    def max_width(self) -> float:
-        """Largest jaw width, m."""
-        return self.model.max_width
-
-    def piece_poses(self, jaw_width: float) -> np.ndarray:
-        """T_tcp_piece (P, 4, 4) of every piece at ``jaw_width`` (m)."""
-        return self.model.piece_poses(jaw_width)
-
-    def __repr__(self) -> str:
-        return f"Hand({self.name!r}, pieces={self.model.piece_names}, max_width={self.max_width})"
-
-
 class Scene:
     """Table, parts, the robot's links, a hand on each TCP and held parts, for collision queries.
 
     ``robot``: a :class:`dualasm.Robot` (or ``_core.RobotModel``), or None for a scene used
-    only for hand-only checks. ``hand``: a :class:`Hand` (default: the bundled Robotiq
-    2F-85). Queries release the GIL and are thread-safe; set-up calls (``set_table``,
-    ``add_object``, ``attach``, ``allow``) must not run concurrently with queries.
+    only for hand-only checks. ``hand``: a :class:`dualasm.Hand` (default: the bundled
+    Robotiq 2F-85), the same class the grasp planner takes. Queries release the GIL and are
+    thread-safe; set-up calls (``set_table``, ``add_object``, ``attach``, ``allow``) must not
+    run concurrently with queries.
     """
 
     def __init__(self, robot=None, hand: Hand | None = None, *, containment: bool = True):
         self.robot = robot
-        self.hand = Hand.robotiq_2f85() if hand is None else hand
+        self.hand = Hand.robotiq_2f85() if hand is None else as_hand(hand)
         model = getattr(robot, "model", robot)
         self._scene = _core.CollisionScene(model, self.hand.model, containment=containment)
         for body, problem in self._scene.mesh_warnings():

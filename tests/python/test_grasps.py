@@ -175,16 +175,6 @@ def test_box_grasps(box_grasps, box_part, hand):
     assert gs.stats["collide_open"] + gs.stats["collide_grasp"] + len(gs) == gs.stats["poses"]
 
 
-def test_a_collision_model_hand_plans_the_same_grasps(hand):
-    peg = parts_dir() / "peg_hole" / "peg.stl"
-    a = plan_grasps(peg, hand=hand)
-    b = plan_grasps(peg, hand=dualasm.Hand.robotiq_2f85())
-    assert len(a) == len(b) > 0
-    np.testing.assert_array_equal(a.poses, b.poses)
-    with pytest.raises(dualasm.InputError, match="hand must be a dualasm.grasps.Hand"):
-        plan_grasps(peg, hand="robotiq")
-
-
 def test_too_wide_part_has_no_grasps_and_says_so(hand):
     cube = trimesh.creation.box((0.1, 0.1, 0.1))
     gs = plan_grasps(cube, hand=hand, name="cube")

@@ -64,7 +64,7 @@ def _settings(args: argparse.Namespace):
 
 
 def _hand(args: argparse.Namespace):
-    from .hand import Hand
+    from ..hand import Hand
 
     return Hand.robotiq_2f85() if args.hand is None else Hand.from_json(args.hand)
 

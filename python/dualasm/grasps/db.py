@@ -283,12 +283,12 @@ class GraspDB:
 
         ``mesh`` / ``unit`` as for :func:`dualasm.plan_grasps` (a loaded ``Part`` too).
         """
-        from .hand import Hand
+        from ..hand import Hand, as_hand
         from .part import load_part
         from .planner import GraspPlannerSettings
 
         part = load_part(mesh, unit=unit)
-        hand = Hand.robotiq_2f85() if hand is None else hand
+        hand = Hand.robotiq_2f85() if hand is None else as_hand(hand)
         settings = GraspPlannerSettings() if settings is None else settings
         return self._find(part.mesh_sha256, hand.params_sha256, settings.sha256)
 
@@ -320,12 +320,12 @@ class GraspDB:
         The returned set's ``cached`` says which happened. Infeasible parts (no grasps) are
         stored too, so they are not replanned either.
         """
-        from .hand import Hand
+        from ..hand import Hand, as_hand
         from .part import load_part
         from .planner import GraspPlannerSettings, plan_grasps
 
         part = load_part(mesh, unit=unit, name=name)
-        hand = Hand.robotiq_2f85() if hand is None else hand
+        hand = Hand.robotiq_2f85() if hand is None else as_hand(hand)
         settings = GraspPlannerSettings() if settings is None else settings
         if not force:
             found = self._find(part.mesh_sha256, hand.params_sha256, settings.sha256)

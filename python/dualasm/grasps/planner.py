@@ -32,8 +32,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._core import InputError
+from ..hand import Hand, as_hand
 from .facets import Facets, cast_along, segment_distance, segment_facets, thin_points
-from .hand import Hand
 from .part import Part, load_part
 
 #: Bumped whenever the planner's output for the same inputs changes (invalidates DB sets).
@@ -271,8 +271,8 @@ def plan_grasps(
 
     ``mesh``: a mesh file path, a :class:`trimesh.Trimesh` or ``(vertices (V, 3), faces
     (F, 3))``, in mesh units; ``unit`` is metres per mesh unit (0.001 for millimetres).
-    ``hand`` (a :class:`dualasm.grasps.Hand` or a :class:`dualasm.Hand` read from a
-    ``hand.json``) defaults to the bundled Robotiq 2F-85, ``settings`` to
+    ``hand`` (a :class:`dualasm.Hand`, the class Scene and the assembly search take too)
+    defaults to the bundled Robotiq 2F-85, ``settings`` to
     :class:`GraspPlannerSettings` ``()``. ``workers`` threads run the collision filter.
     ``progress(stage, fraction)`` is called as the stages in :data:`STAGES` finish.
 
@@ -294,10 +294,8 @@ def plan_grasps(
         if progress is not None:
             progress(stage, (STAGES.index(stage) + 1) / len(STAGES))
 
-    from .hand import as_grasp_hand
-
     part = load_part(mesh, unit=unit, name=name)
-    hand = Hand.robotiq_2f85() if hand is None else as_grasp_hand(hand)
+    hand = Hand.robotiq_2f85() if hand is None else as_hand(hand)
     done("load")
     return _plan(part, hand, settings, workers, done, timings)
 
@@ -649,9 +647,7 @@ def hand_collides(part, hand, widths, poses, *, workers: int = 1, scene=None) ->
     inside a closed part counts as a collision. ``scene`` reuses a scene from
     :func:`_part_scene`.
     """
-    from .hand import as_grasp_hand
-
-    hand = as_grasp_hand(hand)
+    hand = as_hand(hand)
     part = load_part(part)
     poses = np.asarray(poses, dtype=np.float64).reshape(-1, 4, 4)
     widths = np.broadcast_to(np.asarray(widths, dtype=np.float64), (len(poses),))
@@ -675,7 +671,7 @@ def _part_scene(part: Part, hand: Hand):
     from ..mesh import MeshWarning
     from ..scene import Scene
 
-    scene = Scene(None, hand.scene_hand)
+    scene = Scene(None, hand)
     with warnings.catch_warnings():
         # An open part mesh has no inside; the planner still uses its surface.
         warnings.simplefilter("ignore", MeshWarning)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .hand import Hand
+from ..hand import Hand
 from .part import Part
 from .planner import GraspSet
 

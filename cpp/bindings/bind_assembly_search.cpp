@@ -1,5 +1,6 @@
 // Bindings of the assembly-pose search: the candidate filters and _core.AssemblySearch, which
-// owns its IK solvers and collision scenes so that repeated searches pay for them once.
+// owns its collision scenes and shares (or builds) its IK solvers, so that repeated searches
+// pay for them once.
 #include <pybind11/functional.h>
 #include <pybind11/stl.h>
 
@@ -7,6 +8,7 @@
 #include <mutex>
 #include <optional>
 
+#include "bind_ik_solver.h"
 #include "bind_mesh.h"
 #include "convert.h"
 #include "dualasm/assembly/assembly_search.h"
@@ -20,7 +22,7 @@ namespace {
 struct PyAssemblySearch {
   std::shared_ptr<RobotModel> model;
   std::shared_ptr<HandModel> hand;
-  std::unique_ptr<IkSolver> ik_right, ik_left;
+  std::array<std::shared_ptr<const IkSolver>, 2> ik;  ///< right, left; maybe shared
   std::unique_ptr<SceneAssemblyCollision> collision;
   std::unique_ptr<AssemblySearch> search;
   /// Scratch of the single IK queries (ik()), which may run without the GIL.
@@ -145,8 +147,8 @@ void bind_assembly_search(py::module_& m) {
 
   py::class_<PyAssemblySearch>(
       m, "AssemblySearch",
-      "The assembly-pose search (C++ dualasm::AssemblySearch) with its own IK solvers and\n"
-      "collision scenes. Build once per task; search() as often as needed.")
+      "The assembly-pose search (C++ dualasm::AssemblySearch) with its own collision scenes\n"
+      "and the given IK solvers (or its own). Build once per task; search() as often as needed.")
       .def(py::init([](std::shared_ptr<RobotModel> model, std::shared_ptr<HandModel> hand,
                        const py::handle& mesh_A, const py::handle& mesh_B,
                        const py::handle& grasps_A, const py::handle& grasps_B,
@@ -157,7 +159,7 @@ void bind_assembly_search(py::module_& m) {
                        double approach_distance, double open_width, double side_margin,
                        double symmetry_margin, const py::handle& q_home, const py::handle& table,
                        const std::vector<std::pair<std::string, std::string>>& allowed,
-                       int ik_table_size) {
+                       int ik_table_size, const OptionalIk& ik_right, const OptionalIk& ik_left) {
              auto s = std::make_unique<PyAssemblySearch>();
              s->model = std::move(model);
              s->hand = std::move(hand);
@@ -203,14 +205,13 @@ void bind_assembly_search(py::module_& m) {
              p.validate();
              const std::array<TriangleMesh, 2> meshes = {to_triangle_mesh(mesh_A, "mesh_A"),
                                                          to_triangle_mesh(mesh_B, "mesh_B")};
+             s->ik = ik_pair(s->model, ik_right, ik_left, ik_table_size);
              {
                py::gil_scoped_release release;
-               s->ik_right = std::make_unique<IkSolver>(*s->model, Arm::Right, ik_table_size);
-               s->ik_left = std::make_unique<IkSolver>(*s->model, Arm::Left, ik_table_size);
                s->collision = std::make_unique<SceneAssemblyCollision>(
                    s->model, s->hand, meshes, p.T_world_table, box, allowed);
              }
-             s->search = std::make_unique<AssemblySearch>(*s->model, *s->ik_right, *s->ik_left,
+             s->search = std::make_unique<AssemblySearch>(*s->model, *s->ik[0], *s->ik[1],
                                                           *s->collision, std::move(p));
              return s.release();
            }),
@@ -221,14 +222,16 @@ void bind_assembly_search(py::module_& m) {
            py::arg("approach_distance"), py::arg("open_width"), py::arg("side_margin"),
            py::arg("symmetry_margin"), py::arg("q_home"), py::arg("table"),
            py::arg("allowed") = std::vector<std::pair<std::string, std::string>>{},
-           py::arg("ik_table_size") = 20000,
+           py::arg("ik_table_size") = 20000, py::arg("ik_right") = py::none(),
+           py::arg("ik_left") = py::none(),
            "meshes: TriangleMesh or (V (n,3) m, F (m,3)); grasps_*: (poses (N,4,4) T_part_tcp,\n"
            "widths (N,) m, scores (N,)); T_A_B, T_world_*_table (4,4); direction_A (3,) unit,\n"
            "A's frame; retreat, approach_distance, open_width, margins in m; centers (3,) in\n"
            "the part frames; candidates (K,4,4) T_world_A; arm_for_A: ['right'] / ['left'] /\n"
            "['right', 'left']; q_home (12,) rad; table: None or (top_height, (sx, sy),\n"
            "(cx, cy), thickness) m; allowed: [(body, body)] pairs never reported in full-state\n"
-           "checks.")
+           "checks; ik_right / ik_left: IkSolvers of this model to share (their seed tables are\n"
+           "not rebuilt), else new ones with seed tables of ik_table_size entries.")
       .def(
           "search",
           [](const PyAssemblySearch& s, const std::string& method, std::uint64_t seed, int workers,
@@ -320,7 +323,7 @@ void bind_assembly_search(py::module_& m) {
           [](const PyAssemblySearch& s, const std::string& arm, const py::handle& T,
              const py::handle& q_seed, std::uint64_t seed, int max_attempts) -> py::object {
             const Arm a = arm_from_string(arm);
-            const IkSolver& ik = a == Arm::Right ? *s.ik_right : *s.ik_left;
+            const IkSolver& ik = *s.ik[arm_index(a)];
             SearchOptions d;
             IkOptions o = d.ik;
             o.seed = seed;

@@ -1,3 +1,5 @@
+#include "bind_ik_solver.h"
+
 #include <pybind11/stl.h>
 
 #include "convert.h"
@@ -7,17 +9,6 @@
 namespace dualasm::bindings {
 
 namespace {
-
-/// Keeps the model alive and owns the scratch used by single (GIL-holding) solves.
-struct PyIkSolver {
-  PyIkSolver(std::shared_ptr<RobotModel> m, Arm arm, int table_size, std::uint64_t table_seed)
-      : model(std::move(m)),
-        solver(*model, arm, table_size, table_seed),
-        ws(solver.make_workspace()) {}
-  std::shared_ptr<RobotModel> model;
-  IkSolver solver;
-  std::unique_ptr<IkWorkspace> ws;
-};
 
 IkOptions make_options(double timeout, int max_attempts, std::uint64_t seed,
                        double position_tolerance, double rotation_tolerance) {
@@ -35,7 +26,55 @@ IkOptions make_options(double timeout, int max_attempts, std::uint64_t seed,
   return o;
 }
 
+void check_ik(const PyIkSolver* given, const RobotModel& model, Arm arm) {
+  if (&given->solver->model() != &model)
+    throw InputError(std::string("the ") + to_string(arm) +
+                     " IK solver was built for another RobotModel than the planner's");
+  if (given->solver->arm() != arm)
+    throw InputError(std::string("expected a ") + to_string(arm) + " arm IK solver, got the " +
+                     to_string(given->solver->arm()) + " arm's");
+}
+
 }  // namespace
+
+std::shared_ptr<const IkSolver> make_shared_ik(std::shared_ptr<RobotModel> model, Arm arm,
+                                               int table_size, std::uint64_t table_seed) {
+  if (!model) throw InputError("model is None");
+  const auto* solver = new IkSolver(*model, arm, table_size, table_seed);
+  return std::shared_ptr<const IkSolver>(solver, [model](const IkSolver* s) { delete s; });
+}
+
+PyIkSolver::PyIkSolver(std::shared_ptr<RobotModel> m, Arm arm, int table_size,
+                       std::uint64_t table_seed)
+    : model(std::move(m)),
+      solver(make_shared_ik(model, arm, table_size, table_seed)),
+      ws(solver->make_workspace()) {}
+
+std::array<std::shared_ptr<const IkSolver>, 2> ik_pair(const std::shared_ptr<RobotModel>& model,
+                                                       const OptionalIk& right,
+                                                       const OptionalIk& left, int table_size) {
+  if (!model) throw InputError("model is None");
+  std::array<std::shared_ptr<const IkSolver>, 2> out;
+  const auto solver_of = [](const OptionalIk& o) -> const PyIkSolver* {
+    if (o.is_none()) return nullptr;
+    if (!py::isinstance<PyIkSolver>(o))
+      throw InputError("ik_right / ik_left must be IkSolver or None, got " +
+                       py::str(py::type::of(o)).cast<std::string>());
+    return o.cast<const PyIkSolver*>();
+  };
+  const PyIkSolver* given[2] = {solver_of(right), solver_of(left)};
+  for (Arm arm : {Arm::Right, Arm::Left}) {
+    const int a = arm_index(arm);
+    if (given[a]) {
+      check_ik(given[a], *model, arm);
+      out[a] = given[a]->solver;
+    } else {
+      py::gil_scoped_release release;  // building a seed table takes ~20 ms
+      out[a] = make_shared_ik(model, arm, table_size);
+    }
+  }
+  return out;
+}
 
 void bind_ik_solver(py::module_& m) {
   const IkOptions d;
@@ -51,12 +90,12 @@ void bind_ik_solver(py::module_& m) {
            py::arg("model"), py::arg("arm"), py::kw_only(), py::arg("table_size") = 20000,
            py::arg("table_seed") = 1,
            "Build the solver for 'right' or 'left' with a seed table of table_size entries.")
-      .def_property_readonly("arm", [](const PyIkSolver& s) { return to_string(s.solver.arm()); })
+      .def_property_readonly("arm", [](const PyIkSolver& s) { return to_string(s.solver->arm()); })
       .def_property_readonly(
-          "reach_radius", [](const PyIkSolver& s) { return s.solver.reach_radius(); },
+          "reach_radius", [](const PyIkSolver& s) { return s.solver->reach_radius(); },
           "Distance (m) from the shoulder beyond which no pose is reachable.")
       .def_property_readonly(
-          "shoulder", [](const PyIkSolver& s) { return Eigen::Vector3d(s.solver.shoulder()); },
+          "shoulder", [](const PyIkSolver& s) { return Eigen::Vector3d(s.solver->shoulder()); },
           "Position (3,) in the world frame of the arm's first joint (m).")
       .def(
           "solve",
@@ -67,8 +106,8 @@ void bind_ik_solver(py::module_& m) {
                 make_options(timeout, max_attempts, seed, position_tolerance, rotation_tolerance);
             const Eigen::Isometry3d target = to_pose(T, "T_world_tcp");
             Vector6 q0;
-            if (!q_seed.is_none()) q0 = to_q6(q_seed, *s.model, s.solver.arm(), "q_seed");
-            const IkResult r = s.solver.solve(target, q_seed.is_none() ? nullptr : &q0, o, *s.ws);
+            if (!q_seed.is_none()) q0 = to_q6(q_seed, *s.model, s.solver->arm(), "q_seed");
+            const IkResult r = s.solver->solve(target, q_seed.is_none() ? nullptr : &q0, o, *s.ws);
             if (!r.ok) return py::none();
             return py::cast(Eigen::VectorXd(r.q));
           },
@@ -89,13 +128,13 @@ void bind_ik_solver(py::module_& m) {
               throw InputError("workers must be ≥ 1, got " + std::to_string(workers));
             const auto targets = to_poses(T, "T_world_tcp");
             Vector6 q0;
-            if (!q_seed.is_none()) q0 = to_q6(q_seed, *s.model, s.solver.arm(), "q_seed");
+            if (!q_seed.is_none()) q0 = to_q6(q_seed, *s.model, s.solver->arm(), "q_seed");
             std::vector<IkResult> results;
             std::vector<double> times;
             {
               py::gil_scoped_release release;
-              results = s.solver.solve_batch(targets, q_seed.is_none() ? nullptr : &q0, o, workers,
-                                             &times);
+              results = s.solver->solve_batch(targets, q_seed.is_none() ? nullptr : &q0, o, workers,
+                                              &times);
             }
             const auto n = static_cast<py::ssize_t>(results.size());
             py::array_t<double> Q({n, py::ssize_t(6)});
@@ -121,14 +160,18 @@ void bind_ik_solver(py::module_& m) {
       .def(
           "solve_from",
           [](PyIkSolver& s, const py::handle& T, const py::handle& q_start) -> py::object {
-            const IkResult r = s.solver.solve_from(
-                to_pose(T, "T_world_tcp"), to_q6(q_start, *s.model, s.solver.arm(), "q_start"),
+            const IkResult r = s.solver->solve_from(
+                to_pose(T, "T_world_tcp"), to_q6(q_start, *s.model, s.solver->arm(), "q_start"),
                 IkOptions{}, *s.ws);
             if (!r.ok) return py::none();
             return py::cast(Eigen::VectorXd(r.q));
           },
           py::arg("T_world_tcp"), py::arg("q_start"),
           "One damped least-squares attempt from q_start (6,) rad, no restarts: (6,) or None.");
+
+  m.def("ik_seed_tables_built", &IkSolver::tables_built,
+        "IK seed tables built in this process so far (diagnostic: planners built from a Robot\n"
+        "share its solvers' tables instead of building their own).");
 
   m.def(
       "kdl_ik_batch",

@@ -7,6 +7,7 @@
 #include <mutex>
 #include <optional>
 
+#include "bind_ik_solver.h"
 #include "convert.h"
 #include "dualasm/kinematics/ik_solver.h"
 #include "dualasm/planning/joint_path.h"
@@ -160,14 +161,10 @@ struct PyMotionPlanner {
   std::unique_ptr<MotionPlanner> planner;
 };
 
-/// Two IK solvers on one model, for straight lines.
+/// Two IK solvers on one model (usually a Robot's, shared), for straight lines.
 struct PyStraightLinePlanner {
-  PyStraightLinePlanner(std::shared_ptr<RobotModel> m, int table_size)
-      : model(std::move(m)),
-        right(*model, Arm::Right, table_size),
-        left(*model, Arm::Left, table_size) {}
   std::shared_ptr<RobotModel> model;
-  IkSolver right, left;
+  std::array<std::shared_ptr<const IkSolver>, 2> ik;  ///< right, left
 };
 
 std::array<Eigen::Isometry3d, 2> to_goal_pair(const py::handle& T) {
@@ -438,11 +435,15 @@ void bind_motion_planner(py::module_& m) {
       m, "StraightLinePlanner",
       "Straight TCP lines for both arms at once by IK interpolation (each waypoint seeded\n"
       "with the previous solution), joint jumps rejected, collisions checked between.")
-      .def(py::init([](std::shared_ptr<RobotModel> model, int table_size) {
-             return new PyStraightLinePlanner(std::move(model), table_size);
+      .def(py::init([](std::shared_ptr<RobotModel> model, int table_size,
+                       const OptionalIk& ik_right, const OptionalIk& ik_left) {
+             auto ik = ik_pair(model, ik_right, ik_left, table_size);
+             return new PyStraightLinePlanner{std::move(model), std::move(ik)};
            }),
            py::arg("model"), py::kw_only(), py::arg("table_size") = 20000,
-           "Builds one IK solver per arm (seed tables of table_size entries).")
+           py::arg("ik_right") = py::none(), py::arg("ik_left") = py::none(),
+           "Shares the IkSolvers ik_right / ik_left of this model (no new seed tables), or builds\n"
+           "one per arm with seed tables of table_size entries.")
       .def(
           "plan",
           [](const PyStraightLinePlanner& s, const std::shared_ptr<StateValidator>& validator,
@@ -461,7 +462,7 @@ void bind_motion_planner(py::module_& m) {
             StraightLineResult r;
             {
               py::gil_scoped_release release;
-              r = plan_straight_line({&s.right, &s.left}, *validator, q0, goal, o);
+              r = plan_straight_line({s.ik[0].get(), s.ik[1].get()}, *validator, q0, goal, o);
             }
             SignalPoll(validator.get()).rethrow();
             return r;

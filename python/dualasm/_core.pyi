@@ -6,7 +6,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AssemblySearch', 'AssemblySolution', 'CallbackValidator', 'ClampedCubicSpline', 'Clearance', 'CollisionMesh', 'CollisionScene', 'FunnelStage', 'HandModel', 'HeldParts', 'IkSolver', 'InputError', 'MeshDiagnostics', 'MeshError', 'MotionPlanResult', 'MotionPlanner', 'PlanStatus', 'Rasterizer', 'RobotModel', 'SceneValidator', 'SearchResult', 'StateValidator', 'StraightLinePlanner', 'StraightLineResult', 'TimedPath', 'TriangleMesh', 'UrdfError', 'assembly_ik_seed', 'chord_length_parameters', 'densify_path', 'kdl_ik_batch', 'load_mesh', 'mesh_cache_size', 'path_length', 'side_ok', 'symmetry_ok', 'time_optimal_trajectory']
+__all__: list[str] = ['AssemblySearch', 'AssemblySolution', 'CallbackValidator', 'ClampedCubicSpline', 'Clearance', 'CollisionMesh', 'CollisionScene', 'FunnelStage', 'HandModel', 'HeldParts', 'IkSolver', 'InputError', 'MeshDiagnostics', 'MeshError', 'MotionPlanResult', 'MotionPlanner', 'PlanStatus', 'Rasterizer', 'RobotModel', 'SceneValidator', 'SearchResult', 'StateValidator', 'StraightLinePlanner', 'StraightLineResult', 'TimedPath', 'TriangleMesh', 'UrdfError', 'assembly_ik_seed', 'chord_length_parameters', 'densify_path', 'ik_seed_tables_built', 'kdl_ik_batch', 'load_mesh', 'mesh_cache_size', 'path_length', 'side_ok', 'symmetry_ok', 'time_optimal_trajectory']
 class InputError(ValueError):
     pass
 class UrdfError(InputError):
@@ -655,9 +655,10 @@ class StraightLinePlanner:
     Straight TCP lines for both arms at once by IK interpolation (each waypoint seeded
     with the previous solution), joint jumps rejected, collisions checked between.
     """
-    def __init__(self, model: RobotModel, *, table_size: typing.SupportsInt | typing.SupportsIndex = 20000) -> None:
+    def __init__(self, model: RobotModel, *, table_size: typing.SupportsInt | typing.SupportsIndex = 20000, ik_right: IkSolver | None = None, ik_left: IkSolver | None = None) -> None:
         """
-        Builds one IK solver per arm (seed tables of table_size entries).
+        Shares the IkSolvers ik_right / ik_left of this model (no new seed tables), or builds
+        one per arm with seed tables of table_size entries.
         """
     def plan(self, validator: StateValidator, q_start: typing.Any, T_world_tcp_goal: typing.Any, *, step: typing.SupportsFloat | typing.SupportsIndex = 0.005, rotation_step: typing.SupportsFloat | typing.SupportsIndex = 0.05, max_joint_step: typing.SupportsFloat | typing.SupportsIndex = 0.15, resolution: typing.SupportsFloat | typing.SupportsIndex = 0.02, line_tolerance: typing.SupportsFloat | typing.SupportsIndex = 0.001, ik_timeout: typing.SupportsFloat | typing.SupportsIndex = 0.005) -> StraightLineResult:
         """
@@ -890,10 +891,10 @@ class SearchResult:
         """
 class AssemblySearch:
     """
-    The assembly-pose search (C++ dualasm::AssemblySearch) with its own IK solvers and
-    collision scenes. Build once per task; search() as often as needed.
+    The assembly-pose search (C++ dualasm::AssemblySearch) with its own collision scenes
+    and the given IK solvers (or its own). Build once per task; search() as often as needed.
     """
-    def __init__(self, model: RobotModel, hand: HandModel, *, mesh_A: typing.Any, mesh_B: typing.Any, grasps_A: typing.Any, grasps_B: typing.Any, T_A_B: typing.Any, direction_A: typing.Any, retreat: typing.SupportsFloat | typing.SupportsIndex, T_world_A_table: typing.Any, T_world_B_table: typing.Any, center_A: typing.Any, center_B: typing.Any, candidates: typing.Any, arm_for_A: collections.abc.Sequence[str], approach_distance: typing.SupportsFloat | typing.SupportsIndex, open_width: typing.SupportsFloat | typing.SupportsIndex, side_margin: typing.SupportsFloat | typing.SupportsIndex, symmetry_margin: typing.SupportsFloat | typing.SupportsIndex, q_home: typing.Any, table: typing.Any, allowed: collections.abc.Sequence[tuple[str, str]] = [], ik_table_size: typing.SupportsInt | typing.SupportsIndex = 20000) -> None:
+    def __init__(self, model: RobotModel, hand: HandModel, *, mesh_A: typing.Any, mesh_B: typing.Any, grasps_A: typing.Any, grasps_B: typing.Any, T_A_B: typing.Any, direction_A: typing.Any, retreat: typing.SupportsFloat | typing.SupportsIndex, T_world_A_table: typing.Any, T_world_B_table: typing.Any, center_A: typing.Any, center_B: typing.Any, candidates: typing.Any, arm_for_A: collections.abc.Sequence[str], approach_distance: typing.SupportsFloat | typing.SupportsIndex, open_width: typing.SupportsFloat | typing.SupportsIndex, side_margin: typing.SupportsFloat | typing.SupportsIndex, symmetry_margin: typing.SupportsFloat | typing.SupportsIndex, q_home: typing.Any, table: typing.Any, allowed: collections.abc.Sequence[tuple[str, str]] = [], ik_table_size: typing.SupportsInt | typing.SupportsIndex = 20000, ik_right: IkSolver | None = None, ik_left: IkSolver | None = None) -> None:
         """
         meshes: TriangleMesh or (V (n,3) m, F (m,3)); grasps_*: (poses (N,4,4) T_part_tcp,
         widths (N,) m, scores (N,)); T_A_B, T_world_*_table (4,4); direction_A (3,) unit,
@@ -901,7 +902,8 @@ class AssemblySearch:
         the part frames; candidates (K,4,4) T_world_A; arm_for_A: ['right'] / ['left'] /
         ['right', 'left']; q_home (12,) rad; table: None or (top_height, (sx, sy),
         (cx, cy), thickness) m; allowed: [(body, body)] pairs never reported in full-state
-        checks.
+        checks; ik_right / ik_left: IkSolvers of this model to share (their seed tables are
+        not rebuilt), else new ones with seed tables of ik_table_size entries.
         """
     def check_hand(self, arm: str, T_world_tcp: typing.Any, width: typing.SupportsFloat | typing.SupportsIndex, *, table: bool = False, T_world_A: typing.Any = None, T_world_B: typing.Any = None) -> bool:
         """
@@ -987,6 +989,11 @@ def chord_length_parameters(waypoints: typing.Any) -> typing.Annotated[numpy.typ
 def densify_path(path: typing.Any, resolution: typing.SupportsFloat | typing.SupportsIndex) -> numpy.typing.NDArray[numpy.float64]:
     """
     The path (N, 12) with states inserted so no joint moves more than resolution rad.
+    """
+def ik_seed_tables_built() -> int:
+    """
+    IK seed tables built in this process so far (diagnostic: planners built from a Robot
+    share its solvers' tables instead of building their own).
     """
 def kdl_ik_batch(model: RobotModel, arm: str, T_world_tcp: typing.Any, q_seed: typing.Any, *, method: str = 'nr_jl', position_tolerance: typing.SupportsFloat | typing.SupportsIndex = 1e-05, rotation_tolerance: typing.SupportsFloat | typing.SupportsIndex = 0.0001) -> tuple[numpy.typing.NDArray[numpy.float64], numpy.typing.NDArray[numpy.bool], numpy.typing.NDArray[numpy.float64]]:
     """

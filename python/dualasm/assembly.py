@@ -429,8 +429,8 @@ class AssemblyTask:
 
     # ------------------------------------------------------------------ engine
     def engine(self) -> _core.AssemblySearch:
-        """The C++ search for this task (IK seed tables, collision scenes), built on first use
-        and rebuilt when a setting changed."""
+        """The C++ search for this task (collision scenes; the robot's own IK solvers, so no
+        seed table is built again), built on first use and rebuilt when a setting changed."""
         c = self.candidates
         key = (
             tuple(c.point), c.level, c.spins, c.side_margin, c.symmetry_margin,
@@ -464,6 +464,8 @@ class AssemblyTask:
                 q_home=self.robot.initial_pose,
                 table=table,
                 allowed=self.allowed,
+                ik_right=self.robot.ik_solver("right"),
+                ik_left=self.robot.ik_solver("left"),
             )
             self._engine_key = key
         return self._engine

@@ -136,7 +136,10 @@ def plan_motion(
 def _line_planner(robot) -> _core.StraightLinePlanner:
     lp = _planner_cache.get(robot)
     if lp is None:
-        lp = _core.StraightLinePlanner(robot.model, table_size=robot._ik_table_size)
+        # The robot's IK solvers, shared: their seed tables are built once per robot.
+        lp = _core.StraightLinePlanner(
+            robot.model, ik_right=robot.ik_solver("right"), ik_left=robot.ik_solver("left")
+        )
         _planner_cache[robot] = lp
     return lp
 

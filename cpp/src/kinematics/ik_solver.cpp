@@ -1,6 +1,7 @@
 #include "dualasm/kinematics/ik_solver.h"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <thread>
@@ -41,6 +42,8 @@ Vector6 wrap_into(const Vector6& q, const Vector6& lo, const Vector6& hi) {
 
 Eigen::Matrix<double, 6, 1> unit_weights() { return Eigen::Matrix<double, 6, 1>::Ones(); }
 
+std::atomic<long> g_tables_built{0};
+
 }  // namespace
 
 IkWorkspace::IkWorkspace(const KDL::Chain& source_chain)
@@ -74,7 +77,10 @@ Vector6 IkSolver::random_q(std::mt19937_64& rng) const {
   return q;
 }
 
+long IkSolver::tables_built() { return g_tables_built.load(); }
+
 void IkSolver::build_table(int size, std::uint64_t seed) {
+  g_tables_built.fetch_add(1, std::memory_order_relaxed);
   std::mt19937_64 rng(seed);
   auto ws = make_workspace();
   table_q_.resize(size);

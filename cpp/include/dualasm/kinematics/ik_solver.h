@@ -50,7 +50,9 @@ class IkWorkspace {
   std::mt19937_64 rng;
 };
 
-/// Immutable after construction: share one solver between threads, one IkWorkspace each.
+/// Immutable after construction: share one solver between threads, one IkWorkspace each. The
+/// seed table is the expensive part (~20 ms per 20k entries), so planners that need IK take a
+/// solver (or a std::shared_ptr<const IkSolver>) instead of building their own.
 class IkSolver {
  public:
   /// `table_size` random configurations inside the limits are stored with their TCP poses
@@ -84,6 +86,9 @@ class IkSolver {
   /// Distance from the shoulder beyond which no target is reachable (m), from the table.
   double reach_radius() const { return reach_radius_; }
   const Eigen::Vector3d& shoulder() const { return shoulder_; }
+
+  /// Seed tables built in this process so far (diagnostic: shows whether solvers are shared).
+  static long tables_built();
 
  private:
   void build_table(int size, std::uint64_t seed);

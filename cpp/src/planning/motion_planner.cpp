@@ -563,14 +563,20 @@ MotionPlanResult MotionPlanner::plan(const Vector12& start, const Vector12& goal
   r.simplification_time = seconds_since(t_simplify);
   r.length = path_length(r.path);
 
-  // Independent dense re-check of what is returned; never return a path longer than the raw.
+  // Independent dense re-check of what is returned, once: the simplified path, or the raw one
+  // when that is shorter or the simplified path fails. Never return a path longer than the raw.
   const CountedValidator& counted = setup.counted;
   FunctionValidator recheck([&counted](const Vector12& q) { return counted(q); });
-  if (r.length > r.raw_length || !check_path(recheck, r.path, o.resolution).valid) {
+  const auto densely_valid = [&](const JointPath& p) {
+    return check_path(recheck, p, o.resolution).valid;
+  };
+  bool checked_valid = r.length <= r.raw_length && densely_valid(r.path);
+  if (!checked_valid) {
     r.path = r.raw_path;
     r.length = r.raw_length;
+    checked_valid = densely_valid(r.path);
   }
-  if (!check_path(recheck, r.path, o.resolution).valid) {
+  if (!checked_valid) {
     collect_checks();
     r.path.clear();
     return finish(PlanStatus::Infeasible,

@@ -3,8 +3,10 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <mutex>
 
 #include "dualasm/core/errors.h"
+#include "dualasm/planning/joint_path.h"
 #include "dualasm/planning/motion_planner.h"
 
 using namespace dualasm;
@@ -72,6 +74,22 @@ bool sweep_valid(const StateValidator& v, const JointPath& path, double resoluti
   }
   return true;
 }
+
+/// Records every queried state in order (single-threaded planners query in a fixed order).
+class RecordingValidator : public StateValidator {
+ public:
+  explicit RecordingValidator(const StateValidator& inner) : inner_(inner) {}
+  bool is_valid(const Vector12& q) const override {
+    std::lock_guard<std::mutex> lock(mutex_);
+    log.push_back(q);
+    return inner_.is_valid(q);
+  }
+  mutable std::vector<Vector12> log;
+
+ private:
+  const StateValidator& inner_;
+  mutable std::mutex mutex_;
+};
 
 }  // namespace
 
@@ -260,4 +278,26 @@ TEST(JointPath, CheckPathAndDensify) {
   EXPECT_EQ(dense.size(), 101u);
   EXPECT_NEAR(path_length(dense), 2.0, 1e-12);
   EXPECT_EQ(segment_steps(p.start, p.goal, 0.02), 100);
+}
+
+TEST(MotionPlanner, ReturnedPathIsDenselyCheckedExactlyOnce) {
+  Problem p;
+  const RecordingValidator recorder(p.validator);
+  const MotionPlanner planner(kLower, kUpper, recorder);
+  MotionPlannerOptions o;
+  o.seed = 7;
+  const MotionPlanResult r = planner.plan(p.start, p.goal, o);
+  ASSERT_EQ(r.status, PlanStatus::Solved) << r.message;
+  // The states a dense check of the returned path visits, in its order.
+  const RecordingValidator dense(p.validator);
+  ASSERT_TRUE(check_path(dense, r.path, o.resolution).valid);
+  const auto& log = recorder.log;
+  const std::size_t n = dense.log.size();
+  ASSERT_GE(log.size(), n);
+  // The planner's last queries are that dense check at the configured resolution ...
+  EXPECT_TRUE(std::equal(dense.log.begin(), dense.log.end(), log.end() - n));
+  // ... and it was not run twice in a row.
+  if (log.size() >= 2 * n)
+    EXPECT_FALSE(std::equal(dense.log.begin(), dense.log.end(), log.end() - 2 * n));
+  EXPECT_EQ(r.validity_checks, static_cast<long>(log.size()));
 }

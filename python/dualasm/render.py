@@ -26,7 +26,6 @@ Frames: world = robot base (WAIST, x forward, y left, z up); metres, radians.
 from __future__ import annotations
 
 import functools
-import json
 import os
 import weakref
 from dataclasses import dataclass
@@ -188,28 +187,21 @@ def sphere_mesh(radius: float, rings: int = 12, segments: int = 24) -> TriangleM
     return _convex_mesh(v, np.vstack(faces))
 
 
-def _hand_unit(spec: dict, path: Path) -> float:
-    unit = spec.get("unit", "m")
-    if unit not in ("m", "mm"):
-        raise InputError(f'{path}: "unit" is {unit!r}, expected "m" or "mm"')
-    return 1.0 if unit == "m" else 0.001
-
-
 @functools.lru_cache(maxsize=4)
 def hand_model(folder: str | None = None) -> tuple[dict, tuple]:
-    """(hand.json dict, pieces) of the Robotiq 2F-85; each piece is (name, TriangleMesh in
-    the TCP frame, moves in {-1, 0, +1}, rotate_z_180)."""
+    """(hand fields the drawing needs: name, min_width, max_width; pieces) of the hand in
+    ``folder`` (default the Robotiq 2F-85), read by :class:`dualasm.Hand` so that hand.json
+    has one reader; each piece is (name, TriangleMesh in the TCP frame, moves in {-1, 0, +1},
+    rotate_z_180)."""
+    from .hand import Hand
+
     root = Path(folder) if folder else data_dir() / "meshes" / "robotiq_2f85"
-    spec_path = root / "hand.json"
-    if not spec_path.is_file():
-        raise InputError(f"hand description not found: {spec_path}")
-    spec = json.loads(spec_path.read_text())
-    unit = _hand_unit(spec, spec_path)
-    pieces = []
-    for p in spec["pieces"]:
-        mesh = load_mesh(str(root / p["mesh"]), unit)
-        pieces.append((p["name"], mesh, int(p["moves"]), bool(p["rotate_z_180"])))
-    return spec, tuple(pieces)
+    hand = Hand.from_json(root / "hand.json")
+    spec = {"name": hand.name, "min_width": hand.min_width, "max_width": hand.max_width}
+    pieces = tuple(
+        (p.name, TriangleMesh(p.vertices, p.faces), p.moves, p.rotate_z_180) for p in hand.pieces
+    )
+    return spec, pieces
 
 
 def hand_piece_poses(T_world_tcp: np.ndarray, width: float) -> list[np.ndarray]:

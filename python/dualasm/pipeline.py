@@ -13,6 +13,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -20,6 +21,9 @@ from .plan import AssemblyPose, FunnelStage, Grasp, Part, Plan, PlanStatus, Segm
 from .plan import Trajectory as PlanTrajectory
 from .robot import ARMS, Robot
 from .task import Task, load_task
+
+if TYPE_CHECKING:
+    from .hand import Hand
 
 #: The stages ``plan`` reports progress for, in order.
 STAGES = ("robot", "grasps", "search", "motion", "verify")
@@ -91,11 +95,14 @@ def plan(
 
     progress.start("robot", task.robot.name)
     robot = make_robot(task)
-    timings["robot"] = progress.done("robot", f"{robot.name}, {len(robot.link_names())} links")
+    hand = task.make_hand()  # the one hand of every stage: grasps, search, motion, verify
+    timings["robot"] = progress.done(
+        "robot", f"{robot.name}, {len(robot.link_names())} links, hand {hand.name}"
+    )
 
     base, other = task.assembly.base, task.assembly.other
     progress.start("grasps", f"{base}, {other}")
-    grasp_sets = _grasp_sets(task, grasp_db)
+    grasp_sets = _grasp_sets(task, grasp_db, hand)
     for name in (base, other):
         gs = grasp_sets[name]
         funnel.append(FunnelStage(f"grasps {name}", len(gs.widths), _grasp_reasons(gs)))
@@ -106,6 +113,7 @@ def plan(
         + (f" (from the database: {', '.join(cached)})" if cached else ""),
     )
     result_plan = _base_plan(task, robot, funnel, timings)
+    result_plan.hand = _hand_record(task, hand)
     if any(len(grasp_sets[n].widths) == 0 for n in (base, other)):
         empty = [n for n in (base, other) if len(grasp_sets[n].widths) == 0]
         result_plan.status = PlanStatus.INFEASIBLE
@@ -116,7 +124,7 @@ def plan(
 
     progress.start("search", f"{task.search.method}, level {task.search.level} × "
                    f"{task.search.spins} spins")  # fmt: skip
-    search_task, search = _search(task, robot, grasp_sets)
+    search_task, search = _search(task, robot, grasp_sets, hand)
     for s in search.funnel:
         rejected = int(s.tested - s.passed)
         reasons = {"rejected": rejected} if rejected > 0 else {}
@@ -138,7 +146,7 @@ def plan(
         return result_plan
 
     progress.start("motion", f"{task.planner.name}, up to {max_motion_attempts} solutions")
-    motion, solution, tried = _motion(task, robot, search, max_motion_attempts)
+    motion, solution, tried = _motion(task, robot, search, max_motion_attempts, hand)
     failed = tried - (1 if motion.solved else 0)
     reasons = {"motion failed": failed} if failed else {}
     funnel.append(FunnelStage("motion planned", 1 if motion.solved else 0, reasons))
@@ -157,7 +165,7 @@ def plan(
         return result_plan
 
     progress.start("verify", "dense re-check of the trajectory")
-    problems = verify(result_plan, robot)
+    problems = verify(result_plan, robot, hand=hand)
     timings["verify"] = progress.done("verify", "ok" if not problems else "; ".join(problems))
     result_plan.status = PlanStatus.SUCCESS if not problems else PlanStatus.INFEASIBLE
     result_plan.message = "" if not problems else "verification failed: " + "; ".join(problems)
@@ -165,12 +173,13 @@ def plan(
 
 
 # ---------------------------------------------------------------------------- stages
-def _grasp_sets(task: Task, grasp_db) -> dict:
+def _grasp_sets(task: Task, grasp_db, hand: Hand) -> dict:
     from .grasps import GraspDB
 
     db = grasp_db if isinstance(grasp_db, GraspDB) else GraspDB(grasp_db)
     return {
-        name: db.get_or_plan(str(p.mesh), unit=p.unit, name=name) for name, p in task.parts.items()
+        name: db.get_or_plan(str(p.mesh), unit=p.unit, name=name, hand=hand)
+        for name, p in task.parts.items()
     }
 
 
@@ -184,7 +193,7 @@ def _grasp_reasons(gs) -> dict:
     return {k: int(v) for k, v in reasons.items() if int(v) > 0}
 
 
-def _search(task: Task, robot: Robot, grasp_sets: dict):
+def _search(task: Task, robot: Robot, grasp_sets: dict, hand: Hand):
     from .assembly import AssemblyTask, CandidateSettings, search_assembly
     from .assembly import Table as SearchTable
 
@@ -207,6 +216,7 @@ def _search(task: Task, robot: Robot, grasp_sets: dict):
         arms=arms,
         candidates=CandidateSettings(**cand),
         robot=robot,
+        hand=hand,
     )
     result = search_assembly(
         search_task,
@@ -227,11 +237,12 @@ def _mesh_in_metres(part) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(mesh.vertices), np.asarray(mesh.faces)
 
 
-def make_scene(task: Task, robot: Robot):
-    """The collision scene of the task: table and both parts at their table poses."""
+def make_scene(task: Task, robot: Robot, hand: Hand | None = None):
+    """The collision scene of the task: table and both parts at their table poses, ``hand``
+    (default: the task's) on both wrists."""
     from .scene import Scene
 
-    scene = Scene(robot)
+    scene = Scene(robot, task.make_hand() if hand is None else hand)
     t = task.table
     scene.set_table(t.height, t.size, t.center)
     for name, p in task.parts.items():
@@ -256,10 +267,10 @@ def keyframes(task: Task, solution):
     )
 
 
-def _motion(task: Task, robot: Robot, search, attempts: int):
+def _motion(task: Task, robot: Robot, search, attempts: int, hand: Hand):
     from .motion import AssemblyMotionTask, plan_assembly_motion
 
-    scene = make_scene(task, robot)
+    scene = make_scene(task, robot, hand)
     mtask = AssemblyMotionTask(
         robot=robot,
         scene=scene,
@@ -296,6 +307,13 @@ def _base_plan(task: Task, robot: Robot, funnel, timings) -> Plan:
         funnel=funnel,
         timings=timings,
     )
+
+
+def _hand_record(task: Task, hand: Hand) -> dict | None:
+    """plan.json's ``hand``: None for the bundled hand, so such plans read as before."""
+    if task.hand.file is None:
+        return None
+    return {"name": hand.name, "file": str(task.hand.file)}
 
 
 def _robot_spec(task: Task) -> dict:
@@ -364,8 +382,11 @@ def part_poses_at(p: Plan, robot: Robot, index: int) -> dict[str, np.ndarray]:
     return poses
 
 
-def verify(p: Plan, robot: Robot, *, tol_pos: float = 1e-3, tol_rot: float = 1e-3) -> list[str]:
+def verify(
+    p: Plan, robot: Robot, *, hand: Hand | None = None, tol_pos: float = 1e-3, tol_rot: float = 1e-3
+) -> list[str]:
     """Independent checks of a planned trajectory; returns the problems found ([] if none).
+    ``hand``: the plan's hand (default: :meth:`Plan.make_hand`).
 
     - every sample inside the joint limits;
     - every sample collision-free with the parts where they are at that sample (held parts
@@ -384,7 +405,7 @@ def verify(p: Plan, robot: Robot, *, tol_pos: float = 1e-3, tol_rot: float = 1e-
     hi = np.r_[robot.joint_limits("right")[1], robot.joint_limits("left")[1]]
     if np.any(traj.q < lo - 1e-9) or np.any(traj.q > hi + 1e-9):
         problems.append("a sample leaves the joint limits")
-    scene = Scene(robot)
+    scene = Scene(robot, p.make_hand() if hand is None else hand)
     scene.set_table(p.table.height, p.table.size, p.table.center_xy)
     for name, part in p.parts.items():
         scene.add_object(name, part.mesh, part.T_world_part, unit=part.scale)

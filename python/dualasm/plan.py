@@ -80,6 +80,17 @@ def _arm(arm: str, what: str) -> str:
     return arm
 
 
+def _hand_from_dict(hand, base_dir) -> dict | None:
+    """plan.json's ``hand`` with a relative file resolved like the part meshes."""
+    if hand is None:
+        return None
+    hand = dict(hand)
+    file = hand.get("file")
+    if isinstance(file, str) and base_dir is not None and not Path(file).is_absolute():
+        hand["file"] = str(Path(base_dir) / file)
+    return hand
+
+
 # ------------------------------------------------------------------------ the pieces
 @dataclass
 class Part:
@@ -268,8 +279,10 @@ class Plan:
     Fields: ``status`` (:class:`PlanStatus`); ``seed``; ``task`` (the task echoed back, a
     JSON-able dict); ``robot`` (how to rebuild the robot: ``{"name": "nextage"}`` or
     ``{"urdf": path, "package_dirs": [...], "tip_links": [r, l], "held_joints": {...}}``);
-    ``joint_names`` (12); ``parts`` (name → :class:`Part`); ``table`` (:class:`Table` or
-    None); ``assembly`` (:class:`AssemblyPose` or None); ``grasps`` (arm → :class:`Grasp`);
+    ``hand`` (the gripper when it is not the bundled Robotiq 2F-85: ``{"name": str, "file":
+    hand.json path}``; None = the bundled one); ``joint_names`` (12); ``parts`` (name →
+    :class:`Part`); ``table`` (:class:`Table` or None); ``assembly`` (:class:`AssemblyPose`
+    or None); ``grasps`` (arm → :class:`Grasp`);
     ``key_configurations`` (name → q12 (12,) rad, in the order they are reached);
     ``trajectory`` (:class:`Trajectory` or None when infeasible); ``funnel`` (ordered
     :class:`FunnelStage` list); ``timings`` (stage → wall time, s); ``message`` (a
@@ -280,6 +293,7 @@ class Plan:
     seed: int = 0
     task: dict = field(default_factory=dict)
     robot: dict = field(default_factory=lambda: {"name": "nextage"})
+    hand: dict | None = None
     joint_names: list[str] = field(default_factory=lambda: list(NEXTAGE_JOINTS))
     parts: dict[str, Part] = field(default_factory=dict)
     table: Table | None = None
@@ -302,6 +316,10 @@ class Plan:
         if len(self.joint_names) != 12:
             raise InputError(f"plan joint_names has {len(self.joint_names)} names, expected 12")
         self.joint_names = [str(n) for n in self.joint_names]
+        if self.hand is not None and not (
+            isinstance(self.hand, Mapping) and isinstance(self.hand.get("file"), str)
+        ):
+            raise InputError(f'plan hand must be {{"name": ..., "file": path}}, got {self.hand!r}')
         for arm, g in self.grasps.items():
             if _arm(arm, "grasps key") != g.arm:
                 raise InputError(f"grasps[{arm!r}] is the {g.arm} arm's grasp")
@@ -367,6 +385,8 @@ class Plan:
                 for s in self.funnel
             ],
         }
+        if self.hand is not None:  # only then: plans with the bundled hand read as before
+            d["hand"] = dict(self.hand)
         if include_timings:
             d["timings"] = {k: float(v) for k, v in self.timings.items()}
         return _jsonable(d, "plan")
@@ -400,6 +420,8 @@ class Plan:
                 if base_dir is not None and not Path(mesh).is_absolute():
                     mesh = str(Path(base_dir) / mesh)
                 parts[n] = Part(n, mesh, np.array(p["T_world_part"]), float(p.get("scale", 1.0)))
+            field_name = "hand"
+            hand = _hand_from_dict(d.get("hand"), base_dir)
             field_name = "table"
             t = d.get("table")
             table = None if t is None else Table(**t)
@@ -428,6 +450,7 @@ class Plan:
                 seed=d.get("seed", 0),
                 task=d.get("task") or {},
                 robot=d.get("robot") or {"name": "nextage"},
+                hand=hand,
                 joint_names=d.get("joint_names", list(NEXTAGE_JOINTS)),
                 parts=parts,
                 table=table,
@@ -482,6 +505,18 @@ class Plan:
         except json.JSONDecodeError as e:
             raise InputError(f"{p}: not valid JSON ({e})") from None
         return cls.from_dict(d, base_dir=p.parent, where=str(p))
+
+    @property
+    def hand_file(self) -> Path | None:
+        """The plan's hand.json, or None for the bundled hand."""
+        return None if self.hand is None else Path(self.hand["file"])
+
+    def make_hand(self):
+        """The :class:`dualasm.Hand` the plan was made with (see ``hand``)."""
+        from .hand import Hand
+
+        file = self.hand_file
+        return Hand.robotiq_2f85() if file is None else Hand.from_json(file)
 
     def make_robot(self):
         """A :class:`dualasm.Robot` as described by ``self.robot``."""

@@ -187,16 +187,22 @@ def sphere_mesh(radius: float, rings: int = 12, segments: int = 24) -> TriangleM
     return _convex_mesh(v, np.vstack(faces))
 
 
-@functools.lru_cache(maxsize=4)
 def hand_model(folder: str | None = None) -> tuple[dict, tuple]:
     """(hand fields the drawing needs: name, min_width, max_width; pieces) of the hand in
-    ``folder`` (default the Robotiq 2F-85), read by :class:`dualasm.Hand` so that hand.json
+    ``folder`` (default the Robotiq 2F-85); see :func:`hand_file_model`."""
+    root = Path(folder) if folder else data_dir() / "meshes" / "robotiq_2f85"
+    return hand_file_model(str(root / "hand.json"))
+
+
+@functools.lru_cache(maxsize=4)
+def hand_file_model(file: str | None = None) -> tuple[dict, tuple]:
+    """(hand fields the drawing needs: name, min_width, max_width; pieces) of the hand.json
+    ``file`` (default the Robotiq 2F-85's), read by :class:`dualasm.Hand` so that hand.json
     has one reader; each piece is (name, TriangleMesh in the TCP frame, moves in {-1, 0, +1},
     rotate_z_180)."""
     from .hand import Hand
 
-    root = Path(folder) if folder else data_dir() / "meshes" / "robotiq_2f85"
-    hand = Hand.from_json(root / "hand.json")
+    hand = Hand.from_json(file) if file else Hand.robotiq_2f85()
     spec = {"name": hand.name, "min_width": hand.min_width, "max_width": hand.max_width}
     pieces = tuple(
         (p.name, TriangleMesh(p.vertices, p.faces), p.moves, p.rotate_z_180) for p in hand.pieces
@@ -204,10 +210,13 @@ def hand_model(folder: str | None = None) -> tuple[dict, tuple]:
     return spec, pieces
 
 
-def hand_piece_poses(T_world_tcp: np.ndarray, width: float) -> list[np.ndarray]:
-    """T_world_piece (4, 4) of each hand piece for the jaw ``width`` (m, clipped to the
-    hand's stroke): ``T_tcp_piece = Trans(0, moves * w / 2, 0) @ (RotZ(pi) if rotated)``."""
-    spec, pieces = hand_model()
+def hand_piece_poses(
+    T_world_tcp: np.ndarray, width: float, hand_file: str | PathLike | None = None
+) -> list[np.ndarray]:
+    """T_world_piece (4, 4) of each piece of the hand in ``hand_file`` (default the bundled
+    one) for the jaw ``width`` (m, clipped to the hand's stroke):
+    ``T_tcp_piece = Trans(0, moves * w / 2, 0) @ (RotZ(pi) if rotated)``."""
+    spec, pieces = hand_file_model(_str_or_none(hand_file))
     w = float(np.clip(width, spec.get("min_width", 0.0), spec.get("max_width", HAND_OPEN)))
     out = []
     for _, _, moves, rot in pieces:
@@ -217,6 +226,11 @@ def hand_piece_poses(T_world_tcp: np.ndarray, width: float) -> list[np.ndarray]:
             T = T @ _rot_z_pi()
         out.append(T_world_tcp @ T)
     return out
+
+
+def _str_or_none(path) -> str | None:
+    """A hand.json path as the (hashable) key of :func:`hand_file_model`'s cache."""
+    return None if path is None else str(path)
 
 
 def _primitive_mesh(geom: dict) -> TriangleMesh:
@@ -249,12 +263,16 @@ class SceneModel:
 
     ``parts``: name → (mesh in the part frame, m: anything with ``.vertices`` (V, 3) and
     ``.faces`` (F, 3), e.g. a :class:`dualasm.TriangleMesh`; RGB colour) ; ``table``: a
-    :class:`dualasm.plan.Table` or None. :meth:`poses` gives every item's T_world_item
+    :class:`dualasm.plan.Table` or None; ``hand_file``: the hand.json drawn on both wrists
+    (None: the bundled 2F-85). :meth:`poses` gives every item's T_world_item
     (N, 4, 4) for a state, so a backend can keep its scene and only move nodes.
     """
 
-    def __init__(self, robot, parts: dict | None = None, table=None, *, floor: bool = True):
+    def __init__(
+        self, robot, parts: dict | None = None, table=None, *, floor: bool = True, hand_file=None
+    ):
         self.robot = robot
+        self.hand_file = _str_or_none(hand_file)
         self.items: list[_Item] = []
         self._link_items: list[tuple[int, np.ndarray]] = []  # (link index, T_link_geom)
         hand_dir = (data_dir() / "meshes" / "robotiq_2f85").resolve()
@@ -266,7 +284,7 @@ class SceneModel:
                 self.items.append(_Item(_primitive_mesh(geom), _link_color(link, geom["kind"])))
                 self._link_items.append((li, np.asarray(geom["T_link_geom"], float)))
         self._tcp_index = [names.index(robot.tip_link(arm)) for arm in ARMS]
-        _, pieces = hand_model()
+        _, pieces = hand_file_model(self.hand_file)
         self._hand_start = len(self.items)
         for _ in ARMS:
             for name, mesh, _, _ in pieces:
@@ -293,7 +311,7 @@ class SceneModel:
         L = self.robot.link_poses(np.asarray(q12, float))
         out = [L[li] @ T for li, T in self._link_items]
         for k in range(2):
-            out += hand_piece_poses(L[self._tcp_index[k]], float(widths[k]))
+            out += hand_piece_poses(L[self._tcp_index[k]], float(widths[k]), self.hand_file)
         hidden = np.eye(4)
         hidden[:3, 3] = 1e4
         for name in self.part_names:
@@ -496,7 +514,7 @@ class PlanRenderer:
         self.plan = plan
         self.robot = robot or plan.make_robot()
         self.parts = load_part_meshes(plan)
-        self.model = SceneModel(self.robot, self.parts, plan.table)
+        self.model = SceneModel(self.robot, self.parts, plan.table, hand_file=plan.hand_file)
         self.backend = backend
         self._part_poses = plan.part_poses(self.robot) if plan.trajectory is not None else None
 

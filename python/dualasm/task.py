@@ -11,11 +11,14 @@ import difflib
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ._core import InputError
+
+if TYPE_CHECKING:  # the Hand reads meshes; importing it here would slow ``import dualasm``
+    from .hand import Hand
 
 try:  # Python 3.11+
     import tomllib
@@ -46,6 +49,24 @@ class RobotSpec:
     base_link: str = "WAIST"
     tip_links: tuple[str, str] = ("RARM_TCP", "LARM_TCP")
     chest: float = 0.0
+
+
+BUNDLED_HAND = "robotiq_2f85"
+
+
+@dataclass
+class HandSpec:
+    """The gripper on both wrists: the bundled one by ``name``, or a ``hand.json`` of one's
+    own (``file``, absolute, resolved against the task file)."""
+
+    name: str | None = BUNDLED_HAND  # None when ``file`` is given: its hand.json names it
+    file: Path | None = None
+
+    def make(self) -> Hand:
+        """The :class:`dualasm.Hand` this spec names (reads the hand.json and its meshes)."""
+        from .hand import Hand
+
+        return Hand.robotiq_2f85() if self.file is None else Hand.from_json(self.file)
 
 
 @dataclass
@@ -91,13 +112,21 @@ class Task:
     assembly: AssemblySpec
     arm_for_base: str = "right"  # right | left | auto
     robot: RobotSpec = field(default_factory=RobotSpec)
-    hand: str = "robotiq_2f85"
+    hand: HandSpec = field(default_factory=HandSpec)
     table: TableSpec = field(default_factory=TableSpec)
     search: SearchSpec = field(default_factory=SearchSpec)
     planner: PlannerSpec = field(default_factory=PlannerSpec)
     seed: int = 0
     output: Path | None = None
     raw: dict = field(default_factory=dict)  # the file as read, echoed into plan.json
+
+    def make_hand(self) -> Hand:
+        """The task's :class:`dualasm.Hand`. A hand.json that cannot be used raises a
+        :class:`TaskError` naming the task file, ``hand.file`` and the hand file's own error."""
+        try:
+            return self.hand.make()
+        except InputError as e:
+            raise TaskError(f"{self.path or '<task>'}: hand.file: {e}") from None
 
 
 # Field schema: section -> {key: kind}. Kinds are checked by _Reader.
@@ -111,7 +140,7 @@ _SCHEMA: dict[str, dict[str, str]] = {
         "tip_links": "str2",
         "chest": "float",
     },
-    "hand": {"name": "str"},
+    "hand": {"name": "str", "file": "path"},
     "table": {"height": "float", "size": "vec2", "center": "vec2"},
     "part": {"mesh": "path", "unit": "unit", "pose": "pose"},
     "assembly": {
@@ -142,7 +171,7 @@ _SCHEMA: dict[str, dict[str, str]] = {
 _SECTIONS = ["robot", "hand", "table", "parts", "assembly", "search", "planner"]
 _CHOICES = {
     "robot.name": ("nextage", "urdf"),
-    "hand.name": ("robotiq_2f85",),
+    "hand.name": (BUNDLED_HAND,),
     "assembly.arm_for_base": ("right", "left", "auto"),
     "search.method": ("method1", "method2", "exhaustive"),
     "planner.name": ("rrt", "rrtconnect", "bitrrt", "rrtstar", "prm"),
@@ -328,7 +357,7 @@ def task_from_dict(data: dict, path: Path | None = None) -> Task:
         r.fail("robot.urdf", 'robot.name = "urdf" needs robot.urdf = "path/to/robot.urdf"')
     if robot.urdf is not None:
         robot.name = "urdf"
-    hand = r.table(data.get("hand", {}), "hand", _SCHEMA["hand"]).get("name", "robotiq_2f85")
+    hand = _hand(r, data.get("hand", {}))
     table = TableSpec(**r.table(data.get("table", {}), "table", _SCHEMA["table"]))
     if min(table.size) <= 0:
         r.fail("table.size", f"extent must be > 0, got {list(table.size)}")
@@ -353,6 +382,16 @@ def task_from_dict(data: dict, path: Path | None = None) -> Task:
         table=table, search=search, planner=planner, seed=top.get("seed", 0), output=output,
         raw=data,
     )  # fmt: skip
+
+
+def _hand(r: _Reader, data: Any) -> HandSpec:
+    fields = r.table(data, "hand", _SCHEMA["hand"])
+    if "name" in fields and "file" in fields:
+        # A file's hand is named inside its hand.json: a second name here could only disagree.
+        r.fail("hand", "give either name (the bundled hand) or file (a hand.json), not both")
+    if "file" in fields:
+        return HandSpec(name=None, file=fields["file"])
+    return HandSpec(**fields)
 
 
 def _parts(r: _Reader, data: Any) -> dict[str, PartSpec]:

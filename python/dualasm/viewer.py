@@ -30,7 +30,7 @@ from .render import (
     _link_color,
     _primitive_mesh,
     data_dir,
-    hand_model,
+    hand_file_model,
     hand_piece_poses,
     load_part_meshes,
 )
@@ -137,7 +137,8 @@ class PlanViewer:
         names = robot.link_names()
         self._tcp_index = [names.index(robot.tip_link(arm)) for arm in ARMS]
 
-        _, pieces = hand_model()
+        self._hand_file = plan.hand_file  # None: the bundled hand
+        _, pieces = hand_file_model(None if self._hand_file is None else str(self._hand_file))
         self._hands = []
         for arm in ARMS:
             frame = scene.add_frame(f"/hands/{arm}", show_axes=False)
@@ -172,7 +173,8 @@ class PlanViewer:
                 position=T[:3, 3], wxyz=wxyz_from_matrix(T[:3, :3]),
             )  # fmt: skip
             self._grasp_nodes[arm] = [node]
-            for (name, mesh, _, _), P in zip(pieces, hand_piece_poses(np.eye(4), g.width)):
+            at_width = hand_piece_poses(np.eye(4), g.width, self._hand_file)
+            for (name, mesh, _, _), P in zip(pieces, at_width):
                 self._grasp_nodes[arm].append(
                     scene.add_mesh_simple(
                         f"{base}/{name}", mesh.vertices, mesh.faces, color=(120, 200, 120),
@@ -267,7 +269,7 @@ class PlanViewer:
                 for k, (frame, pieces) in enumerate(self._hands):
                     T_tcp = L[self._tcp_index[k]]
                     _set_pose(frame, T_tcp)
-                    local = hand_piece_poses(np.eye(4), float(widths[k]))
+                    local = hand_piece_poses(np.eye(4), float(widths[k]), self._hand_file)
                     for h, P in zip(pieces, local):
                         _set_pose(h, P)
                 for name, frame in self._parts.items():

@@ -337,8 +337,14 @@ def test_two_concurrent_writers_both_land(tmp_path, hand):
     procs = [_spawn(tmp_path, str(p), hand_dir, size) for size in ("0.05", "0.06")]
     time.sleep(0.5)
     (tmp_path / "g.sqlite.go").touch()
-    for proc in procs:
-        out, err = proc.communicate(timeout=120)
+    try:
+        results = [proc.communicate(timeout=120) for proc in procs]
+    finally:
+        for proc in procs:  # a failed assertion must not leave a writer running
+            if proc.poll() is None:
+                proc.kill()
+                proc.communicate()
+    for proc, (out, err) in zip(procs, results):
         assert proc.returncode == 0, err
         assert out.strip() == "DONE"
     with GraspDB(p) as d:
@@ -353,3 +359,34 @@ def test_two_concurrent_writers_both_land(tmp_path, hand):
                 settings = GraspPlannerSettings(seed=seed)
                 got = d.get(part, hand=hand, settings=settings)
                 assert_same(got, make_set(part, hand, 6000, seed=seed))
+
+
+OPEN_AT_ONCE = """
+import sys
+from pathlib import Path
+from dualasm.grasps import GraspDB
+go = Path(sys.argv[1] + ".go")
+while not go.exists():
+    pass
+GraspDB(sys.argv[1]).close()
+print("ok")
+"""
+
+
+def test_processes_opening_a_new_db_at_once_all_succeed(tmp_path):
+    """Creating the file races for the switch to WAL and for the schema: each opener must
+    wait for the others, not see a half-made DB as a foreign one or give up as locked."""
+    for round_ in range(3):
+        path = tmp_path / f"g{round_}.sqlite"
+        procs = [
+            subprocess.Popen([sys.executable, "-c", OPEN_AT_ONCE, str(path)],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            for _ in range(4)
+        ]  # fmt: skip
+        time.sleep(0.8)  # all four are spinning on the go file by now
+        path.with_name(path.name + ".go").touch()
+        results = [proc.communicate(timeout=60) for proc in procs]
+        for proc, (out, err) in zip(procs, results):
+            assert proc.returncode == 0 and out.strip() == "ok", err[-800:]
+        with GraspDB(path) as d:
+            d.check()

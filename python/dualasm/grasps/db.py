@@ -163,16 +163,34 @@ class GraspDB:
         try:
             with self._errors("open"):
                 self._conn.execute(f"PRAGMA busy_timeout = {int(timeout * 1000)}")
-                self._check_foreign()
-                mode = self._conn.execute("PRAGMA journal_mode = WAL").fetchone()[0]
-                if str(mode).lower() != "wal":
-                    raise GraspDBError(f"{self.path}: cannot switch to WAL mode (got {mode})")
-                self._conn.execute("PRAGMA synchronous = NORMAL")
-                self._conn.execute("PRAGMA foreign_keys = ON")
-                self._migrate()
+                self._retry_while_locked(self._prepare, timeout)
         except BaseException:
             self._conn.close()
             raise
+
+    def _prepare(self) -> None:
+        self._check_foreign()
+        mode = self._conn.execute("PRAGMA journal_mode = WAL").fetchone()[0]
+        if str(mode).lower() != "wal":
+            raise GraspDBError(f"{self.path}: cannot switch to WAL mode (got {mode})")
+        self._conn.execute("PRAGMA synchronous = NORMAL")
+        self._conn.execute("PRAGMA foreign_keys = ON")
+        self._migrate()
+
+    @staticmethod
+    def _retry_while_locked(step, timeout: float) -> None:
+        """``step()`` again while SQLite says "database is locked": processes opening a new
+        file at once race for the switch to WAL, which SQLite does not wait for."""
+        deadline = time.monotonic() + timeout
+        delay = 0.005
+        while True:
+            try:
+                return step()
+            except sqlite3.OperationalError as e:
+                if "locked" not in str(e) or time.monotonic() + delay > deadline:
+                    raise
+            time.sleep(delay)
+            delay = min(2 * delay, 0.2)
 
     # ------------------------------------------------------------------ life cycle
     def close(self) -> None:
@@ -206,8 +224,7 @@ class GraspDB:
             )
 
     def _check_foreign(self) -> None:
-        app_id = self._conn.execute("PRAGMA application_id").fetchone()[0]
-        tables = [r[0] for r in self._conn.execute("SELECT name FROM sqlite_master")]
+        app_id, tables = self._identity()
         if app_id == APPLICATION_ID:
             return
         if app_id != 0 or tables:
@@ -216,6 +233,20 @@ class GraspDB:
                 f"{app_id:#x}, tables {sorted(tables)[:6]}), not a dualasm grasp DB; left "
                 f"untouched: pass another path or set {ENV_VAR}"
             )
+
+    def _identity(self) -> tuple[int, list[str]]:
+        """(application_id, table names), both from one snapshot: read separately, another
+        process creating the file can commit in between (no id yet, but its tables)."""
+        own = not self._conn.in_transaction
+        if own:
+            self._conn.execute("BEGIN")
+        try:
+            tables = [r[0] for r in self._conn.execute("SELECT name FROM sqlite_master")]
+            app_id = self._conn.execute("PRAGMA application_id").fetchone()[0]
+        finally:
+            if own:
+                self._conn.execute("COMMIT")
+        return app_id, tables
 
     def _migrate(self) -> None:
         version = self._conn.execute("PRAGMA user_version").fetchone()[0]

@@ -362,12 +362,13 @@ def test_two_concurrent_writers_both_land(tmp_path, hand):
 
 
 OPEN_AT_ONCE = """
-import sys
+import sys, time
 from pathlib import Path
 from dualasm.grasps import GraspDB
-go = Path(sys.argv[1] + ".go")
+go, give_up = Path(sys.argv[1] + ".go"), time.monotonic() + 60
 while not go.exists():
-    pass
+    if time.monotonic() > give_up:
+        sys.exit("no go file")
 GraspDB(sys.argv[1]).close()
 print("ok")
 """
@@ -383,9 +384,15 @@ def test_processes_opening_a_new_db_at_once_all_succeed(tmp_path):
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
             for _ in range(4)
         ]  # fmt: skip
-        time.sleep(0.8)  # all four are spinning on the go file by now
-        path.with_name(path.name + ".go").touch()
-        results = [proc.communicate(timeout=60) for proc in procs]
+        try:
+            time.sleep(0.8)  # all four are spinning on the go file by now
+            path.with_name(path.name + ".go").touch()
+            results = [proc.communicate(timeout=60) for proc in procs]
+        finally:
+            for proc in procs:  # never leave one spinning
+                if proc.poll() is None:
+                    proc.kill()
+                    proc.communicate()
         for proc, (out, err) in zip(procs, results):
             assert proc.returncode == 0 and out.strip() == "ok", err[-800:]
         with GraspDB(path) as d:

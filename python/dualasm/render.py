@@ -821,7 +821,8 @@ class PlotWorker:
     def __init__(self, *, enabled: bool = True):
         import multiprocessing as mp
 
-        self._proc = self._conn = self._job = self._last_job = None
+        self._proc = self._conn = self._job = None
+        self._sent = False
         if enabled and "fork" in mp.get_all_start_methods():
             ctx = mp.get_context("fork")
             self._conn, child = ctx.Pipe()
@@ -831,33 +832,36 @@ class PlotWorker:
 
     def submit(self, plan, limits: dict, out: str | PathLike) -> None:
         """Hand over the plan, its robot's :func:`joint_limits` and the output folder."""
-        self._job = self._last_job = (plan, limits, Path(out))
+        self._job, self._sent = (plan, limits, Path(out)), False
         if self._proc is not None:
             try:
                 self._conn.send(self._job)
-                self._job = None
+                self._sent = True
             except (OSError, ValueError):  # the child is gone: draw here
                 self.close()
 
     def result(self) -> dict[str, Path]:
         """Picture name → path once the plots are written; raises the child's error."""
-        value, error = None, None
-        if self._job is None and self._proc is not None:
-            try:
-                if not self._conn.poll(self.timeout):
-                    self._proc.terminate()
-                    raise TimeoutError
-                value, error = self._conn.recv()
-            except (EOFError, OSError):  # died or hung (killed, out of memory): draw here
-                self._job = self._last_job
-            finally:
-                self.close()
-        if self._job is not None:
-            job, self._job = self._job, None
+        answer = self._answer() if self._sent else None
+        job, self._job, self._sent = self._job, None, False
+        if answer is None:
             return _draw_plots(*job)
+        value, error = answer
         if error is not None:
             raise RuntimeError(f"drawing the plots failed in the worker process: {error}")
         return value
+
+    def _answer(self):
+        """The child's (value, error), or None if it died or hung (then it is ended)."""
+        try:
+            if not self._conn.poll(self.timeout):
+                self._proc.terminate()
+                return None
+            return self._conn.recv()
+        except (EOFError, OSError):  # killed, out of memory
+            return None
+        finally:
+            self.close()
 
     def close(self) -> None:
         if self._proc is not None:

@@ -75,10 +75,6 @@ class Page:
         """A polyline through ``points`` [(x, y), ...] px."""
         self._draw.line([tuple(p) for p in points], fill=_rgb255(color), width=width)
 
-    def text_width(self, s: str, size: int = 14) -> float:
-        """Width of ``s`` in px at ``size``."""
-        return self._draw.textlength(s, font=font(size))
-
     def legend(self, entries, center_x: float, y: float, *, size: int = 14) -> None:
         """A row of colour swatches with labels, centred on ``center_x``; ``entries`` are
         (label, RGB) pairs."""

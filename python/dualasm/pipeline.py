@@ -411,10 +411,13 @@ def verify(
         scene.add_object(name, part.mesh, part.T_world_part, unit=part.scale)
     base, other = p.assembly.base, p.assembly.other
     bad = 0
+    rel = []  # T_A_B at every sample, for the insertion and final checks
     for i in range(len(traj.times)):
         seg = traj.segment_at(i).name
-        for name, T in part_poses_at(p, robot, i).items():
+        poses = part_poses_at(p, robot, i)
+        for name, T in poses.items():
             scene.set_object_pose(name, T)
+        rel.append(np.linalg.inv(poses[base]) @ poses[other])
         allowed = {
             "lift": {(base, "table"), (other, "table")},
             "close": {(base, "table"), (other, "table")},
@@ -431,9 +434,10 @@ def verify(
                 problems.append(f"sample {i} ({seg}, t={traj.times[i]:.2f} s) collides: {pairs}")
     if bad > 1:
         problems.append(f"{bad} samples collide in all")
-    problems += _insertion_problems(p, robot, tol_pos, tol_rot)
-    final = part_poses_at(p, robot, len(traj.times) - 1)
-    T_A_B = np.linalg.inv(final[base]) @ final[other]
+    insert = next((s for s in traj.segments if s.name == "insert"), None)
+    if insert is not None:
+        problems += _insertion_problems(rel[insert.start : insert.end + 1], tol_pos, tol_rot)
+    T_A_B = rel[-1]
     want = np.linalg.inv(p.assembly.T_world_A) @ p.assembly.T_world_B
     dp = np.linalg.norm(T_A_B[:3, 3] - want[:3, 3])
     dr = _angle(want[:3, :3].T @ T_A_B[:3, :3])
@@ -442,17 +446,9 @@ def verify(
     return problems
 
 
-def _insertion_problems(p: Plan, robot: Robot, tol_pos: float, tol_rot: float) -> list[str]:
-    """B relative to A over the 'insert' segment: on the line from its first to its last
-    relative position, with the last relative orientation."""
-    seg = next((s for s in p.trajectory.segments if s.name == "insert"), None)
-    if seg is None:
-        return []
-    base, other = p.assembly.base, p.assembly.other
-    rel = []
-    for i in range(seg.start, seg.end + 1):
-        poses = part_poses_at(p, robot, i)
-        rel.append(np.linalg.inv(poses[base]) @ poses[other])
+def _insertion_problems(rel: list[np.ndarray], tol_pos: float, tol_rot: float) -> list[str]:
+    """``rel``: T_A_B over the 'insert' segment. B must stay on the line from its first to its
+    last relative position, with the last relative orientation."""
     start, end = rel[0][:3, 3], rel[-1][:3, 3]
     axis = (start - end) / max(np.linalg.norm(start - end), 1e-12)
     worst_off = worst_turn = 0.0

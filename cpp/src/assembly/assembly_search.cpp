@@ -389,43 +389,36 @@ class Run {
 
   // ------------------------------------------------------------------ per-arm stages
   // Each stage is evaluated at most once per (candidate, arm, grasp) and counted then.
-  bool table_hand(Worker& w, Cand& k, int arm, int g) {
-    GraspEval& e = k.eval[arm][g];
-    if (e.table_hand < 0) {
-      const bool ok = table_hand_entry(w, arm, k.part[arm], g).hand_ok;
-      e.table_hand = ok;
-      k.cnt->arm[arm][kTableHand].add(ok);
+  template <class Check>
+  static bool once(std::int8_t& memo, Cand& k, int arm, ArmStage stage, Check&& check) {
+    if (memo < 0) {
+      const bool ok = check();
+      memo = ok;
+      k.cnt->arm[arm][stage].add(ok);
     }
-    return e.table_hand > 0;
+    return memo > 0;
+  }
+
+  bool table_hand(Worker& w, Cand& k, int arm, int g) {
+    return once(k.eval[arm][g].table_hand, k, arm, kTableHand,
+                [&] { return table_hand_entry(w, arm, k.part[arm], g).hand_ok; });
   }
 
   bool table_reach(Cand& k, int arm, int g) {
-    GraspEval& e = k.eval[arm][g];
-    if (e.table_reach < 0) {
-      e.table_reach = table_reachable(arm, k.part[arm], g);
-      k.cnt->arm[arm][kTableReach].add(e.table_reach > 0);
-    }
-    return e.table_reach > 0;
+    return once(k.eval[arm][g].table_reach, k, arm, kTableReach,
+                [&] { return table_reachable(arm, k.part[arm], g); });
   }
 
   /// Call after table_reach passed.
   bool table_ik(Worker& w, Cand& k, int arm, int g) {
-    GraspEval& e = k.eval[arm][g];
-    if (e.table_ik < 0) {
-      const bool ok = table_ik_entry(w, arm, k.part[arm], g).ik_ok;
-      e.table_ik = ok;
-      k.cnt->arm[arm][kTableIk].add(ok);
-    }
-    return e.table_ik > 0;
+    return once(k.eval[arm][g].table_ik, k, arm, kTableIk,
+                [&] { return table_ik_entry(w, arm, k.part[arm], g).ik_ok; });
   }
 
   bool asm_reach(Cand& k, int arm, int g) {
-    GraspEval& e = k.eval[arm][g];
-    if (e.asm_reach < 0) {
-      e.asm_reach = reachable(arm, tcp_asm(k, arm, g)) && reachable(arm, tcp_preasm(k, arm, g));
-      k.cnt->arm[arm][kAssemblyReach].add(e.asm_reach > 0);
-    }
-    return e.asm_reach > 0;
+    return once(k.eval[arm][g].asm_reach, k, arm, kAssemblyReach, [&] {
+      return reachable(arm, tcp_asm(k, arm, g)) && reachable(arm, tcp_preasm(k, arm, g));
+    });
   }
 
   bool hand_vs_table(Worker& w, int arm, const Eigen::Isometry3d& T, double width) const {
@@ -435,55 +428,41 @@ class Run {
   }
 
   bool asm_hand(Worker& w, Cand& k, int arm, int g) {
-    GraspEval& e = k.eval[arm][g];
-    if (e.asm_hand < 0) {
-      const bool ok = other_part_entry(w, arm, k.part[arm], g).asm_other_ok &&
-                      !hand_vs_table(w, arm, tcp_asm(k, arm, g), grasp(k, arm, g).width);
-      e.asm_hand = ok;
-      k.cnt->arm[arm][kAssemblyHand].add(ok);
-    }
-    return e.asm_hand > 0;
+    return once(k.eval[arm][g].asm_hand, k, arm, kAssemblyHand, [&] {
+      return other_part_entry(w, arm, k.part[arm], g).asm_other_ok &&
+             !hand_vs_table(w, arm, tcp_asm(k, arm, g), grasp(k, arm, g).width);
+    });
   }
 
   bool preasm_hand(Worker& w, Cand& k, int arm, int g) {
-    GraspEval& e = k.eval[arm][g];
-    if (e.preasm_hand < 0) {
-      const bool ok = other_part_entry(w, arm, k.part[arm], g).preasm_other_ok &&
-                      !hand_vs_table(w, arm, tcp_preasm(k, arm, g), grasp(k, arm, g).width);
-      e.preasm_hand = ok;
-      k.cnt->arm[arm][kPreassemblyHand].add(ok);
-    }
-    return e.preasm_hand > 0;
+    return once(k.eval[arm][g].preasm_hand, k, arm, kPreassemblyHand, [&] {
+      return other_part_entry(w, arm, k.part[arm], g).preasm_other_ok &&
+             !hand_vs_table(w, arm, tcp_preasm(k, arm, g), grasp(k, arm, g).width);
+    });
   }
 
   bool asm_ik(Worker& w, Cand& k, int arm, int g) {
     GraspEval& e = k.eval[arm][g];
-    if (e.asm_ik < 0) {
+    return once(e.asm_ik, k, arm, kAssemblyIk, [&] {
       const IkResult r = solve(w, arm, tcp_asm(k, arm, g), home(arm),
                                key_seed(opt_.seed, arm, k.part[arm], g, k.orientation, 2));
-      e.asm_ik = r.ok;
       if (r.ok) e.q_asm = r.q;
-      k.cnt->arm[arm][kAssemblyIk].add(r.ok);
-    }
-    return e.asm_ik > 0;
+      return r.ok;
+    });
   }
 
   bool preasm_ik(Worker& w, Cand& k, int arm, int g) {
     GraspEval& e = k.eval[arm][g];
-    if (e.preasm_ik < 0) {
-      bool ok = true;
+    return once(e.preasm_ik, k, arm, kPreassemblyIk, [&] {
       if (k.part[arm] == part_index(Part::A)) {
         e.q_preasm = e.q_asm;  // A does not move between pre-assembly and assembly
-      } else {
-        const IkResult r = solve(w, arm, tcp_preasm(k, arm, g), e.q_asm,
-                                 key_seed(opt_.seed, arm, k.part[arm], g, k.orientation, 3));
-        ok = r.ok;
-        if (ok) e.q_preasm = r.q;
+        return true;
       }
-      e.preasm_ik = ok;
-      k.cnt->arm[arm][kPreassemblyIk].add(ok);
-    }
-    return e.preasm_ik > 0;
+      const IkResult r = solve(w, arm, tcp_preasm(k, arm, g), e.q_asm,
+                               key_seed(opt_.seed, arm, k.part[arm], g, k.orientation, 3));
+      if (r.ok) e.q_preasm = r.q;
+      return r.ok;
+    });
   }
 
   static int other_index(int part) { return 1 - part; }

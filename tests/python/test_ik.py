@@ -10,11 +10,6 @@ import pytest
 import dualasm
 
 
-@pytest.fixture(scope="module")
-def robot():
-    return dualasm.Robot.nextage()
-
-
 def reachable_targets(robot, arm, n, seed):
     lo, hi = robot.joint_limits(arm)
     Q = np.random.default_rng(seed).uniform(lo, hi, size=(n, 6))

@@ -20,11 +20,6 @@ from dualasm.motion import tcp_poses
 RESOLUTION = 0.02
 
 
-@pytest.fixture(scope="module")
-def robot():
-    return dualasm.Robot.nextage()
-
-
 class LinkPoints:
     """Points along every arm link (parent origin → child origin) and on the hand, each with a
     radius, against axis-aligned boxes. describe_collision names (link, box)."""

@@ -21,16 +21,6 @@ from dualasm.plan import (
 )
 
 
-@pytest.fixture(scope="module")
-def robot():
-    return dualasm.Robot.nextage()
-
-
-@pytest.fixture(scope="module")
-def plan(robot):
-    return sample_plan(robot)
-
-
 def test_round_trip_is_exact_to_the_file_resolution(plan, tmp_path):
     written = plan.save(tmp_path, pictures=False)
     assert set(written) == {"plan", "trajectory"}

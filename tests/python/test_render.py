@@ -11,21 +11,10 @@ import time
 
 import numpy as np
 import pytest
-from _sample_plan import sample_plan
 
 import dualasm
 from dualasm import render
 from dualasm.plan import FunnelStage, Plan, PlanStatus
-
-
-@pytest.fixture(scope="module")
-def robot():
-    return dualasm.Robot.nextage()
-
-
-@pytest.fixture(scope="module")
-def plan(robot):
-    return sample_plan(robot)
 
 
 def _near(img, rgb, *, hue_tol=12.0, min_sat=0.55):

@@ -12,11 +12,6 @@ import dualasm
 REPO = Path(__file__).resolve().parents[2]
 
 
-@pytest.fixture(scope="module")
-def robot():
-    return dualasm.Robot.nextage()
-
-
 def random_q12(robot, n, seed):
     rng = np.random.default_rng(seed)
     lo = np.concatenate([robot.joint_limits("right")[0], robot.joint_limits("left")[0]])

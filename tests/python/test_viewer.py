@@ -9,25 +9,13 @@ import time
 
 import numpy as np
 import pytest
-from _sample_plan import sample_plan
 
-import dualasm
 from dualasm import viewer
 
 CHROME_FLAGS = (
     "--headless=new --no-sandbox --disable-dev-shm-usage --disable-gpu --use-gl=angle "
     "--use-angle=swiftshader --enable-unsafe-swiftshader --window-size=1100,750"
 ).split()
-
-
-@pytest.fixture(scope="module")
-def robot():
-    return dualasm.Robot.nextage()
-
-
-@pytest.fixture(scope="module")
-def plan(robot):
-    return sample_plan(robot)
 
 
 def _free_port() -> int:

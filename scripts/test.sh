@@ -2,7 +2,7 @@
 # The whole test suite: set-up (idempotent), lint, ctest, pytest. Fails on any failure.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-scripts/setup.sh
+scripts/setup.sh --test
 VENV=${DUALASM_VENV:-.venv}
 export PATH="$PWD/$VENV/bin:$PATH"
 echo "== lint"

@@ -3,7 +3,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 dirs=()
-for d in python tests bench tools examples; do [ -d "$d" ] && dirs+=("$d"); done
+for d in python tests bench tools examples scripts; do [ -d "$d" ] && dirs+=("$d"); done
 ruff check "${dirs[@]}"
 ruff format --check "${dirs[@]}"
 mapfile -t files < <(git ls-files '*.h' '*.cpp')

@@ -3,10 +3,51 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import json
 import sys
+import warnings
 
 # 2 is argparse's code for a malformed command line.
 EXIT_OK, EXIT_BAD_INPUT, EXIT_INFEASIBLE, EXIT_INTERRUPTED = 0, 3, 4, 130
+
+
+def unit_arg(text: str) -> float:
+    """``--unit``: a unit name (m, cm, mm, inch) or metres per file unit."""
+    from .mesh import unit_scale
+
+    try:
+        return unit_scale(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
+def positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"expected a positive whole number, got {text!r}")
+    return value
+
+
+@contextlib.contextmanager
+def _warnings_as_lines(json_lines: bool):
+    """Python warnings as one line each on stderr: ``dualasm: warning: ...`` or, with
+    ``--json``, a ``{"event": "warning", ...}`` record, so every line stays JSON."""
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        text = " ".join(str(message).split())
+        if json_lines:
+            record = {"event": "warning", "category": category.__name__, "message": text}
+            print(json.dumps(record, sort_keys=True), file=sys.stderr, flush=True)
+        else:
+            print(f"dualasm: warning: {text}", file=sys.stderr, flush=True)
+
+    with warnings.catch_warnings():
+        warnings.showwarning = show
+        yield
 
 
 def _cmd_info(args: argparse.Namespace) -> int:
@@ -14,7 +55,14 @@ def _cmd_info(args: argparse.Namespace) -> int:
 
     from .robot import Robot
 
-    robot = Robot.nextage() if args.urdf is None else Robot.from_urdf(args.urdf)
+    if args.urdf is None:
+        if args.package_dir:
+            from ._core import InputError
+
+            raise InputError("--package-dir needs --urdf (the bundled Nextage has no packages)")
+        robot = Robot.nextage()
+    else:
+        robot = Robot.from_urdf(args.urdf, package_dirs=args.package_dir or ())
     print(f"robot {robot.name}: {len(robot.link_names())} links, base {robot.model.base_link}")
     for arm in ("right", "left"):
         lo, hi = robot.joint_limits(arm)
@@ -51,7 +99,6 @@ def _reachability(robot, samples: int) -> dict[str, float]:
 
 def _run_plan(task_path, out_dir, args: argparse.Namespace) -> int:
     """Plan a task file into out_dir; print where the results are, or the funnel."""
-    import contextlib
     from pathlib import Path
 
     from .pipeline import Progress, make_robot, plan
@@ -137,7 +184,16 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command")
     info = sub.add_parser("info", help="print the robot, its arm chains and a reachability summary")
     info.add_argument("--urdf", help="a URDF instead of the bundled Nextage")
-    info.add_argument("--samples", type=int, default=500, help="poses per arm (default 500)")
+    info.add_argument(
+        "--package-dir",
+        action="append",
+        metavar="DIR",
+        help="a folder holding the ROS packages that package:// URIs name (repeatable); "
+        "a folder named after the package or one containing it",
+    )
+    info.add_argument(
+        "--samples", type=positive_int, default=500, help="poses per arm (default 500)"
+    )
     info.set_defaults(func=_cmd_info)
     pl = sub.add_parser("plan", help="plan a task file end to end into an output folder")
     pl.add_argument("task", help="task file (TOML; see docs/task-file.md)")
@@ -189,14 +245,23 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(["info"])
     from ._core import InputError
 
-    try:
-        return args.func(args)
-    except InputError as e:
-        print(f"dualasm: error: {e}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
-        print("dualasm: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+    json_lines = bool(getattr(args, "json", False))
+    with _warnings_as_lines(json_lines):
+        try:
+            return args.func(args)
+        except InputError as e:
+            _report(json_lines, "error", f"dualasm: error: {e}", message=str(e))
+            return EXIT_BAD_INPUT
+        except KeyboardInterrupt:
+            _report(json_lines, "interrupted", "dualasm: interrupted")
+            return EXIT_INTERRUPTED
+
+
+def _report(json_lines: bool, event: str, text: str, **fields) -> None:
+    if json_lines:
+        print(json.dumps({"event": event, **fields}, sort_keys=True), file=sys.stderr, flush=True)
+    else:
+        print(text, file=sys.stderr)
 
 
 if __name__ == "__main__":

@@ -19,6 +19,27 @@ TriangleMesh = _core.TriangleMesh
 MeshLike = Union["_core.TriangleMesh", tuple, str, PathLike, Any]
 
 
+# Mesh file units by name: metres per file unit (task files, ``--unit`` on the command line).
+UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "inch": 0.0254}
+
+
+def unit_scale(value: str | float) -> float:
+    """Metres per mesh-file unit for a unit name in :data:`UNITS` or a positive number
+    (given as a number or a string); :class:`dualasm.InputError` otherwise."""
+    if isinstance(value, str) and value.strip() in UNITS:
+        return UNITS[value.strip()]
+    try:
+        scale = float(value)
+    except (TypeError, ValueError):
+        scale = float("nan")
+    if not (scale > 0 and scale < float("inf")):
+        raise _core.InputError(
+            f"unit {value!r}: expected one of {', '.join(UNITS)} or a positive number "
+            "(metres per file unit, e.g. 0.001)"
+        )
+    return scale
+
+
 class MeshWarning(UserWarning):
     """A mesh has degenerate triangles or is open / non-manifold (it is used as it is)."""
 

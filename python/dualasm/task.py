@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ._core import InputError
+from .mesh import UNITS
 
 if TYPE_CHECKING:  # the Hand reads meshes; importing it here would slow ``import dualasm``
     from .hand import Hand
@@ -28,9 +29,6 @@ except ModuleNotFoundError:  # pragma: no cover - older Pythons
 
 class TaskError(InputError):
     """A task file that cannot be used: names the file and the field."""
-
-
-UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 
 
 @dataclass

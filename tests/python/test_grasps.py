@@ -242,7 +242,7 @@ def test_cli_build_list_show(tmp_path, capsys):
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     wide = tmp_path / "cube.stl"
     trimesh.creation.box((0.1, 0.1, 0.1)).export(wide)
-    assert main(["grasps", "build", str(wide), "--db", db, "-q"]) == 2
+    assert main(["grasps", "build", str(wide), "--db", db, "-q"]) == 4
     assert "wider than" in capsys.readouterr().out
     assert main(["grasps", "build", str(tmp_path / "nope.stl"), "--db", db, "-q"]) == 3
     assert "mesh file not found" in capsys.readouterr().err

@@ -7,7 +7,7 @@ import dataclasses
 import sys
 import time
 
-EXIT_OK, EXIT_INFEASIBLE, EXIT_BAD_INPUT = 0, 2, 3
+from ..cli import EXIT_INFEASIBLE, EXIT_OK, unit_arg
 
 
 class ProgressBar:
@@ -196,9 +196,9 @@ def add_grasps_commands(subparsers) -> None:
         if planning:
             p.add_argument(
                 "--unit",
-                type=float,
+                type=unit_arg,
                 default=1.0,
-                help="metres per mesh unit (0.001 for millimetres; default 1)",
+                help="mesh file unit: m, cm, mm, inch or metres per unit (default m)",
             )
             p.add_argument("--hand", help="a hand.json instead of the bundled Robotiq 2F-85")
             p.add_argument("--seed", type=int, help="planner seed (default 0)")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import textwrap
 from os import PathLike
 from pathlib import Path
 
@@ -29,6 +30,18 @@ def render_grasps(
     Contact points are red dots, the approach (z) axis an orange line ending at the TCP.
     Returns the path written.
     """
+    path = Path(path)
+    fig = grasp_figure(part, grasps, hand=hand, n=n)
+    import matplotlib.pyplot as plt  # after grasp_figure chose the Agg backend
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
+
+
+def grasp_figure(part: Part, grasps: GraspSet, *, hand: Hand | None = None, n: int = 6):
+    """The matplotlib figure :func:`render_grasps` saves (the caller closes it)."""
     try:
         import matplotlib
     except ImportError:
@@ -41,7 +54,6 @@ def render_grasps(
     from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
 
     hand = Hand.robotiq_2f85() if hand is None else hand
-    path = Path(path)
     best = grasps.best(n)
     k = max(len(best), 1)
     cols = min(k, 3)
@@ -96,16 +108,15 @@ def render_grasps(
             setter(m - half, m + half)
         ax.set_box_aspect((1, 1, 1))
         ax.set_axis_off()
-    fig.suptitle(
+    title = (
         f"{grasps.part_name}: {len(grasps)} grasps ({grasps.status.value}), hand "
-        f"{grasps.hand_name}; best {len(best)} shown in the part frame",
-        fontsize=10,
+        f"{grasps.hand_name}; best {len(best)} shown in the part frame"
     )
+    # Wrapped to the figure's width: a one-panel figure (no grasps) is narrower than the title.
+    chars_per_line = int(fig.get_figwidth() * 11)
+    fig.suptitle(textwrap.fill(title, chars_per_line), fontsize=10)
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
-    return path
+    return fig
 
 
 def _sharp_edges(vertices: np.ndarray, faces: np.ndarray, angle_deg: float = 20.0) -> np.ndarray:

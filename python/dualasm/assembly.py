@@ -29,6 +29,7 @@ from . import _core
 from ._paths import data_dir
 from .hand import Hand, as_hand
 from .robot import Robot
+from .world import Table
 
 __all__ = [
     "AssemblyTask",
@@ -134,17 +135,6 @@ def icosphere_rotations(level: int = 1, spins: int = 8) -> np.ndarray:
 
 
 # ====================================================================== task description
-@dataclass(frozen=True)
-class Table:
-    """A box table: its top face at z = ``top_height`` (world, m), ``size`` (x, y) m centred
-    at ``center`` (x, y) m, ``thickness`` m deep."""
-
-    top_height: float
-    size: tuple[float, float] = (0.8, 1.4)
-    center: tuple[float, float] = (0.55, 0.0)
-    thickness: float = 0.05
-
-
 @dataclass
 class CandidateSettings:
     """Where and at which orientations the parts meet.
@@ -368,7 +358,7 @@ class AssemblyTask:
         kwargs.setdefault(
             "table",
             Table(
-                top_height=float(t["height"]),
+                height=float(t["height"]),
                 size=tuple(t.get("size", (0.8, 1.4))),
                 center=tuple(t.get("center_xy", (0.55, 0.0))),
             ),
@@ -441,7 +431,7 @@ class AssemblyTask:
             table = None
             if self.table is not None:
                 t = self.table
-                table = (t.top_height, tuple(t.size), tuple(t.center), t.thickness)
+                table = (t.height, tuple(t.size), tuple(t.center), t.thickness)
             self._engine = _core.AssemblySearch(
                 self.robot.model,
                 self._hand_model,

@@ -17,10 +17,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .plan import AssemblyPose, FunnelStage, Grasp, Part, Plan, PlanStatus, Segment, Table
+from .plan import AssemblyPose, FunnelStage, Grasp, Part, Plan, PlanStatus, Segment
 from .plan import Trajectory as PlanTrajectory
 from .robot import ARMS, Robot
 from .task import Task, load_task
+from .world import World
 
 if TYPE_CHECKING:
     from .hand import Hand
@@ -94,15 +95,16 @@ def plan(
     funnel: list[FunnelStage] = []
 
     progress.start("robot", task.robot.name)
-    robot = make_robot(task)
-    hand = task.make_hand()  # the one hand of every stage: grasps, search, motion, verify
+    # Robot, hand, part meshes and table, each file read once; every stage takes objects.
+    world = World.from_task(task)
+    robot, hand = world.robot, world.hand
     timings["robot"] = progress.done(
         "robot", f"{robot.name}, {len(robot.link_names())} links, hand {hand.name}"
     )
 
     base, other = task.assembly.base, task.assembly.other
     progress.start("grasps", f"{base}, {other}")
-    grasp_sets = _grasp_sets(task, grasp_db, hand)
+    grasp_sets = _grasp_sets(world, grasp_db)
     for name in (base, other):
         gs = grasp_sets[name]
         funnel.append(FunnelStage(f"grasps {name}", len(gs.widths), _grasp_reasons(gs)))
@@ -112,7 +114,7 @@ def plan(
         ", ".join(f"{n}: {len(g.widths)}" for n, g in grasp_sets.items())
         + (f" (from the database: {', '.join(cached)})" if cached else ""),
     )
-    result_plan = _base_plan(task, robot, funnel, timings)
+    result_plan = _base_plan(task, world, funnel, timings)
     result_plan.hand = _hand_record(task, hand)
     if any(len(grasp_sets[n].widths) == 0 for n in (base, other)):
         empty = [n for n in (base, other) if len(grasp_sets[n].widths) == 0]
@@ -124,7 +126,7 @@ def plan(
 
     progress.start("search", f"{task.search.method}, level {task.search.level} × "
                    f"{task.search.spins} spins")  # fmt: skip
-    search_task, search = _search(task, robot, grasp_sets, hand)
+    search_task, search = _search(task, world, grasp_sets)
     for s in search.funnel:
         rejected = int(s.tested - s.passed)
         reasons = {"rejected": rejected} if rejected > 0 else {}
@@ -146,7 +148,7 @@ def plan(
         return result_plan
 
     progress.start("motion", f"{task.planner.name}, up to {max_motion_attempts} solutions")
-    motion, solution, tried = _motion(task, robot, search, max_motion_attempts, hand)
+    motion, solution, tried = _motion(task, world, search, max_motion_attempts)
     failed = tried - (1 if motion.solved else 0)
     reasons = {"motion failed": failed} if failed else {}
     funnel.append(FunnelStage("motion planned", 1 if motion.solved else 0, reasons))
@@ -165,7 +167,7 @@ def plan(
         return result_plan
 
     progress.start("verify", "dense re-check of the trajectory")
-    problems = verify(result_plan, robot, hand=hand)
+    problems = verify(result_plan, robot, hand=hand, world=world)
     timings["verify"] = progress.done("verify", "ok" if not problems else "; ".join(problems))
     result_plan.status = PlanStatus.SUCCESS if not problems else PlanStatus.INFEASIBLE
     result_plan.message = "" if not problems else "verification failed: " + "; ".join(problems)
@@ -173,14 +175,11 @@ def plan(
 
 
 # ---------------------------------------------------------------------------- stages
-def _grasp_sets(task: Task, grasp_db, hand: Hand) -> dict:
+def _grasp_sets(world: World, grasp_db) -> dict:
     from .grasps import GraspDB
 
     db = grasp_db if isinstance(grasp_db, GraspDB) else GraspDB(grasp_db)
-    return {
-        name: db.get_or_plan(str(p.mesh), unit=p.unit, name=name, hand=hand)
-        for name, p in task.parts.items()
-    }
+    return {name: db.get_or_plan(part, hand=world.hand) for name, part in world.parts.items()}
 
 
 def _grasp_reasons(gs) -> dict:
@@ -193,9 +192,8 @@ def _grasp_reasons(gs) -> dict:
     return {k: int(v) for k, v in reasons.items() if int(v) > 0}
 
 
-def _search(task: Task, robot: Robot, grasp_sets: dict, hand: Hand):
+def _search(task: Task, world: World, grasp_sets: dict):
     from .assembly import AssemblyTask, CandidateSettings, search_assembly
-    from .assembly import Table as SearchTable
 
     a = task.assembly
     cand = {"level": task.search.level, "spins": task.search.spins}
@@ -203,8 +201,8 @@ def _search(task: Task, robot: Robot, grasp_sets: dict, hand: Hand):
         cand["point"] = tuple(task.search.position)
     arms = {"right": "right", "left": "left", "auto": "both"}[task.arm_for_base]
     search_task = AssemblyTask(
-        _mesh_in_metres(task.parts[a.base]),
-        _mesh_in_metres(task.parts[a.other]),
+        world.mesh_arrays(a.base),
+        world.mesh_arrays(a.other),
         grasp_sets[a.base],
         grasp_sets[a.other],
         a.T_base_other,
@@ -212,11 +210,11 @@ def _search(task: Task, robot: Robot, grasp_sets: dict, hand: Hand):
         retreat=a.retreat,
         T_world_A_table=task.parts[a.base].T_world_part,
         T_world_B_table=task.parts[a.other].T_world_part,
-        table=SearchTable(task.table.height, task.table.size, task.table.center),
+        table=world.table,
         arms=arms,
         candidates=CandidateSettings(**cand),
-        robot=robot,
-        hand=hand,
+        robot=world.robot,
+        hand=world.hand,
     )
     result = search_assembly(
         search_task,
@@ -229,25 +227,11 @@ def _search(task: Task, robot: Robot, grasp_sets: dict, hand: Hand):
     return search_task, result
 
 
-def _mesh_in_metres(part) -> tuple[np.ndarray, np.ndarray]:
-    """(vertices (V, 3) m, faces (F, 3)) of a task part, its unit applied."""
-    from .mesh import load_mesh
-
-    mesh = load_mesh(str(part.mesh), unit=part.unit)
-    return np.asarray(mesh.vertices), np.asarray(mesh.faces)
-
-
 def make_scene(task: Task, robot: Robot, hand: Hand | None = None):
     """The collision scene of the task: table and both parts at their table poses, ``hand``
-    (default: the task's) on both wrists."""
-    from .scene import Scene
-
-    scene = Scene(robot, task.make_hand() if hand is None else hand)
-    t = task.table
-    scene.set_table(t.height, t.size, t.center)
-    for name, p in task.parts.items():
-        scene.add_object(name, str(p.mesh), p.T_world_part, unit=p.unit)
-    return scene
+    (default: the task's) on both wrists. Loads the part meshes: inside a plan, use
+    :meth:`World.scene` of the plan's world instead."""
+    return World.from_task(task, robot=robot, hand=hand).scene()
 
 
 def keyframes(task: Task, solution):
@@ -267,13 +251,12 @@ def keyframes(task: Task, solution):
     )
 
 
-def _motion(task: Task, robot: Robot, search, attempts: int, hand: Hand):
+def _motion(task: Task, world: World, search, attempts: int):
     from .motion import AssemblyMotionTask, plan_assembly_motion
 
-    scene = make_scene(task, robot, hand)
     mtask = AssemblyMotionTask(
-        robot=robot,
-        scene=scene,
+        robot=world.robot,
+        scene=world.scene(),
         planner=task.planner.name,
         seed=task.seed,
         time_limit=task.planner.time_limit,
@@ -292,8 +275,8 @@ def _motion(task: Task, robot: Robot, search, attempts: int, hand: Hand):
 
 
 # ---------------------------------------------------------------------------- the Plan
-def _base_plan(task: Task, robot: Robot, funnel, timings) -> Plan:
-    t = task.table
+def _base_plan(task: Task, world: World, funnel, timings) -> Plan:
+    robot = world.robot
     return Plan(
         status=PlanStatus.INFEASIBLE,
         seed=task.seed,
@@ -303,7 +286,7 @@ def _base_plan(task: Task, robot: Robot, funnel, timings) -> Plan:
         parts={
             n: Part(n, str(p.mesh), p.T_world_part, scale=p.unit) for n, p in task.parts.items()
         },
-        table=Table(height=t.height, size=t.size, center_xy=t.center),
+        table=world.table,
         funnel=funnel,
         timings=timings,
     )
@@ -383,10 +366,18 @@ def part_poses_at(p: Plan, robot: Robot, index: int) -> dict[str, np.ndarray]:
 
 
 def verify(
-    p: Plan, robot: Robot, *, hand: Hand | None = None, tol_pos: float = 1e-3, tol_rot: float = 1e-3
+    p: Plan,
+    robot: Robot,
+    *,
+    hand: Hand | None = None,
+    world: World | None = None,
+    tol_pos: float = 1e-3,
+    tol_rot: float = 1e-3,
 ) -> list[str]:
     """Independent checks of a planned trajectory; returns the problems found ([] if none).
-    ``hand``: the plan's hand (default: :meth:`Plan.make_hand`).
+    ``hand``: the plan's hand (default: :meth:`Plan.make_hand`). ``world``: the world the
+    plan was made in, whose meshes are used as loaded (default: the plan's mesh files are
+    read). The table is always the plan's own.
 
     - every sample inside the joint limits;
     - every sample collision-free with the parts where they are at that sample (held parts
@@ -405,10 +396,13 @@ def verify(
     hi = np.r_[robot.joint_limits("right")[1], robot.joint_limits("left")[1]]
     if np.any(traj.q < lo - 1e-9) or np.any(traj.q > hi + 1e-9):
         problems.append("a sample leaves the joint limits")
-    scene = Scene(robot, p.make_hand() if hand is None else hand)
-    scene.set_table(p.table.height, p.table.size, p.table.center_xy)
+    scene = Scene(robot, (world.hand if world else p.make_hand()) if hand is None else hand)
+    p.table.add_to(scene)
     for name, part in p.parts.items():
-        scene.add_object(name, part.mesh, part.T_world_part, unit=part.scale)
+        if world is not None:  # the meshes as loaded (and warned about) once
+            scene.core.add_object(name, world.meshes[name], part.T_world_part)
+        else:
+            scene.add_object(name, part.mesh, part.T_world_part, unit=part.scale)
     base, other = p.assembly.base, p.assembly.other
     bad = 0
     rel = []  # T_A_B at every sample, for the insertion and final checks

@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from ._core import InputError
+from .world import Table
 
 SCHEMA = "dualasm.plan"
 SCHEMA_VERSION = 1
@@ -80,6 +81,11 @@ def _arm(arm: str, what: str) -> str:
     return arm
 
 
+def _table_from_dict(t: dict) -> Table:
+    """plan.json's ``table`` (``center_xy`` is plan.json's name for :attr:`Table.center`)."""
+    return Table(t["height"], tuple(t["size"]), tuple(t["center_xy"]), t.get("thickness", 0.05))
+
+
 def _hand_from_dict(hand, base_dir) -> dict | None:
     """plan.json's ``hand`` with a relative file resolved like the part meshes."""
     if hand is None:
@@ -110,29 +116,6 @@ class Part:
         self.T_world_part = _pose(self.T_world_part, f"part {self.name!r} T_world_part")
         if not (math.isfinite(self.scale) and self.scale > 0):
             raise InputError(f"part {self.name!r} scale must be > 0 (m per unit), got {self.scale}")
-
-
-@dataclass
-class Table:
-    """The table top: its surface at z = ``height`` (m, world), ``size`` (x, y) extent (m)
-    centred at ``center_xy`` (m), ``thickness`` (m) below the surface."""
-
-    height: float
-    size: tuple[float, float] = (0.8, 1.4)
-    center_xy: tuple[float, float] = (0.55, 0.0)
-    thickness: float = 0.03
-
-    def __post_init__(self):
-        self.height = float(self.height)
-        self.size = tuple(float(v) for v in _array(self.size, (2,), "table size"))
-        self.center_xy = tuple(float(v) for v in _array(self.center_xy, (2,), "table center_xy"))
-        self.thickness = float(self.thickness)
-
-    def box(self) -> tuple[np.ndarray, np.ndarray]:
-        """(T_world_box (4, 4) at the box centre, extents (3,) m) of the table-top slab."""
-        T = np.eye(4)
-        T[:3, 3] = [self.center_xy[0], self.center_xy[1], self.height - self.thickness / 2]
-        return T, np.array([self.size[0], self.size[1], self.thickness])
 
 
 @dataclass
@@ -360,7 +343,7 @@ class Plan:
             else {
                 "height": self.table.height,
                 "size": list(self.table.size),
-                "center_xy": list(self.table.center_xy),
+                "center_xy": list(self.table.center),
                 "thickness": self.table.thickness,
             },
             "assembly": None
@@ -424,7 +407,7 @@ class Plan:
             hand = _hand_from_dict(d.get("hand"), base_dir)
             field_name = "table"
             t = d.get("table")
-            table = None if t is None else Table(**t)
+            table = None if t is None else _table_from_dict(t)
             field_name = "assembly"
             a = d.get("assembly")
             assembly = None if a is None else AssemblyPose(**a)

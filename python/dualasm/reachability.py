@@ -184,8 +184,7 @@ def plot_reachability(
     shape_xz, shape_xy = (len(GRID_Z), len(GRID_X)), (len(GRID_Y), len(GRID_X))
     scene = Scene(task.robot, task.hand)
     if task.table is not None:
-        t = task.table
-        scene.set_table(t.top_height, size=t.size, center=t.center, thickness=t.thickness)
+        task.table.add_to(scene)
     reach = dual_arm_reachability(task.robot, XZ, scene=scene, workers=workers)
     sol = assembly_solutions(task, np.vstack([XZ, XY]), workers=workers)
     n = len(XZ)
@@ -235,7 +234,7 @@ def plot_reachability(
     ax[0, 1].set_title(f"... and the robot collision-free ({plane_xz})", fontsize=10)
     ax[1, 0].set_title(f"assembly search, Method 3, peg and hole ({plane_xz})", fontsize=10)
     ax[1, 1].set_title(f"assembly search, side constraint at y = 0 ({plane_xy})", fontsize=10)
-    top = task.table.top_height if task.table is not None else float("nan")
+    top = task.table.height if task.table is not None else float("nan")
     fig.suptitle(
         f"{task.robot.name}: dual-arm reachability around the assembly point "
         f"{tuple(round(float(c), 3) for c in p0)} (red star); table top z = {top:.2f} m"

@@ -17,6 +17,7 @@ import numpy as np
 
 from ._core import InputError
 from .mesh import UNITS
+from .world import Table
 
 if TYPE_CHECKING:  # the Hand reads meshes; importing it here would slow ``import dualasm``
     from .hand import Hand
@@ -68,13 +69,6 @@ class HandSpec:
 
 
 @dataclass
-class TableSpec:
-    height: float = -0.19  # z of the top surface in the world frame, m
-    size: tuple[float, float] = (0.8, 1.4)  # x, y extent, m
-    center: tuple[float, float] = (0.55, 0.0)  # x, y of the top's centre, m
-
-
-@dataclass
 class AssemblySpec:
     base: str
     other: str
@@ -111,7 +105,7 @@ class Task:
     arm_for_base: str = "right"  # right | left | auto
     robot: RobotSpec = field(default_factory=RobotSpec)
     hand: HandSpec = field(default_factory=HandSpec)
-    table: TableSpec = field(default_factory=TableSpec)
+    table: Table = field(default_factory=Table)
     search: SearchSpec = field(default_factory=SearchSpec)
     planner: PlannerSpec = field(default_factory=PlannerSpec)
     seed: int = 0
@@ -139,7 +133,7 @@ _SCHEMA: dict[str, dict[str, str]] = {
         "chest": "float",
     },
     "hand": {"name": "str", "file": "path"},
-    "table": {"height": "float", "size": "vec2", "center": "vec2"},
+    "table": {"height": "float", "size": "vec2", "center": "vec2", "thickness": "float"},
     "part": {"mesh": "path", "unit": "unit", "pose": "pose"},
     "assembly": {
         "base": "str",
@@ -356,9 +350,12 @@ def task_from_dict(data: dict, path: Path | None = None) -> Task:
     if robot.urdf is not None:
         robot.name = "urdf"
     hand = _hand(r, data.get("hand", {}))
-    table = TableSpec(**r.table(data.get("table", {}), "table", _SCHEMA["table"]))
-    if min(table.size) <= 0:
-        r.fail("table.size", f"extent must be > 0, got {list(table.size)}")
+    table_fields = r.table(data.get("table", {}), "table", _SCHEMA["table"])
+    if min(table_fields.get("size", (1, 1))) <= 0:
+        r.fail("table.size", f"extent must be > 0, got {list(table_fields['size'])}")
+    if table_fields.get("thickness", 1) <= 0:
+        r.fail("table.thickness", f"must be > 0 m, got {table_fields['thickness']}")
+    table = Table(**table_fields)
     parts = _parts(r, data.get("parts"))
     assembly, arm = _assembly(r, data.get("assembly"), parts)
     search = SearchSpec(**r.table(data.get("search", {}), "search", _SCHEMA["search"]))

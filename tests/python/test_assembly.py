@@ -42,7 +42,7 @@ def verify_scene(task):
     """An independent full-state scene built from the public dualasm.Scene API."""
     scene = dualasm.Scene(task.robot, task.hand)
     t = task.table
-    scene.set_table(t.top_height, size=t.size, center=t.center)
+    scene.set_table(t.height, size=t.size, center=t.center)
     scene.add_object("A", task.mesh_A, task.T_world_A_table)
     scene.add_object("B", task.mesh_B, task.T_world_B_table)
     for a, b in task.allowed:

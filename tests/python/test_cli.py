@@ -153,6 +153,10 @@ def package_urdf(tmp_path_factory) -> tuple[Path, Path]:
     text = (REPO / "urdf" / "nextage_open_2f85.urdf").read_text()
     assert "../meshes/robotiq_2f85/" in text
     text = text.replace("../meshes/robotiq_2f85/", "package://my_hand_description/meshes/")
+    # The hand meshes are visual only; give one link a collision mesh that must be resolved.
+    palm = "package://my_hand_description/meshes/palm.stl"
+    collision = f'<collision name="palm"><geometry><mesh filename="{palm}"/></geometry></collision>'
+    text = text.replace('<visual name="palm">', collision + '<visual name="palm">', 1)
     urdf = d / "robot" / "robot.urdf"
     urdf.parent.mkdir()
     urdf.write_text(text)

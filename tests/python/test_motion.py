@@ -132,9 +132,12 @@ def test_path_is_valid_and_simplified_not_longer(robot, problem, planner):
 
 def test_same_seed_same_path(robot, problem):
     check, q0, qg = problem
-    a = dualasm.plan_motion(robot, check, q0, qg, planner="rrtconnect", seed=7)
-    b = dualasm.plan_motion(robot, check, q0, qg, planner="rrtconnect", seed=7)
+    # A generous cap: the same seed gives the same path whenever the work fits the budget
+    # (a loaded machine may otherwise cut the shortcutting short at the default 5 s).
+    a = dualasm.plan_motion(robot, check, q0, qg, planner="rrtconnect", seed=7, time_limit=120)
+    b = dualasm.plan_motion(robot, check, q0, qg, planner="rrtconnect", seed=7, time_limit=120)
     assert a.solved and b.solved
+    assert not a.simplification_cut_short and not b.simplification_cut_short
     np.testing.assert_array_equal(a.raw_path, b.raw_path)
     np.testing.assert_array_equal(a.path, b.path)
 

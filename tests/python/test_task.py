@@ -73,7 +73,7 @@ BAD = [
         'other = "pig"',
         r"assembly\.other: 'pig' is not a part \(did you mean 'peg'\?\)",
     ),
-    ('unit = "m"', 'unit = "inch"', r"parts\.block\.unit: unknown unit 'inch'"),
+    ('unit = "m"', 'unit = "furlong"', r"parts\.block\.unit: unknown unit 'furlong'"),
     (
         "direction = [0.0, 0.0, 1.0]",
         "direction = [0.0, 0.0]",

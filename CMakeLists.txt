@@ -23,6 +23,7 @@ option(DUALASM_BUILD_TESTS "Build the GoogleTest suite (ctest)" OFF)
 include(cmake/Dependencies.cmake)
 
 file(GLOB_RECURSE DUALASM_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/cpp/src/*.cpp)
+list(FILTER DUALASM_SOURCES EXCLUDE REGEX "/cpp/src/render/")
 add_library(dualasm_core SHARED ${DUALASM_SOURCES})
 add_library(dualasm::core ALIAS dualasm_core)
 set_target_properties(dualasm_core PROPERTIES EXPORT_NAME core OUTPUT_NAME dualasm_core)
@@ -41,6 +42,18 @@ target_compile_definitions(dualasm_core PUBLIC DUALASM_VERSION="${PROJECT_VERSIO
 if(DEFINED SKBUILD)
   # Inside the wheel the install prefix is site-packages/dualasm: find our own .so there.
   set_target_properties(dualasm_core PROPERTIES INSTALL_RPATH "$ORIGIN")
+endif()
+
+# The picture rasterizer is a library of its own: a controller that links the planner
+# (dualasm::core) links no renderer.
+file(GLOB DUALASM_RENDER_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/cpp/src/render/*.cpp)
+add_library(dualasm_render SHARED ${DUALASM_RENDER_SOURCES})
+add_library(dualasm::render ALIAS dualasm_render)
+set_target_properties(dualasm_render PROPERTIES EXPORT_NAME render OUTPUT_NAME dualasm_render)
+target_link_libraries(dualasm_render PUBLIC dualasm_core)
+target_compile_options(dualasm_render PRIVATE -Wall -Wextra)
+if(DEFINED SKBUILD)
+  set_target_properties(dualasm_render PROPERTIES INSTALL_RPATH "$ORIGIN")
 endif()
 
 if(DUALASM_BUILD_PYTHON)

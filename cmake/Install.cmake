@@ -9,7 +9,7 @@ else()
 endif()
 set(DUALASM_CMAKEDIR ${DUALASM_LIBDIR}/cmake/dualasm)
 
-install(TARGETS dualasm_core EXPORT dualasmTargets
+install(TARGETS dualasm_core dualasm_render EXPORT dualasmTargets
   LIBRARY DESTINATION ${DUALASM_LIBDIR}
   ARCHIVE DESTINATION ${DUALASM_LIBDIR}
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

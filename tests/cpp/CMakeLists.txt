@@ -7,6 +7,9 @@ foreach(src ${DUALASM_TEST_SOURCES})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE dualasm::core GTest::gtest_main)
+  if(src MATCHES "/render/")
+    target_link_libraries(${name} PRIVATE dualasm::render)
+  endif()
   target_compile_definitions(${name} PRIVATE
     DUALASM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     DUALASM_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
@@ -26,3 +29,7 @@ add_test(NAME example_cell_controller
     -DSRC=${PROJECT_SOURCE_DIR}/examples/cpp -DBIN=${CMAKE_CURRENT_BINARY_DIR}/example
     -DPROGRAM=cell_controller -DARGS=
     -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
+# dualasm::core must not pull in the renderer (a cell controller links the planner only).
+add_test(NAME core_does_not_link_render COMMAND ${CMAKE_OBJDUMP} -p $<TARGET_FILE:dualasm_core>)
+set_tests_properties(core_does_not_link_render PROPERTIES
+  FAIL_REGULAR_EXPRESSION "NEEDED +libdualasm_render" PASS_REGULAR_EXPRESSION "NEEDED")

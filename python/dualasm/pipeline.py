@@ -352,17 +352,9 @@ def _trajectory(motion) -> PlanTrajectory:
 
 # ---------------------------------------------------------------------------- checks
 def part_poses_at(p: Plan, robot: Robot, index: int) -> dict[str, np.ndarray]:
-    """World poses of both parts at trajectory sample ``index`` (held parts follow TCPs)."""
-    traj = p.trajectory
-    poses = {n: part.T_world_part.copy() for n, part in p.parts.items()}
-    q = traj.q[index]
-    for a, arm in enumerate(ARMS):
-        g = p.grasps.get(arm)
-        if g is not None and traj.attached[index, a]:
-            poses[g.part] = robot.fk(arm, q[:6] if arm == "right" else q[6:]) @ np.linalg.inv(
-                g.T_part_tcp
-            )
-    return poses
+    """World poses of both parts at trajectory sample ``index``: :meth:`Plan.part_poses`, the
+    one definition (held parts follow their TCP, released parts stay where they were left)."""
+    return {name: P[index] for name, P in p.part_poses(robot).items()}
 
 
 def verify(
@@ -406,9 +398,10 @@ def verify(
     base, other = p.assembly.base, p.assembly.other
     bad = 0
     rel = []  # T_A_B at every sample, for the insertion and final checks
+    all_poses = p.part_poses(robot)
     for i in range(len(traj.times)):
         seg = traj.segment_at(i).name
-        poses = part_poses_at(p, robot, i)
+        poses = {name: P[i] for name, P in all_poses.items()}
         for name, T in poses.items():
             scene.set_object_pose(name, T)
         rel.append(np.linalg.inv(poses[base]) @ poses[other])

@@ -1,6 +1,7 @@
 """The paper's Table 1, side by side: assembly-pose search on the bundled peg-and-hole pair.
 
     python bench/assembly.py [--runs 10] [--loop-runs 10] [--workers 2] [--sample peg_hole]
+                             [--candidates N] [--scaling-targets 3000] [--quick]
 
 Scenarios, as issue 5 defines them, for each method separately (each timed --runs times, mean
 and median printed next to the paper's figures):
@@ -33,6 +34,11 @@ budget (7 attempts) as the C++ search, so the answers must be identical: the ben
 it for every scenario. It does not use the C++ search's reach / wrist tests (they only skip
 IK that would fail) or its caches; the query counts printed for (iii) show how much of the
 ratio comes from doing fewer queries and how much from doing them in C++.
+
+--candidates N restricts every scenario, (iii) and the funnels to the first N rotations (index
+order; default: all). --quick: 3 runs of the C++ search, 1 of the Python loop, the first 48
+rotations and a 300-target scaling control, a smoke test of the script whose figures mean
+little.
 """
 
 from __future__ import annotations
@@ -52,6 +58,7 @@ from dualasm.assembly import AssemblyTask, search_assembly
 ARMS = ("right", "left")
 PAPER = {"(i)": (1.1445936, 6.3096538), "(ii)": (150.17278133, 88.95728258)}
 TARGET = {"(i)": (0.010, 0.200), "(ii)": (1.0, 1.0)}
+QUICK = {"runs": 3, "loop_runs": 1, "candidates": 48, "scaling_targets": 300}
 
 
 # ====================================================================== Python-loop baseline
@@ -69,7 +76,7 @@ class PythonLoop:
         mesh = {"A": task.mesh_A, "B": task.mesh_B}
         tb = task.table
         for s in (self.hs, self.air, self.tab):
-            s.set_table(tb.top_height, size=tb.size, center=tb.center, thickness=tb.thickness)
+            s.set_table(tb.height, size=tb.size, center=tb.center, thickness=tb.thickness)
         for p in "AB":
             self.hs.add_object(p, mesh[p], T_table[p])
             self.hs.add_object(p + "0", mesh[p], np.eye(4))
@@ -321,6 +328,11 @@ def main():
     ap.add_argument("--loop-runs", type=int, default=10, help="timed runs of the Python loop")
     ap.add_argument("--sample", default="peg_hole")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--candidates", type=int, default=0, help="first N rotations only (0: all)")
+    ap.add_argument("--scaling-targets", type=int, default=3000, help="IK batch, scaling control")
+    ap.add_argument("--quick", action="store_true", help=f"smoke test: {QUICK}")
+    if ap.parse_known_args()[0].quick:
+        ap.set_defaults(**QUICK)
     args = ap.parse_args()
 
     t0 = time.perf_counter()
@@ -329,7 +341,13 @@ def main():
     t0 = time.perf_counter()
     task.engine()
     t_engine = time.perf_counter() - t0
-    n_cand = len(task.candidate_poses())
+    n_all = len(task.candidate_poses())
+    n_cand = min(args.candidates, n_all) if args.candidates > 0 else n_all
+    # None: the C++ search's own full list (what a user gets); else the first n_cand.
+    subset = None if n_cand == n_all else list(range(n_cand))
+    over = (
+        f"all {n_all} rotations" if subset is None else f"the first {n_cand} of {n_all} rotations"
+    )
     print(f"task: {task}")
     print(f"grasp planning + task {t_task:.2f} s; engine (IK seed tables, BVHs) {t_engine:.2f} s")
     with open("/proc/loadavg") as f:
@@ -349,6 +367,10 @@ def main():
         f"candidates on which the method alone succeeds: Method 1 {len(solved['method1'])}, "
         f"Method 2 {len(solved['method2'])} of {n_cand}"
     )
+    if not solved["method2"]:
+        raise SystemExit(
+            f"Method 2 succeeds on none of {over}: nothing to time (raise --candidates)"
+        )
     scen, notes = {}, {}
     for m in solved:
         known = solved[m][0] if solved[m] else None
@@ -382,7 +404,7 @@ def main():
             f"{paper:7.2f} s" + ("  *" if m in notes else "")
         )
     if notes:
-        print("  * no Method-1 solution exists on any candidate: timed on Method 2's candidate")
+        print(f"  * no Method-1 solution exists on {over}: timed on Method 2's candidate")
     print("  answers of the Python loop == the C++ search: asserted for every row")
 
     # ------------------------------------------------------------ (iii)
@@ -391,7 +413,7 @@ def main():
     for _ in range(args.runs):
         for w in samples:
             c0, t0 = cpu(), time.perf_counter()
-            r = search_assembly(task, "exhaustive", workers=w)
+            r = search_assembly(task, "exhaustive", workers=w, candidates=subset)
             samples[w][0].append(time.perf_counter() - t0)
             samples[w][1].append(cpu() - c0)
             samples[w] = (samples[w][0], samples[w][1], r)
@@ -406,7 +428,7 @@ def main():
     loop_q = {k: v // args.loop_runs for k, v in loop.queries.items()}
     assert pr == triples(r1)
     print(
-        f"\n(iii) Method 3 (exhaustive), all {n_cand} rotations, {len(r1.solutions)} triples "
+        f"\n(iii) Method 3 (exhaustive), {over}, {len(r1.solutions)} triples "
         f"(target <= 2000 ms, >= 1.8x on 2 workers, >= 50x the Python loop):"
     )
     for w, (mean, med, c, _) in per_w.items():
@@ -419,7 +441,8 @@ def main():
         f"  speed-up 1 -> {args.workers} workers: {per_w[1][0] / per_w[args.workers][0]:.2f}x "
         f"(mean), {per_w[1][1] / per_w[args.workers][1]:.2f}x (median)"
     )
-    print(f"  the machine's own scaling, same run: {machine_scaling(task, args.workers)}")
+    scaling = machine_scaling(task, args.workers, args.scaling_targets)
+    print(f"  the machine's own scaling, same run: {scaling}")
     print(f"  Python loop {ms(pm)} / {ms(pmd)} ms (mean / median); answers equal: True")
     print(
         f"  single queries per run: Python loop {dict(loop_q)}; C++ search IK solves "
@@ -429,7 +452,7 @@ def main():
     print(f"  C++ thread seconds ({args.workers} workers): {rw.timings}")
 
     # ------------------------------------------------------------ funnels
-    print("\ncandidates per stage, Method 3 over all rotations:")
+    print(f"\ncandidates per stage, Method 3 over {over}:")
     print(rw.funnel_table())
     for m in ("method1", "method2"):
         r = results[("(ii)", m)]
@@ -447,10 +470,10 @@ def main():
         f"{len({s.grasp_id['left'] for s in rw.solutions})} distinct left grasps"
     )
     for m in ("method1", "method2"):
-        r = search_assembly(task, m)
+        r = search_assembly(task, m, candidates=subset)
         print(
             f"  {m}: {len(solved[m])} orientations solvable on their own, 1 pair each by "
-            f"design; over all rotations it stops at candidate "
+            f"design; over {over} it stops at candidate "
             f"{r.solution.candidate if r.ok else '-'} ({r.status.value}, "
             f"{r.candidates_examined} examined)"
         )
@@ -474,7 +497,7 @@ def main():
     m3_right = sorted({s.grasp_id["right"] for s in rw.solutions})
     with_sol = sorted({s.candidate for s in rw.solutions})
     print(
-        f"\nMethod 1's right choice per orientation (right arm done, over all rotations): "
+        f"\nMethod 1's right choice per orientation (right arm done, over {over}): "
         f"{dict(chosen.most_common())}; Method 3's solutions use right grasps {m3_right}"
     )
     if not solved["method1"]:

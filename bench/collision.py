@@ -1,9 +1,11 @@
 """Collision benchmark (issue 3): hand-only batch checks vs python-fcl, 12-D states, BVH build.
 
-Run: python bench/collision.py [--repeats 7] [--poses 20000]
+Run: python bench/collision.py [--repeats 7] [--poses 20000] [--quick]
 
 Every figure is the median over ``--repeats`` runs, measured in this process; the python-fcl
-baseline answers the same question on the same meshes and poses in the same run.
+baseline answers the same question on the same meshes and poses in the same run (skipped,
+saying so, when python-fcl is not installed). ``--quick``: 2 runs of 500 poses, a smoke test of
+the script whose figures mean little.
 """
 
 from __future__ import annotations
@@ -12,7 +14,6 @@ import argparse
 import statistics
 import time
 
-import fcl
 import numpy as np
 import trimesh
 from scipy.spatial.transform import Rotation
@@ -20,6 +21,12 @@ from scipy.spatial.transform import Rotation
 import dualasm
 from dualasm._paths import data_dir
 
+try:
+    import fcl
+except ImportError as _e:  # the baseline row is skipped
+    fcl, FCL_ERROR = None, _e
+
+QUICK = {"repeats": 2, "poses": 500}
 TABLE_Z = -0.15
 PART_AT = np.array([0.40, -0.18, TABLE_Z])
 JAW = 0.06
@@ -76,7 +83,7 @@ def median_time(fn, repeats: int) -> Timing:
     return Timing(statistics.median(times), statistics.median(cpu))
 
 
-def fcl_bvh(vertices, faces) -> fcl.BVHModel:
+def fcl_bvh(vertices, faces):
     m = fcl.BVHModel()
     m.beginModel(len(vertices), len(faces))
     m.addSubModel(np.asarray(vertices, float), np.asarray(faces, np.int64))
@@ -93,6 +100,22 @@ def bench_hand(repeats: int, n: int) -> None:
     T = hand_poses(n, seed=1)
     hits = scene.check_hand(JAW, T, ["table", "part"])
     ours = median_time(lambda: scene.check_hand(JAW, T, ["table", "part"]), repeats) / n
+    scene.containment = False
+    surface = median_time(lambda: scene.check_hand(JAW, T, ["table", "part"]), repeats) / n
+    scene.containment = True
+    par = median_time(lambda: scene.check_hand(JAW, T, ["table", "part"], workers=2), repeats) / n
+    n_tri = sum(len(hand.model.piece_mesh(k).faces) for k in range(len(hand.piece_poses(JAW))))
+    print(
+        f"hand: {n_tri} triangles in {len(hand.piece_poses(JAW))} pieces; part: "
+        f"{len(part.faces)} triangles; {n} random poses around the part, {hits.mean():.0%} "
+        "colliding"
+    )
+    print(f"  hand-only batch (table + part), dualasm     : {ours} per pose")
+    print(f"  ... surface only (containment off)          : {surface} per pose")
+    print(f"  ... workers=2                               : {par} per pose")
+    if fcl is None:
+        print(f"  python-fcl unavailable ({FCL_ERROR}): baseline row skipped")
+        return
 
     # python-fcl: the whole hand at the same jaw width as ONE BVH (its most favourable set-up:
     # two calls per pose), the part as a BVH, the table as a box; early exit as ours.
@@ -121,18 +144,6 @@ def bench_hand(repeats: int, n: int) -> None:
 
     agree = np.array_equal(python_fcl(), scene.check_hand(JAW, T[:m], ["table", "part"]))
     base = median_time(python_fcl, repeats) / m
-    scene.containment = False
-    surface = median_time(lambda: scene.check_hand(JAW, T, ["table", "part"]), repeats) / n
-    scene.containment = True
-    par = median_time(lambda: scene.check_hand(JAW, T, ["table", "part"], workers=2), repeats) / n
-
-    print(
-        f"hand: {len(merged.faces)} triangles in {len(pieces)} pieces; part: {len(part.faces)}"
-        f" triangles; {n} random poses around the part, {hits.mean():.0%} colliding"
-    )
-    print(f"  hand-only batch (table + part), dualasm     : {ours} per pose")
-    print(f"  ... surface only (containment off)          : {surface} per pose")
-    print(f"  ... workers=2                               : {par} per pose")
     print(f"  python-fcl, one call per query (merged hand): {base} per pose")
     print(
         f"  ratio python-fcl / dualasm                  : {base.wall / ours.wall:6.1f} x wall,"
@@ -170,11 +181,13 @@ def bench_state(repeats: int, n: int) -> None:
     t_valid = median_time(lambda: scene.is_valid_batch(Qv, held, jaw_width=0.06), repeats) / len(Qv)
     q0 = robot.initial_pose
 
+    n_single = min(2000, n)
+
     def singles():
-        for _ in range(2000):
+        for _ in range(n_single):
             scene.is_valid(q0, held, jaw_width=0.06)
 
-    t_single = median_time(singles, repeats) / 2000
+    t_single = median_time(singles, repeats) / n_single
     print(
         f"12-D state, both hands, one held part each (block 304, peg 380 triangles), {n} states"
         f" near the initial pose, {valid.mean():.0%} valid:"
@@ -204,6 +217,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--poses", type=int, default=20_000)
+    ap.add_argument("--quick", action="store_true", help=f"smoke test: {QUICK}")
+    if ap.parse_known_args()[0].quick:
+        ap.set_defaults(**QUICK)
     args = ap.parse_args()
     bench_hand(args.repeats, args.poses)
     bench_pairs(args.repeats, args.poses)

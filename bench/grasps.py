@@ -1,6 +1,6 @@
 """Grasp planning benchmark: grasps found, planning time and DB load time per part.
 
-    python bench/grasps.py [--repeats 5] [--loads 20] [--json out.json]
+    python bench/grasps.py [--repeats 5] [--loads 20] [--json out.json] [--quick]
 
 Parts: the bundled sample parts, the peg-hole block subdivided to ~5k and ~20k triangles
 (flat faces of many triangles) and a ~20k-triangle capsule (curved: many small facets).
@@ -10,7 +10,8 @@ the time (median of --repeats) includes mesh checks, hashing and welding, not ST
 Load time is the median of --loads reads of the stored set from an SQLite DB in a
 temporary folder (GraspDB.load); "cached" is the median of get_or_plan on a stored set,
 from the mesh arrays. Targets (issue 4): <= 1 s for parts of <= 5k triangles, <= 10 ms
-to load a stored set.
+to load a stored set. ``--quick``: 1 planning run and 2 loads per part, a smoke test of the
+script whose figures mean little.
 """
 
 from __future__ import annotations
@@ -27,6 +28,8 @@ import sys  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
+
+QUICK = {"repeats": 1, "loads": 2}
 
 
 def _parts():
@@ -54,6 +57,9 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=5, help="planning runs per part (median)")
     ap.add_argument("--loads", type=int, default=20, help="DB loads per part (median)")
     ap.add_argument("--json", help="also write the figures to this JSON file")
+    ap.add_argument("--quick", action="store_true", help=f"smoke test: {QUICK}")
+    if ap.parse_known_args(argv)[0].quick:
+        ap.set_defaults(**QUICK)
     args = ap.parse_args(argv)
 
     if hasattr(os, "sched_setaffinity"):
@@ -80,7 +86,7 @@ def main(argv=None) -> int:
                 db.load(set_id)
                 loads.append(time.perf_counter() - t0)
             cached = []
-            for _ in range(5):
+            for _ in range(min(5, args.loads)):
                 t0 = time.perf_counter()
                 hit = db.get_or_plan(raw, hand=hand)
                 cached.append(time.perf_counter() - t0)

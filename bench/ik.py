@@ -4,7 +4,11 @@
 target = their FK, seeds from the Nextage initial pose. Success = FK of the answer within
 1e-5 m / 1e-4 rad of the target and inside the limits (checked here, independently of the
 solver's own verdict). Prints median of `--repeats` runs; ratios are against KDL LMA in the
-same run. Usage: python bench/ik.py [--targets 1000] [--repeats 3]
+same run. Then unreachable targets (beyond the reach, inside the body): time to give up.
+
+Usage: python bench/ik.py [--targets 1000] [--repeats 3] [--unreachable 200] [--timeout 0.005]
+                          [--quick]
+(``--quick``: 100 targets, 2 runs, 20 unreachable targets: a smoke test of the script.)
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ import dualasm
 from dualasm import _core
 
 POS_TOL, ROT_TOL = 1e-5, 1e-4
+QUICK = {"targets": 100, "repeats": 2, "unreachable": 20}
 
 
 def rotation_angle(R: np.ndarray) -> float:
@@ -70,6 +75,10 @@ def main() -> None:
     ap.add_argument("--targets", type=int, default=1000)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--timeout", type=float, default=0.005, help="IK budget per target, s")
+    ap.add_argument("--unreachable", type=int, default=200, help="unreachable targets per kind")
+    ap.add_argument("--quick", action="store_true", help=f"smoke test: {QUICK}")
+    if ap.parse_known_args()[0].quick:
+        ap.set_defaults(**QUICK)
     args = ap.parse_args()
     robot = dualasm.Robot.nextage()
     print(f"IK benchmark: {args.targets} targets per arm, median of {args.repeats} runs")
@@ -96,8 +105,8 @@ def main() -> None:
                 f"{p95 * 1e3:8.4f}ms {lma_median / med:7.2f}x"
             )
         for label, U in (
-            ("beyond reach", unreachable_targets(robot, arm, 200, 3)),
-            ("inside the body", hard_unreachable(robot, arm, 200, 4)),
+            ("beyond reach", unreachable_targets(robot, arm, args.unreachable, 3)),
+            ("inside the body", hard_unreachable(robot, arm, args.unreachable, 4)),
         ):
             t0 = time.perf_counter()
             _, ok, t, _ = solver.solve_batch(U, q_seed=q0, timeout=args.timeout, seed=0)

@@ -18,23 +18,26 @@ baseline row calls dualasm's C++ scene from the Python callback (OMPL-Python's o
 Then the whole assembly motion of the bundled peg-and-hole task from the assembly search's
 solution (as ``dualasm demo`` plans it: ``dualasm.pipeline``, resolution 0.005 rad).
 
-    python bench/motion.py [--seeds 20] [--time-limit 5] [--no-baseline]
+    python bench/motion.py [--seeds 20] [--time-limit 5] [--states 2000] [--probes 3]
+                           [--no-baseline] [--no-assembly] [--quick]
+
+``--quick``: every table on tiny sizes (1 seed, a 0.5 s limit, 200 states per agreement set,
+1 probe path), a smoke test of the script: its figures mean little.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import re
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
 import dualasm
 from dualasm.motion import tcp_poses
 
-ROOT = Path(__file__).resolve().parents[1]
 SIDE_R = np.array([[0, 0, 1], [1, 0, 0], [0, 1, 0]], float).T  # z_tcp = +y, x_tcp = +z
 MIRROR = np.diag([1.0, -1.0, 1.0])
 SIDE_L = MIRROR @ SIDE_R @ MIRROR
@@ -280,18 +283,20 @@ def agreement(robot, scene, check, q0, qg, paths, n=2000, seed=1):
 
 
 def assembly_motion(planner: str | None = None):
-    """The bundled peg-and-hole task as ``dualasm demo`` plans it: grasp sets (the user's
-    grasp DB), the assembly search, then the motion for the best solutions in turn."""
+    """The bundled peg-and-hole task as ``dualasm demo`` plans it: its world (robot, hand,
+    meshes, table), grasp sets (the user's grasp DB, ``$DUALASM_GRASP_DB``), the assembly
+    search, then the motion for the best solutions in turn."""
     from dualasm import pipeline
-    from dualasm.task import load_task
+    from dualasm.task import bundled_tasks, load_task
+    from dualasm.world import World
 
-    task = load_task(ROOT / "meshes" / "parts" / "peg_hole" / "task.toml")
+    task = load_task(bundled_tasks()["peg_hole"])
     if planner:
         task.planner.name = planner
-    robot = pipeline.make_robot(task)
-    _, search = pipeline._search(task, robot, pipeline._grasp_sets(task, None))
+    world = World.from_task(task)
+    _, search = pipeline._search(task, world, pipeline._grasp_sets(world, None))
     t0 = time.perf_counter()
-    motion, _, tried = pipeline._motion(task, robot, search, 5)
+    motion, _, tried = pipeline._motion(task, world, search, 5)
     return task, motion, time.perf_counter() - t0, tried
 
 
@@ -302,40 +307,66 @@ def row(label, n_ok, n, med, p95, simp, raw, sim, ratio, checks):
     )
 
 
+def available(module: str, what: str) -> bool:
+    """Whether ``module`` imports; if not, say which rows are skipped."""
+    try:
+        importlib.import_module(module)
+    except ImportError as e:
+        print(f"{module} unavailable ({e}): skipping {what}")
+        return False
+    return True
+
+
+QUICK = {"seeds": 1, "time_limit": 0.5, "states": 200, "probes": 1}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=20)
     ap.add_argument("--time-limit", type=float, default=5.0)
+    ap.add_argument("--states", type=int, default=2000, help="states per agreement set")
+    ap.add_argument("--probes", type=int, default=3, help="planned paths in the agreement")
     ap.add_argument("--no-baseline", action="store_true")
     ap.add_argument("--no-assembly", action="store_true")
+    ap.add_argument("--quick", action="store_true", help=f"smoke test: {QUICK}")
+    if ap.parse_known_args(argv)[0].quick:
+        ap.set_defaults(**QUICK)
     args = ap.parse_args(argv)
 
     robot = dualasm.Robot.nextage()
     q0, qg = robot.initial_pose, reference_goal(robot)
     scene_obj = make_scene(robot)
     scene = dualasm.motion.as_validator(scene_obj, {})
-    check = FclCheck(
-        robot, dualasm.Hand.robotiq_2f85(), {"plate": PLATE}, robot.disabled_collisions
-    )
+    check = None
+    if available("fcl", "FclCheck (the agreement table and the python-fcl baseline rows)"):
+        check = FclCheck(
+            robot, dualasm.Hand.robotiq_2f85(), {"plate": PLATE}, robot.disabled_collisions
+        )
+    has_ompl = not args.no_baseline and available("ompl", "the OMPL-Python baseline rows")
     assert scene.is_valid(q0) and scene.is_valid(qg), "start and goal must be valid"
     assert straight_line_collides(scene.is_valid, q0, qg), "the straight line must collide"
-    assert straight_line_collides(check, q0, qg), "the straight line must collide (python-fcl)"
+    if check is not None:
+        assert straight_line_collides(check, q0, qg), "the straight line must collide (fcl)"
     Tg = tcp_poses(robot, qg)
     print(
         f"reference problem: TCPs {Tg[0, :3, 3].round(3)} / {Tg[1, :3, 3].round(3)} m, plate "
         f"{PLATE[0]}..{PLATE[1]} m; |q_goal - q_start| = {np.linalg.norm(qg - q0):.2f} rad; "
         "the straight joint-space line collides"
     )
-    probe = [
-        dualasm.plan_motion(robot, scene, q0, qg, planner="rrtconnect", seed=s).path
-        for s in range(3)
-    ]
-    print(f"\nvalidity: dualasm.Scene (C++) vs FclCheck ({len(check.I)} shape pairs, python-fcl)")
-    for name, n, frac, bad, ta, tb in agreement(robot, scene_obj, check, q0, qg, probe):
+    if check is not None:
+        probe = [
+            dualasm.plan_motion(robot, scene, q0, qg, planner="rrtconnect", seed=s).path
+            for s in range(args.probes)
+        ]
         print(
-            f"  {name:<40} {n:>5} states, {100 * frac:5.1f}% valid, {n - bad}/{n} agree; "
-            f"{ta:5.1f} µs/check scene, {tb:6.1f} µs/check FclCheck"
+            f"\nvalidity: dualasm.Scene (C++) vs FclCheck ({len(check.I)} shape pairs, python-fcl)"
         )
+        rows = agreement(robot, scene_obj, check, q0, qg, probe, n=args.states)
+        for name, n, frac, bad, ta, tb in rows:
+            print(
+                f"  {name:<40} {n:>5} states, {100 * frac:5.1f}% valid, {n - bad}/{n} agree; "
+                f"{ta:5.1f} µs/check scene, {tb:6.1f} µs/check FclCheck"
+            )
     print(f"\n{args.seeds} seeds, time limit {args.time_limit} s")
     hdr = (
         f"{'planner':<34} {'solved':>7} {'median':>10} {'p95':>10} {'simplify':>9} "
@@ -348,6 +379,9 @@ def main(argv=None) -> int:
         ("rrt", OMPL_RANGE, "rrt, default range 2.77"),
         ("rrtconnect", 0.0, "rrtconnect"),
     ]
+    callbacks = [("OMPL-Py + C++ scene cb", scene.is_valid)]
+    if check is not None:
+        callbacks.insert(0, ("OMPL-Py + Python fcl", check))
     for planner, rng, label in configs:
         rows = run_dualasm(robot, scene, q0, qg, planner, rng, args.seeds, args.time_limit)
         ok = [r for r in rows if r.solved]
@@ -371,12 +405,8 @@ def main(argv=None) -> int:
             f"{'':<34} total incl. 500 shortcuts: median {1e3 * med_total:.1f} ms, "
             f"p95 {1e3 * p95_total:.1f} ms"
         )
-        if args.no_baseline:
+        if not has_ompl:
             continue
-        callbacks = [
-            ("OMPL-Py + Python fcl", check),
-            ("OMPL-Py + C++ scene cb", scene.is_valid),
-        ]
         for name, cb in callbacks:
             base = run_ompl_python(
                 robot, cb, q0, qg, planner, rng, args.seeds, args.time_limit, 0.02

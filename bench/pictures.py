@@ -8,7 +8,10 @@ baseline, in the same run; skipped where EGL does not start). Then ``save_plan_p
 before planning so that this is hidden) and all in one process with matplotlib already
 imported, medians of ``--repeats``. The whole warm ``dualasm demo`` is in ``bench/e2e.py``.
 
-    python bench/pictures.py [--frames 20] [--repeats 3]
+    python bench/pictures.py [--frames 20] [--repeats 3] [--quick]
+
+``--quick``: 2 frames per backend and 1 run of the picture set, a smoke test of the script
+whose figures mean little.
 """
 
 from __future__ import annotations
@@ -25,6 +28,8 @@ import numpy as np
 import dualasm
 from dualasm import render
 from dualasm.task import bundled_tasks
+
+QUICK = {"frames": 2, "repeats": 1}
 
 
 def frame_times(plan, robot, backend: str, frames: int) -> tuple[float, float]:
@@ -46,6 +51,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=int, default=20)
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--quick", action="store_true", help=f"smoke test: {QUICK}")
+    if ap.parse_known_args()[0].quick:
+        ap.set_defaults(**QUICK)
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         plan = dualasm.plan(bundled_tasks()["peg_hole"], grasp_db=Path(tmp) / "grasps.sqlite")

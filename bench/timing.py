@@ -8,7 +8,10 @@ spline (scipy's clamped CubicSpline on the chord-length parameter), the same mar
 time per call (imports excluded), and the ratio of the durations found. The import cost that
 the port removes from ``dualasm demo`` is measured in fresh processes.
 
-    python bench/timing.py [--paths 20] [--repeats 5]
+    python bench/timing.py [--paths 20] [--repeats 5] [--imports 3] [--quick]
+
+Without the toppra package the baseline rows are skipped (saying so). ``--quick``: 2 paths,
+best of 2, 1 import run: a smoke test of the script whose figures mean little.
 """
 
 from __future__ import annotations
@@ -24,6 +27,8 @@ import numpy as np
 
 import dualasm
 from dualasm import _core
+
+QUICK = {"paths": 2, "repeats": 2, "imports": 1}
 
 
 def random_path(rng: np.random.Generator, n: int = 20) -> np.ndarray:
@@ -69,7 +74,17 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--paths", type=int, default=20)
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--imports", type=int, default=3, help="fresh processes per import time")
+    ap.add_argument("--quick", action="store_true", help=f"smoke test: {QUICK}")
+    if ap.parse_known_args()[0].quick:
+        ap.set_defaults(**QUICK)
     args = ap.parse_args()
+    try:
+        import toppra  # noqa: F401  (imported here, so that no timed call includes it)
+    except ImportError as e:
+        has_toppra, why = False, e
+    else:
+        has_toppra, why = True, None
     logging.getLogger("toppra").setLevel(logging.WARNING)
     robot = dualasm.Robot.nextage()
     vmax = np.r_[robot.velocity_limits("right"), robot.velocity_limits("left")]
@@ -81,21 +96,26 @@ def main() -> None:
         t_ours, r = best_of(
             lambda p=path: _core.time_optimal_trajectory(p, vmax, amax, dt=0.01), args.repeats
         )
-        t_theirs, d = best_of(lambda p=path: toppra_duration(p, vmax, amax, 0.01), args.repeats)
         ours.append(t_ours)
-        theirs.append(t_theirs)
-        ratio.append(r.duration / d)
-    med_ours, med_theirs = statistics.median(ours), statistics.median(theirs)
+        if has_toppra:
+            t_theirs, d = best_of(lambda p=path: toppra_duration(p, vmax, amax, 0.01), args.repeats)
+            theirs.append(t_theirs)
+            ratio.append(r.duration / d)
+    med_ours = statistics.median(ours)
     print(f"{args.paths} paths, 12-D, 20 waypoints; best of {args.repeats} per path, medians")
     print(f"  dualasm C++ TOPP-RA   {1e3 * med_ours:8.2f} ms per call")
-    print(f"  toppra (same setup)   {1e3 * med_theirs:8.2f} ms per call")
-    print(f"  speed-up              {med_theirs / med_ours:8.1f}x")
-    print(f"  duration ours/toppra  {min(ratio):.6f} .. {max(ratio):.6f}")
-    base = import_seconds("dualasm.motion")
-    with_toppra = import_seconds("dualasm.motion, toppra")
-    print(
-        f"  import dualasm.motion {base:.3f} s; with toppra {with_toppra:.3f} s (fresh processes)"
-    )
+    if has_toppra:
+        med_theirs = statistics.median(theirs)
+        print(f"  toppra (same setup)   {1e3 * med_theirs:8.2f} ms per call")
+        print(f"  speed-up              {med_theirs / med_ours:8.1f}x")
+        print(f"  duration ours/toppra  {min(ratio):.6f} .. {max(ratio):.6f}")
+    else:
+        print(f"  toppra unavailable ({why}): baseline rows skipped")
+    base = import_seconds("dualasm.motion", args.imports)
+    line = f"  import dualasm.motion {base:.3f} s"
+    if has_toppra:
+        line += f"; with toppra {import_seconds('dualasm.motion, toppra', args.imports):.3f} s"
+    print(line + " (fresh processes)")
 
 
 if __name__ == "__main__":

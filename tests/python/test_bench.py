@@ -1,0 +1,145 @@
+"""The benchmarks still run (issue 12): every ``bench/*.py`` with ``--quick`` (every table on
+tiny sizes, a few seconds each) exits 0 and prints its figures. The figures themselves are
+not checked: a loaded machine makes them noise, and they mean little at quick sizes.
+
+Each script runs in a fresh process in a temporary folder, with ``$DUALASM_GRASP_DB`` there,
+so that nothing is written to the user's cache."""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+BENCH = Path(__file__).resolve().parents[2] / "bench"
+NUM = r"-?\d+(\.\d+)?"
+
+
+def has(module: str) -> bool:
+    return importlib.util.find_spec(module) is not None
+
+
+# Per script: lines (regular expressions, searched in stdout with re.MULTILINE) it must print.
+# Baseline rows are expected when their package is installed here (the script skips them,
+# saying so, when it is not).
+EXPECTED = {
+    "assembly.py": [
+        rf"^\(i\)\s+method1\s+{NUM} /\s+{NUM}\s+\w+\s+{NUM} /\s+{NUM}\s+{NUM}x",
+        rf"^\(ii\)\s+method2\s+{NUM} /\s+{NUM}\s+solved\s+{NUM} /\s+{NUM}\s+{NUM}x",
+        r"answers of the Python loop == the C\+\+ search",
+        r"^\(iii\) Method 3 \(exhaustive\), .* \d+ triples",
+        rf"^  2 workers\s+{NUM} /\s+{NUM} ms .*Python loop / this:\s+{NUM}x",
+        rf"IK batch of \d+ targets {NUM}x faster on 2 workers",
+        r"^candidates per stage, method2, scenario \(ii\):",
+        r"^solutions\s+both\s+\d+\s+\d+",
+        r"^distinct \(right, left\) grasp pairs per orientation",
+        r"^Method 1's right choice per orientation",
+    ],
+    "collision.py": [
+        rf"hand-only batch \(table \+ part\), dualasm\s+:\s+{NUM} us",
+        rf"\.\.\. workers=2\s+:\s+{NUM} us",
+        rf"hand-vs-hand pairs, dualasm\s+:\s+{NUM} us",
+        rf"is_valid_batch, all states\s+:\s+{NUM} us",
+        rf"is_valid, one Python call per state\s+:\s+{NUM} us",
+        rf"^BVH .* 10,000 triangles: {NUM} ms",
+    ]
+    + (
+        [
+            rf"python-fcl, one call per query \(merged hand\):\s+{NUM} us",
+            rf"ratio python-fcl / dualasm\s+:\s+{NUM} x wall.*answers equal on \d+ poses: True",
+        ]
+        if has("fcl")
+        else [r"python-fcl unavailable"]
+    ),
+    "e2e.py": [
+        rf"^python -c pass \(baseline\)\s+{NUM}",
+        rf"^import dualasm\s+{NUM}",
+        rf"^dualasm --help\s+{NUM}",
+        rf"^dualasm demo, cold \(empty grasp DB\)\s+{NUM}",
+        rf"^dualasm demo, warm\s+{NUM}",
+        rf"^dualasm demo, warm, --no-pictures\s+{NUM}",
+        rf"^  robot {NUM}, grasps {NUM}, search {NUM}, motion {NUM}.*; wall {NUM} s",
+    ],
+    "grasps.py": [
+        rf"^peg_hole/block\s+\d+ tri\s+\d+ grasps\s+plan\s+{NUM} ms .* load\s+{NUM} ms",
+        rf"^capsule r20 h40 .* plan\s+{NUM} ms .* cached\s+{NUM} ms",
+        rf"^    stages ms: .*collision {NUM}",
+        r"^\(python .*, 1 repeats, one core\)",
+    ],
+    "ik.py": [
+        rf"^right\s+dualasm IkSolver\s+{NUM}%\s+{NUM}ms\s+{NUM}ms\s+{NUM}x",
+        rf"^left\s+KDL NR_JL x1\s+{NUM}%",
+        rf"^left\s+KDL LMA x1\s+{NUM}%\s+{NUM}ms\s+{NUM}ms\s+1\.00x",
+        r"^right\s+unreachable \(beyond reach\): \d+ of \d+ 'solved'",
+        r"^left\s+unreachable \(inside the body\): \d+ of \d+ 'solved'",
+    ],
+    "motion.py": [
+        r"^reference problem: .* the straight joint-space line collides",
+        r"^dualasm rrt, range 0\.2 \(issue\)\s+\d+/\d+ ",
+        r"^dualasm rrt, default range 2\.77\s+\d+/\d+ ",
+        rf"^dualasm rrtconnect\s+\d+/\d+\s+{NUM}ms",
+        rf"total incl\. 500 shortcuts: median {NUM} ms",
+        rf"^assembly motion \(peg-hole task, .*rrtconnect.*\): \w+, planning {NUM} ms",
+        rf"^assembly motion \(peg-hole task, .*, rrt, .*\): \w+, planning {NUM} ms",
+        rf"^  transfer\s+plan\s+\w+\s+{NUM} ms",
+    ]
+    + (
+        [r"^validity: dualasm\.Scene \(C\+\+\) vs FclCheck", r"\d+/\d+ agree"]
+        if has("fcl")
+        else [r"fcl unavailable"]
+    )
+    + (
+        [r"^  OMPL-Py \+ C\+\+ scene cb\s+\d+/\d+ "]
+        + ([r"^  OMPL-Py \+ Python fcl\s+\d+/\d+ "] if has("fcl") else [])
+        if has("ompl")
+        else [r"ompl unavailable"]
+    ),
+    "pictures.py": [
+        rf"^raster\s+{NUM} ms\s+{NUM} ms",
+        r"^pyrender\s+(\d|unavailable)",  # EGL may not start on this machine
+        rf"^four pictures, joints\.png in a new worker\s+median {NUM} s",
+        rf"^four pictures, one process, matplotlib warm\s+median {NUM} s",
+    ],
+    "timing.py": [
+        rf"^  dualasm C\+\+ TOPP-RA\s+{NUM} ms per call",
+        rf"^  import dualasm\.motion {NUM} s",
+    ]
+    + (
+        [
+            rf"^  toppra \(same setup\)\s+{NUM} ms per call",
+            rf"^  speed-up\s+{NUM}x",
+            rf"^  duration ours/toppra\s+{NUM} \.\. {NUM}",
+        ]
+        if has("toppra")
+        else [r"toppra unavailable"]
+    ),
+}
+
+
+def test_every_script_is_covered():
+    assert sorted(EXPECTED) == sorted(p.name for p in BENCH.glob("*.py"))
+
+
+@pytest.mark.parametrize("script", sorted(EXPECTED))
+def test_quick(script, tmp_path):
+    env = {**os.environ, "DUALASM_GRASP_DB": str(tmp_path / "grasps.sqlite")}
+    t0 = time.perf_counter()
+    r = subprocess.run(
+        [sys.executable, str(BENCH / script), "--quick"],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    wall = time.perf_counter() - t0
+    out = f"--- stdout:\n{r.stdout[-4000:]}\n--- stderr:\n{r.stderr[-4000:]}"
+    assert r.returncode == 0, f"{script} --quick exited {r.returncode} after {wall:.1f} s\n{out}"
+    missing = [p for p in EXPECTED[script] if not re.search(p, r.stdout, re.MULTILINE)]
+    assert not missing, f"{script} --quick did not print lines matching {missing}\n{out}"

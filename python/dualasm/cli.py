@@ -109,6 +109,15 @@ def _run_plan(task_path, out_dir, args: argparse.Namespace) -> int:
     progress = Progress(mode)
     task = load_task(task_path)
     out = Path(out_dir or task.output or "dualasm-out")
+    # Checked before planning, which can take minutes: fail now, not after it.
+    if out_dir:
+        what = "-o/--output"
+    elif task.output:
+        what = f"{task_path}: output"
+    else:
+        what = "the default output folder"
+    _check_output_dir(out, what)
+    _check_grasp_db_path(args.grasp_db)
     with contextlib.ExitStack() as stack:
         plots = None
         if not args.no_pictures:  # matplotlib warms up in a child while planning runs
@@ -132,6 +141,77 @@ def _run_plan(task_path, out_dir, args: argparse.Namespace) -> int:
         for name, path in sorted(written.items()):
             print(f"  {name:<16} {path}")
     return EXIT_OK if ok else EXIT_INFEASIBLE
+
+
+def _check_output_dir(out, what: str) -> None:
+    """Raise :class:`InputError` naming ``what`` (e.g. ``-o/--output``) unless ``out`` is a
+    folder this process can write into, or can create: not a file or device, not under a
+    file, no name component longer than the file system allows, in a writable place."""
+    import errno
+    import os
+    import stat
+    from pathlib import Path
+
+    from ._core import InputError
+
+    def fail(why: str):
+        raise InputError(
+            f"{what} {str(out)!r}: {why}; expected a folder for plan.json, trajectory.csv "
+            "and the pictures"
+        )
+
+    text = os.fspath(out)
+    if "\x00" in text:
+        fail("the path contains a NUL byte")
+    target = Path(text).absolute()
+    probe = target  # the nearest path that exists: out itself or an ancestor
+    while True:
+        try:
+            st = os.stat(probe)
+            break
+        except (FileNotFoundError, NotADirectoryError):
+            probe = probe.parent
+        except OSError as e:
+            if e.errno != errno.ENAMETOOLONG:  # that one is reported below, by name
+                fail(f"cannot examine {probe} ({e.strerror})")
+            probe = probe.parent
+    folder = probe if stat.S_ISDIR(st.st_mode) else probe.parent
+    try:
+        name_max = os.pathconf(folder, "PC_NAME_MAX")
+    except (OSError, ValueError):
+        name_max = 255
+    for part in target.parts:
+        size = len(os.fsencode(part))
+        if size > name_max:
+            fail(
+                f"the name {part[:24]!r}... is {size} bytes long; names on this file system "
+                f"have at most {name_max}"
+            )
+    kinds = ((stat.S_ISREG, "a file"), (stat.S_ISCHR, "a character device"),
+             (stat.S_ISBLK, "a block device"), (stat.S_ISFIFO, "a FIFO"),
+             (stat.S_ISSOCK, "a socket"))  # fmt: skip
+    if not stat.S_ISDIR(st.st_mode):
+        kind = next((k for test, k in kinds if test(st.st_mode)), "not a folder")
+        if probe == target:
+            fail(f"it is {kind}, not a folder")
+        fail(f"{probe} is {kind}, not a folder, so nothing can be created under it")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        if probe == target:
+            fail("the folder is not writable")
+        fail(f"it cannot be created: the folder {probe} is not writable")
+
+
+def _check_grasp_db_path(path) -> None:
+    """The grasp DB file (``--grasp-db`` or the default) must be a regular file or absent:
+    a FIFO or device would hang or fail only after the task's meshes are loaded."""
+    from .grasps.db import GraspDBError, check_db_path, default_path
+
+    try:
+        check_db_path(default_path() if path is None else path)
+    except GraspDBError as e:
+        if path is None:
+            raise
+        raise GraspDBError(f"--grasp-db: {e}") from None
 
 
 def _funnel_text(result) -> str:
@@ -213,9 +293,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
-    from .viewer import DEFAULT_PORT, serve
+    from .viewer import DEFAULT_PORT, check_address, serve
 
     port = DEFAULT_PORT if args.port is None else args.port
+    check_address(args.host, port, host_name="--host", port_name="--port")
     serve(args.plan, port=port, open_browser=args.open, host=args.host)
     return EXIT_OK
 

@@ -7,6 +7,8 @@ nothing is guessed. Bad meshes raise :class:`dualasm.MeshError`; suspicious but 
 
 from __future__ import annotations
 
+import os
+import stat
 import warnings
 from os import PathLike
 from typing import Any, Union
@@ -54,6 +56,35 @@ def warn_if_unclean(mesh: _core.TriangleMesh, what: str, stacklevel: int = 3) ->
         warnings.warn(f"{what}: {detail}", MeshWarning, stacklevel=stacklevel)
 
 
+_NOT_REGULAR = (
+    (stat.S_ISFIFO, "a FIFO"),
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+    (stat.S_ISSOCK, "a socket"),
+)
+
+
+def check_file_path(path: str | PathLike, what: str, error=None) -> str:
+    """``path`` as a string, checked before a C++ loader sees it: ``error`` (default
+    :class:`dualasm.MeshError`) naming ``what`` if it holds a NUL byte (C would read the
+    path only up to it, and load another file), is a directory or is not a regular file
+    (a FIFO would block the reader). A missing file is left to the loader to report."""
+    error = _core.MeshError if error is None else error
+    text = os.fsdecode(os.fspath(path))
+    if "\x00" in text:
+        raise error(f"{what} {text!r}: the path contains a NUL byte")
+    try:
+        st = os.stat(text)
+    except OSError:
+        return text
+    if stat.S_ISDIR(st.st_mode):
+        raise error(f'{what} "{text}" is a directory, not a file')
+    if not stat.S_ISREG(st.st_mode):
+        kind = next((k for test, k in _NOT_REGULAR if test(st.st_mode)), "not a regular file")
+        raise error(f'{what} "{text}" is {kind}, not a regular file')
+    return text
+
+
 def load_mesh(path: str | PathLike, unit: float = 1.0) -> _core.TriangleMesh:
     """Load STL/OBJ/PLY/DAE/OFF/GLB (assimp) as a :class:`TriangleMesh` in m.
 
@@ -61,9 +92,10 @@ def load_mesh(path: str | PathLike, unit: float = 1.0) -> _core.TriangleMesh:
     ``vertices`` (V, 3) float64 m and ``faces`` (F, 3) int64, and ``to_trimesh(mesh)``
     converts it. Raises :class:`dualasm.MeshError` on a missing or unreadable file, no
     triangles or non-finite vertices; warns with :class:`MeshWarning` on degenerate
-    triangles and open meshes.
+    triangles and open meshes. A directory, a FIFO or device, or a path with a NUL byte
+    is a :class:`dualasm.MeshError` too.
     """
-    mesh = _core.load_mesh(str(path), float(unit))
+    mesh = _core.load_mesh(check_file_path(path, "mesh file"), float(unit))
     warn_if_unclean(mesh, f'mesh file "{path}"')
     return mesh
 
@@ -73,7 +105,7 @@ def as_mesh(mesh: MeshLike, unit: float = 1.0, what: str = "mesh") -> _core.Tria
     ``.faces``), a ``(vertices (V, 3), faces (F, 3))`` pair or a file path; vertices are
     multiplied by ``unit``. Warns (:class:`MeshWarning`) on degenerate or open meshes."""
     if isinstance(mesh, (str, PathLike)):
-        out = _core.load_mesh(str(mesh), float(unit))
+        out = _core.load_mesh(check_file_path(mesh, f"{what} file"), float(unit))
         warn_if_unclean(out, f'{what} (file "{mesh}")', stacklevel=4)
         return out
     unit = float(unit)

@@ -460,20 +460,64 @@ class Plan:
         into ``out_dir`` (created). ``pictures`` may be a started
         :class:`dualasm.render.PlotWorker` to draw the plots with. ``robot`` (a
         :class:`dualasm.Robot`) is rebuilt from ``self.robot`` when not given. Returns
-        name → path of every file written."""
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
-        written = {"plan": out / PLAN_FILE}
-        written["plan"].write_text(self.to_json(), encoding="utf-8")
-        if self.trajectory is not None:
-            written["trajectory"] = out / TRAJECTORY_FILE
-            write_trajectory_csv(self, written["trajectory"])
-        if pictures:
-            from .render import save_plan_pictures
+        name → path of every file written.
 
-            plots = None if pictures is True else pictures
-            written.update(save_plan_pictures(self, out, robot=robot, plots=plots))
-        return written
+        The folder ends up holding one complete plan or none, and nothing of an earlier
+        plan. Everything is first written into a temporary folder beside ``out_dir``
+        (``.<name>.tmp-*``; removed again if writing fails or is interrupted), then:
+
+        - ``out_dir`` absent, or holding only dualasm output files (:data:`OUTPUT_FILES`:
+          plan.json, trajectory.csv and the four pictures): the whole folder is replaced
+          by the new one (two renames).
+        - ``out_dir`` holding anything else too (your files, sub-folders; or it is a
+          symlink, or the working directory): those are kept; plan.json is removed first,
+          stale dualasm outputs of the earlier plan are deleted, the new files are moved in
+          one by one (``os.replace``, each atomic) and plan.json comes last, so a
+          plan.json always sits beside its own trajectory and pictures. This is also what
+          happens when only ``out_dir`` itself is writable, not its parent (the temporary
+          folder is then made inside it).
+
+        Raises :class:`dualasm.InputError` when ``out_dir`` exists and is not a folder.
+        """
+        import os
+        import secrets
+        import shutil
+
+        out = Path(out_dir)
+        if out.exists() and not out.is_dir():
+            raise InputError(f"output folder {out} exists and is not a folder")
+        parent = out.absolute().parent
+        tmp_name = f".{out.absolute().name[:32]}.tmp-{os.getpid()}-{secrets.token_hex(4)}"
+        try:
+            parent.mkdir(parents=True, exist_ok=True)
+            tmp = parent / tmp_name
+            tmp.mkdir()  # with the umask's mode: it becomes the output folder
+        except OSError as e:
+            tmp = out / tmp_name  # a folder we may write in but not beside: work inside it
+            try:
+                if not out.is_dir():
+                    raise
+                tmp.mkdir()
+            except OSError:
+                raise InputError(
+                    f"output folder {out}: cannot create files in {parent} ({e.strerror})"
+                ) from None
+        try:
+            names = {"plan": PLAN_FILE}
+            (tmp / PLAN_FILE).write_text(self.to_json(), encoding="utf-8")
+            if self.trajectory is not None:
+                names["trajectory"] = TRAJECTORY_FILE
+                write_trajectory_csv(self, tmp / TRAJECTORY_FILE)
+            if pictures:
+                from .render import save_plan_pictures
+
+                plots = None if pictures is True else pictures
+                drawn = save_plan_pictures(self, tmp, robot=robot, plots=plots)
+                names.update({k: Path(p).name for k, p in drawn.items()})
+            _move_outputs(tmp, out, set(names.values()))
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+        return {k: out / name for k, name in names.items()}
 
     @classmethod
     def load(cls, path: str | PathLike) -> Plan:
@@ -545,6 +589,64 @@ class Plan:
                 elif i > 0 and held[:i].any():
                     P[i] = P[i - 1]
         return poses
+
+
+# ------------------------------------------------------------------------ output folder
+#: Every file :meth:`Plan.save` may write: the files it replaces or deletes as stale.
+OUTPUT_FILES = frozenset(
+    {PLAN_FILE, TRAJECTORY_FILE, "assembly.png", "keyframes.png", "joints.png", "funnel.png"}
+)
+
+
+def _move_outputs(tmp: Path, out: Path, names: set[str]) -> None:
+    """Put the files ``names`` written in ``tmp`` into ``out`` (see :meth:`Plan.save`)."""
+    import contextlib
+    import os
+    import shutil
+    import tempfile
+
+    if not os.path.lexists(out):
+        try:
+            os.rename(tmp, out)
+            return
+        except FileExistsError:  # created meanwhile: treat it like an existing folder
+            pass
+        except OSError as e:
+            if not out.is_dir():
+                raise InputError(f"output folder {out}: cannot create it ({e.strerror})") from e
+    here = Path.cwd().resolve()
+    real = out.resolve()
+    whole = (
+        tmp.parent != out
+        and not out.is_symlink()
+        and real != here
+        and real not in here.parents
+        and all(p.name in OUTPUT_FILES and p.is_file() for p in out.iterdir())
+    )
+    if whole:
+        old = Path(tempfile.mkdtemp(prefix=f".{out.absolute().name[:32]}.old-", dir=tmp.parent))
+        try:
+            os.rename(out, old / "out")
+        except OSError:  # e.g. a mount point: replace the files one by one instead
+            pass
+        else:
+            try:
+                os.rename(tmp, out)
+            except BaseException:
+                os.rename(old / "out", out)  # put the earlier plan back
+                raise
+            finally:
+                shutil.rmtree(old, ignore_errors=True)
+            return
+        shutil.rmtree(old, ignore_errors=True)
+    # Other files live here too: replace dualasm's files one by one, plan.json last.
+    with contextlib.suppress(FileNotFoundError):
+        os.unlink(out / PLAN_FILE)
+    for name in sorted(OUTPUT_FILES - names):
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(out / name)
+    for name in sorted(names - {PLAN_FILE}) + [PLAN_FILE]:
+        os.replace(tmp / name, out / name)
 
 
 # ------------------------------------------------------------------------ CSV

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterable, Mapping
 from os import PathLike
 from pathlib import Path
@@ -103,13 +104,23 @@ class Robot:
         mesh URIs; ``held_joints`` fixes non-arm joints (rad or m). Raises
         :class:`dualasm.UrdfError` naming the file and element on malformed input.
         ``srdf``: an SRDF whose ``<disable_collisions link1= link2=/>`` pairs the collision
-        scene skips.
+        scene skips. A URDF path that is a directory or not a regular file, or a path
+        holding a NUL byte, is a :class:`dualasm.UrdfError` too.
         """
+        from .mesh import check_file_path
+
+        path = check_file_path(path, "URDF file", _core.UrdfError)
+        package_dirs = [os.fsdecode(os.fspath(p)) for p in package_dirs]
+        for i, folder in enumerate(package_dirs):
+            if "\x00" in folder:
+                raise _core.UrdfError(f"package_dirs[{i}] {folder!r}: the path contains a NUL byte")
+        if srdf is not None:
+            srdf = check_file_path(srdf, "SRDF file", _core.UrdfError)
         model = _core.RobotModel.from_urdf_file(
-            str(path),
+            path,
             base_link=base_link,
             tip_links=tuple(tip_links),
-            package_dirs=[str(p) for p in package_dirs],
+            package_dirs=package_dirs,
             held_joints=dict(held_joints or {}),
         )
         disabled = read_srdf_disabled(Path(srdf)) if srdf is not None else []

@@ -121,6 +121,9 @@ class Task:
             raise TaskError(f"{self.path or '<task>'}: hand.file: {e}") from None
 
 
+#: Largest ``seed`` (TOML integers are signed 64-bit; the C++ core takes unsigned ones).
+MAX_SEED = 2**63 - 1
+
 # Field schema: section -> {key: kind}. Kinds are checked by _Reader.
 _SCHEMA: dict[str, dict[str, str]] = {
     "": {"seed": "int", "output": "str"},
@@ -344,6 +347,8 @@ def task_from_dict(data: dict, path: Path | None = None) -> Task:
         if key not in _SECTIONS and key not in _SCHEMA[""]:
             r.fail(key, "unknown key" + _did_you_mean(key, _SECTIONS + list(_SCHEMA[""])))
     top = r.table({k: v for k, v in data.items() if k in _SCHEMA[""]}, "", _SCHEMA[""])
+    if not 0 <= top.get("seed", 0) <= MAX_SEED:
+        r.fail("seed", f"must be a whole number in 0..{MAX_SEED} (2**63 - 1), got {top['seed']}")
     robot = RobotSpec(**r.table(data.get("robot", {}), "robot", _SCHEMA["robot"]))
     if robot.name == "urdf" and robot.urdf is None:
         r.fail("robot.urdf", 'robot.name = "urdf" needs robot.urdf = "path/to/robot.urdf"')

@@ -64,6 +64,42 @@ def wxyz_from_matrix(R: np.ndarray) -> np.ndarray:
     return q if q[0] >= 0 else -q
 
 
+def check_address(host: str, port, *, host_name: str = "host", port_name: str = "port") -> None:
+    """Raise :class:`dualasm.InputError` naming ``port_name`` / ``host_name`` unless ``port``
+    is a whole number in 1..65535 and ``host`` resolves to an address of this machine that
+    can be listened on. viser starts its server in a background thread, where these
+    mistakes would only print a traceback while the command kept running. A busy port is
+    not an error: viser then takes the next free one."""
+    import errno
+    import socket
+
+    from ._core import InputError
+
+    if isinstance(port, bool) or not isinstance(port, (int, np.integer)) or not 1 <= port <= 65535:
+        raise InputError(f"{port_name} {port!r}: expected a port number in 1..65535")
+    if not isinstance(host, str) or not host or "\x00" in host:
+        raise InputError(f"{host_name} {host!r}: expected a host name or an IP address")
+    try:
+        infos = socket.getaddrinfo(host, int(port), type=socket.SOCK_STREAM)
+    except (socket.gaierror, UnicodeError) as e:
+        why = e.strerror if isinstance(e, socket.gaierror) else str(e)
+        raise InputError(f"{host_name} {host!r}: cannot resolve it ({why})") from None
+    errors = []
+    for family, kind, proto, _, address in infos:
+        try:
+            with socket.socket(family, kind, proto) as sock:
+                sock.bind(address)
+            return
+        except OSError as e:
+            if e.errno in (errno.EADDRINUSE, errno.EACCES):
+                return  # taken (or privileged): viser moves on to the next port
+            errors.append(f"{address[0]}: {e.strerror}")
+    raise InputError(
+        f"{host_name} {host!r}: cannot listen there ({'; '.join(errors) or 'no address'}); "
+        "expected an address of this machine, e.g. 127.0.0.1 or 0.0.0.0"
+    )
+
+
 def _set_pose(handle, T: np.ndarray) -> None:
     handle.position = tuple(float(v) for v in T[:3, 3])
     handle.wxyz = tuple(float(v) for v in wxyz_from_matrix(T[:3, :3]))
@@ -80,6 +116,7 @@ class PlanViewer:
     def __init__(self, plan, robot=None, *, host: str = "127.0.0.1", port: int = DEFAULT_PORT):
         import viser
 
+        check_address(host, port)
         self.plan = plan
         self.robot = robot or plan.make_robot()
         traj = plan.trajectory
@@ -338,10 +375,12 @@ def serve(
 
     With ``block`` (the CLI) it runs until Ctrl-C and then closes; otherwise it returns the
     running :class:`PlanViewer` (call ``close()``). ``open_browser`` opens the page in the
-    default browser.
+    default browser. A bad ``port`` or ``host`` raises :class:`dualasm.InputError` before
+    anything starts (see :func:`check_address`).
     """
     from .plan import Plan
 
+    check_address(host, port)
     viewer = PlanViewer(Plan.load(plan_path), host=host, port=port).start(play=play)
     print(f"dualasm view: {viewer.url}  (Ctrl-C to stop)", flush=True)
     if open_browser:

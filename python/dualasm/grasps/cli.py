@@ -9,6 +9,9 @@ import time
 
 from ..cli import EXIT_INFEASIBLE, EXIT_OK, unit_arg
 
+#: Largest planner seed (numpy's and the C++ core's generators take unsigned 64-bit ones).
+MAX_SEED = 2**63 - 1
+
 
 class ProgressBar:
     """A one-line progress bar on a stream (stderr by default); silent when the stream is
@@ -60,6 +63,10 @@ def _settings(args: argparse.Namespace):
             raise InputError(f"--set {key}: expected a {kind.__name__}, got {raw!r}") from None
     if args.seed is not None:
         values["seed"] = args.seed
+    seed = values.get("seed", 0)
+    if not 0 <= seed <= MAX_SEED:
+        option = "--seed" if args.seed is not None else "--set seed"
+        raise InputError(f"{option} {seed}: expected a whole number in 0..{MAX_SEED}")
     return GraspPlannerSettings(**values)
 
 
@@ -70,10 +77,13 @@ def _hand(args: argparse.Namespace):
 
 
 def _cmd_build(args: argparse.Namespace) -> int:
+    from ..mesh import check_file_path
     from .db import GraspDB
     from .planner import STAGES
 
     settings, hand = _settings(args), _hand(args)
+    for path in args.parts:  # a folder or FIFO is not "not found", and is found now
+        check_file_path(path, "PART")
     steps = len(STAGES) + 1  # + store
     bar = ProgressBar(quiet=args.quiet)
     infeasible = 0
@@ -137,6 +147,7 @@ def _cmd_show(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from .._core import InputError
+    from ..mesh import check_file_path
     from .db import GraspDB
     from .part import load_part
     from .render import render_grasps
@@ -144,7 +155,9 @@ def _cmd_show(args: argparse.Namespace) -> int:
     settings, hand = _settings(args), _hand(args)
     with GraspDB(args.db) as db:
         source = Path(args.part)
-        if not source.exists():
+        if source.exists():
+            check_file_path(source, "PART")
+        else:
             found = db.find_part(args.part)
             if found is None:
                 known = sorted({r.part_name for r in db.list()})
@@ -159,13 +172,36 @@ def _cmd_show(args: argparse.Namespace) -> int:
                 )
             source = Path(path)
         part = load_part(source, unit=args.unit)
+        output = _show_output(args.output, part.name)
         gs = db.get_or_plan(part, hand=hand, settings=settings, force=args.force)
-    out = render_grasps(part, gs, args.output, hand=hand, n=args.n)
+    out = render_grasps(part, gs, output, hand=hand, n=args.n)
     print(f"{gs.part_name}: {len(gs)} grasps; best {min(args.n, len(gs))} drawn in {out}")
     if len(gs) == 0:
         print(f"  {gs.message}")
         return EXIT_INFEASIBLE
     return EXIT_OK
+
+
+def _show_output(output: str, part_name: str):
+    """Where ``grasps show -o OUTPUT`` writes: OUTPUT/<part>.png for an existing folder,
+    OUTPUT.png for a name without a suffix (what matplotlib would write), else OUTPUT,
+    which must end in .png. Checked before planning."""
+    from pathlib import Path
+
+    from .._core import InputError
+
+    path = Path(output)
+    if path.is_dir():
+        return path / f"{part_name}.png"
+    if path.exists() and not path.is_file():
+        raise InputError(f"-o {output!r}: exists and is not a file or a folder")
+    if path.suffix == "":
+        return path.with_name(path.name + ".png")
+    if path.suffix.lower() != ".png":
+        raise InputError(
+            f"-o {output!r}: expected a .png file or an existing folder, got a {path.suffix!r} file"
+        )
+    return path
 
 
 def _cmd_delete(args: argparse.Namespace) -> int:
@@ -223,7 +259,12 @@ def add_grasps_commands(subparsers) -> None:
 
     sh = gsub.add_parser("show", help="write a PNG of a part with its best grasps")
     sh.add_argument("part", metavar="PART", help="a mesh file, or the name of a stored part")
-    sh.add_argument("-o", "--output", default="grasps.png", help="PNG to write (grasps.png)")
+    sh.add_argument(
+        "-o",
+        "--output",
+        default="grasps.png",
+        help="PNG to write, or a folder to write <part>.png into (default grasps.png)",
+    )
     sh.add_argument("-n", type=int, default=6, help="how many of the best grasps (default 6)")
     common(sh, planning=True)
     sh.set_defaults(func=_cmd_show)

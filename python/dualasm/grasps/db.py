@@ -26,7 +26,9 @@ import contextlib
 import json
 import os
 import sqlite3
+import stat
 import time
+import urllib.parse
 from dataclasses import dataclass
 from os import PathLike
 from pathlib import Path
@@ -44,8 +46,40 @@ ENV_VAR = "DUALASM_GRASP_DB"
 
 
 class GraspDBError(InputError):
-    """The grasp database file cannot be used: not SQLite, another application's, corrupt,
-    or written by a newer dualasm. The file is never modified when this is raised."""
+    """The grasp database file cannot be used: not a regular file, not SQLite, another
+    application's, corrupt (rows included), written by a newer dualasm, or read-only when
+    asked to write. The file is never modified when this is raised."""
+
+
+_FILE_KINDS = (
+    (stat.S_ISDIR, "a directory"),
+    (stat.S_ISFIFO, "a FIFO"),
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+    (stat.S_ISSOCK, "a socket"),
+)
+
+
+def check_db_path(path: str | PathLike) -> Path:
+    """``path`` (``~`` expanded) if it can name a grasp DB file: an existing regular file
+    (symlinks followed) or a path that does not exist yet. Raises :class:`GraspDBError`
+    naming the path and what it is otherwise (a directory, a FIFO, a device, a socket, a
+    path under a file), without opening it: a FIFO would block the open forever."""
+    p = Path(path).expanduser()
+    if "\x00" in str(p):
+        raise GraspDBError(f"grasp DB path {str(p)!r} contains a NUL byte")
+    try:
+        st = os.stat(p)
+    except FileNotFoundError:
+        return p
+    except NotADirectoryError:
+        raise GraspDBError(f"grasp DB path {p}: a parent of it is not a directory") from None
+    except OSError as e:
+        raise GraspDBError(f"grasp DB path {p}: cannot examine it ({e.strerror})") from None
+    if not stat.S_ISREG(st.st_mode):
+        kind = next((k for test, k in _FILE_KINDS if test(st.st_mode)), "not a regular file")
+        raise GraspDBError(f"grasp DB path {p} is {kind}, not a file")
+    return p
 
 
 MIGRATIONS: list[tuple[int, str, str]] = [
@@ -145,28 +179,134 @@ class GraspDB:
 
     ``path`` defaults to :func:`default_path`. ``timeout`` (s) is how long a writer waits
     for another process's transaction. Use as a context manager or call :meth:`close`.
-    Raises :class:`GraspDBError` when the file is not a usable grasp database.
+    Raises :class:`GraspDBError` when the file is not a usable grasp database: not a
+    regular file (a directory, FIFO, device: refused before opening), not SQLite, another
+    application's, newer, or (on :meth:`load`) a corrupt row, naming the set and field.
+
+    ``readonly``: None (default) opens the file read-only when this process cannot write
+    it or its folder (a shared, read-only cache); True always does. Reading (:meth:`list`,
+    :meth:`load`, :meth:`get`, :meth:`export`) then works as usual, while :meth:`put`,
+    :meth:`delete` and planning in :meth:`get_or_plan` raise :class:`GraspDBError` saying
+    the file is read-only (:attr:`readonly_reason` says why).
     """
 
-    def __init__(self, path: str | PathLike | None = None, *, timeout: float = 30.0):
-        self.path = Path(path).expanduser() if path is not None else default_path()
-        if self.path.is_dir():
-            raise GraspDBError(f"grasp DB path is a directory, not a file: {self.path}")
+    def __init__(
+        self,
+        path: str | PathLike | None = None,
+        *,
+        timeout: float = 30.0,
+        readonly: bool | None = None,
+    ):
+        self.path = check_db_path(path if path is not None else default_path())
         self._check_header()
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        try:
-            self._conn = sqlite3.connect(
-                str(self.path), timeout=timeout, isolation_level=None, check_same_thread=False
+        if readonly is None:
+            why = self._why_not_writable()
+        else:
+            why = "opened with readonly=True" if readonly else None
+        #: Why the file was opened read-only (None: it is writable). Reads work either way;
+        #: writes (:meth:`put`, :meth:`delete`, planning in :meth:`get_or_plan`) raise
+        #: :class:`GraspDBError`.
+        self.readonly_reason: str | None = why
+        if why is None:
+            try:
+                self.path.parent.mkdir(parents=True, exist_ok=True)
+            except OSError as e:
+                raise GraspDBError(
+                    f"{self.path}: cannot create the grasp DB's folder {self.path.parent} "
+                    f"({e.strerror})"
+                ) from None
+        elif not self.path.exists():
+            raise GraspDBError(
+                f"{self.path}: no grasp DB there, and it cannot be created ({why}); pass "
+                f"another path or set {ENV_VAR}"
             )
+        try:
+            self._conn = self._connect(timeout)
         except sqlite3.Error as e:
             raise GraspDBError(f"{self.path}: cannot open the grasp DB ({e})") from None
         try:
             with self._errors("open"):
                 self._conn.execute(f"PRAGMA busy_timeout = {int(timeout * 1000)}")
-                self._retry_while_locked(self._prepare, timeout)
+                if self.readonly:
+                    self._prepare_readonly(timeout)
+                else:
+                    self._retry_while_locked(self._prepare, timeout)
         except BaseException:
             self._conn.close()
             raise
+
+    @property
+    def readonly(self) -> bool:
+        """True when the file was opened read-only (see :attr:`readonly_reason`)."""
+        return self.readonly_reason is not None
+
+    def _why_not_writable(self) -> str | None:
+        """Why this process cannot write the DB file (None if it can). SQLite in WAL mode
+        needs to write the file and to create ``-wal`` / ``-shm`` files beside it."""
+        p = self.path
+        if p.exists():
+            if not os.access(p, os.W_OK):
+                return f"the file {p} is not writable"
+            if not os.access(p.parent, os.W_OK | os.X_OK):
+                return f"its folder {p.parent} is not writable"
+            return None
+        folder = p.parent
+        while not folder.exists() and folder != folder.parent:
+            folder = folder.parent
+        if not folder.is_dir():
+            return f"{folder} is not a directory"
+        if not os.access(folder, os.W_OK | os.X_OK):
+            return f"the folder {folder} is not writable"
+        return None
+
+    def _uri(self, **params: str) -> str:
+        query = urllib.parse.urlencode(params)
+        return f"file:{urllib.parse.quote(str(self.path.absolute()))}?{query}"
+
+    def _connect(self, timeout: float) -> sqlite3.Connection:
+        kw = dict(timeout=timeout, isolation_level=None, check_same_thread=False)
+        if not self.readonly:
+            return sqlite3.connect(str(self.path), **kw)
+        return sqlite3.connect(self._uri(mode="ro"), uri=True, **kw)
+
+    def _prepare_readonly(self, timeout: float) -> None:
+        """Check a file opened read-only. A WAL file whose ``-shm`` cannot be created (a
+        read-only folder) reads only as ``immutable``, which is safe when no ``-wal`` file
+        holds uncheckpointed transactions."""
+        try:
+            self._conn.execute("SELECT count(*) FROM sqlite_master").fetchone()
+        except sqlite3.OperationalError as e:
+            wal = Path(f"{self.path}-wal")
+            if wal.exists() and wal.stat().st_size > 0:
+                raise GraspDBError(
+                    f"{self.path} is read-only ({self.readonly_reason}) and its write-ahead "
+                    f"log {wal} holds transactions SQLite cannot read without writing ({e}); "
+                    "open it once where it is writable, or copy the file with its -wal"
+                ) from None
+            self._conn.close()
+            kw = dict(timeout=timeout, isolation_level=None, check_same_thread=False)
+            self._conn = sqlite3.connect(self._uri(mode="ro", immutable="1"), uri=True, **kw)
+        self._check_foreign()
+        version = self._conn.execute("PRAGMA user_version").fetchone()[0]
+        if version > SCHEMA_VERSION:
+            raise GraspDBError(
+                f"{self.path}: grasp DB schema version {version} is newer than this dualasm "
+                f"supports ({SCHEMA_VERSION}); upgrade dualasm or use another file"
+            )
+        if version < SCHEMA_VERSION:
+            what = "empty (not yet a grasp DB)" if version == 0 else f"at schema {version}"
+            raise GraspDBError(
+                f"{self.path} is read-only ({self.readonly_reason}) and {what}; it needs "
+                f"writing to become a schema {SCHEMA_VERSION} grasp DB: make it writable or "
+                f"pass another path or set {ENV_VAR}"
+            )
+
+    def _require_writable(self, what: str) -> None:
+        if self.readonly:
+            raise GraspDBError(
+                f"{self.path} is read-only ({self.readonly_reason}): cannot {what}; make it "
+                f"writable, or pass another path or set {ENV_VAR}"
+            )
 
     def _prepare(self) -> None:
         self._check_foreign()
@@ -283,6 +423,11 @@ class GraspDB:
             yield
         except sqlite3.DatabaseError as e:
             msg = str(e)
+            if "readonly" in msg:
+                raise GraspDBError(
+                    f"{self.path} is read-only ({msg}) while trying to {what}; make it "
+                    f"writable, or pass another path or set {ENV_VAR}"
+                ) from None
             if "not a database" in msg or "malformed" in msg or "corrupt" in msg:
                 raise GraspDBError(
                     f"{self.path} is not a usable grasp database ({msg}) while trying to "
@@ -362,6 +507,7 @@ class GraspDB:
             found = self._find(part.mesh_sha256, hand.params_sha256, settings.sha256)
             if found is not None:
                 return found
+        self._require_writable(f"store the grasps planned for part {part.name!r}")
         t0 = time.perf_counter()
         gs = plan_grasps(part, hand=hand, settings=settings, workers=workers, progress=progress)
         gs.timings.setdefault("total", time.perf_counter() - t0)
@@ -372,6 +518,7 @@ class GraspDB:
         """Store ``grasp_set`` (planned for ``part`` and ``hand``) in one transaction,
         replacing a set with the same key. Returns its set id (also set on the object)."""
         gs = grasp_set
+        self._require_writable("store a grasp set")
         if gs.mesh_sha256 != part.mesh_sha256 or gs.hand_sha256 != hand.params_sha256:
             raise InputError("put(): the grasp set was not planned for this part and hand")
         n = len(gs)
@@ -481,32 +628,42 @@ class GraspDB:
             raise GraspDBError(
                 f"{self.path}: grasp set {set_id} has {n} grasp rows, expected {head[13]}"
             )
+        d = _RowDecoder(self.path, int(set_id))
         cols = list(zip(*rows)) if n else [()] * 10
-        blob = lambda i, k: np.frombuffer(b"".join(cols[i]), dtype=_F8).reshape(n, k)  # noqa: E731
-        real = np.array(cols[3:8], dtype=np.float64).reshape(5, n)
-        extra = json.loads(head[12])
+        settings = d.json(head[8], "grasp_sets.settings_json", dict)
+        try:
+            settings = GraspPlannerSettings.from_dict(settings)
+        except (InputError, TypeError, ValueError) as e:
+            d.fail("grasp_sets.settings_json", f"holds unusable settings ({e})")
+        try:
+            status = GraspStatus(head[9])
+        except ValueError:
+            known = ", ".join(repr(x.value) for x in GraspStatus)
+            d.fail("grasp_sets.status", f"is {head[9]!r}, expected one of {known}")
+        extra = d.json(head[12], "grasp_sets.stats_json", dict)
+        real = d.reals(cols[3:8], ("width", "score", "score_area", "score_com", "score_margin"))
         return GraspSet(
-            part_name=head[0],
-            mesh_sha256=head[1],
-            unit=head[2],
-            hand_name=head[6],
-            hand_sha256=head[7],
-            settings=GraspPlannerSettings.from_dict(json.loads(head[8])),
-            status=GraspStatus(head[9]),
-            message=head[10],
-            poses=blob(0, 16).reshape(n, 4, 4).copy(),
-            contacts=blob(1, 6).reshape(n, 2, 3).copy(),
-            normals=blob(2, 6).reshape(n, 2, 3).copy(),
+            part_name=d.text(head[0], "parts.name"),
+            mesh_sha256=d.text(head[1], "parts.mesh_sha256"),
+            unit=d.real(head[2], "parts.unit"),
+            hand_name=d.text(head[6], "hands.name"),
+            hand_sha256=d.text(head[7], "hands.params_sha256"),
+            settings=settings,
+            status=status,
+            message=d.text(head[10], "grasp_sets.message"),
+            poses=d.blobs(cols[0], "grasps.pose", 16).reshape(n, 4, 4),
+            contacts=d.blobs(cols[1], "grasps.contacts", 6).reshape(n, 2, 3),
+            normals=d.blobs(cols[2], "grasps.normals", 6).reshape(n, 2, 3),
             widths=real[0].copy(),
             scores=real[1].copy(),
             score_terms=real[2:5].T.copy(),
-            facets=np.array(cols[8:10], dtype=np.int64).reshape(2, n).T.copy(),
-            part_bounds=np.frombuffer(head[3], dtype=_F8).reshape(2, 3).copy(),
-            center_mass=np.frombuffer(head[4], dtype=_F8).copy(),
-            volume=head[5],
+            facets=d.ints(cols[8:10], ("facet_a", "facet_b")).T.copy(),
+            part_bounds=d.blob(head[3], "parts.bbox", 6).reshape(2, 3),
+            center_mass=d.blob(head[4], "parts.center_mass", 3),
+            volume=d.real(head[5], "parts.volume"),
             stats=extra.get("stats", {}),
             timings=extra.get("timings", {}),
-            created_at=head[11],
+            created_at=d.real(head[11], "grasp_sets.created_at"),
             cached=True,
             set_id=int(set_id),
         )
@@ -555,6 +712,7 @@ class GraspDB:
             args.append(mesh_sha256.lower() + "%")
         if not where:
             raise InputError("delete() needs set_id, part or mesh_sha256")
+        self._require_writable("delete grasp sets")
         with self._errors("delete grasp sets"), self._transaction():
             c = self._conn
             ids = [
@@ -596,6 +754,85 @@ class GraspDB:
                 arrays[f"set{gs.set_id}/meta"] = np.array(json.dumps(d))
             np.savez(path, **arrays)
         return path
+
+
+class _RowDecoder:
+    """Decodes the stored values of one grasp set, raising :class:`GraspDBError` naming the
+    DB file, the set id, the field (``table.column``, plus the grasp rank for per-grasp
+    columns) and what was expected. The checks run on whole columns at C speed; the rank
+    is searched for only once a column is known to be bad."""
+
+    def __init__(self, path: Path, set_id: int):
+        self.path, self.set_id = path, set_id
+
+    def fail(self, field: str, what: str):
+        raise GraspDBError(
+            f"{self.path}: grasp set {self.set_id}: field {field} {what}; the row is corrupt: "
+            "delete the set (dualasm grasps delete --id) to replan it"
+        )
+
+    @staticmethod
+    def _describe(v) -> str:
+        if isinstance(v, bytes):
+            return f"a {len(v)}-byte BLOB"
+        if isinstance(v, str):
+            return f"text {v[:40]!r}"
+        return "NULL" if v is None else f"{type(v).__name__} {v!r}"
+
+    def blobs(self, col, field: str, k: int) -> np.ndarray:
+        """(N, k) float64 from N BLOBs of k little-endian float64 each."""
+        size = 8 * k
+        if not (set(map(type, col)) <= {bytes} and set(map(len, col)) <= {size}):
+            for rank, v in enumerate(col):
+                if not isinstance(v, bytes) or len(v) != size:
+                    self.fail(
+                        f"{field} (grasp rank {rank})",
+                        f"is {self._describe(v)}, expected a {size}-byte BLOB ({k} float64)",
+                    )
+        return np.frombuffer(b"".join(col), dtype=_F8).reshape(len(col), k).copy()
+
+    def blob(self, v, field: str, k: int) -> np.ndarray:
+        if not isinstance(v, bytes) or len(v) != 8 * k:
+            self.fail(field, f"is {self._describe(v)}, expected a {8 * k}-byte BLOB ({k} float64)")
+        return np.frombuffer(v, dtype=_F8).copy()
+
+    def reals(self, cols, names) -> np.ndarray:
+        """(len(names), N) float64 from REAL (or INTEGER) columns."""
+        for name, col in zip(names, cols):
+            if not set(map(type, col)) <= {float, int}:
+                rank, v = next((r, v) for r, v in enumerate(col) if type(v) not in (float, int))
+                self.fail(f"grasps.{name} (grasp rank {rank})",
+                          f"is {self._describe(v)}, expected a number")  # fmt: skip
+        return np.array(cols, dtype=np.float64).reshape(len(names), -1)
+
+    def ints(self, cols, names) -> np.ndarray:
+        for name, col in zip(names, cols):
+            if not set(map(type, col)) <= {int}:
+                rank, v = next((r, v) for r, v in enumerate(col) if type(v) is not int)
+                self.fail(f"grasps.{name} (grasp rank {rank})",
+                          f"is {self._describe(v)}, expected an integer")  # fmt: skip
+        return np.array(cols, dtype=np.int64).reshape(len(names), -1)
+
+    def real(self, v, field: str) -> float:
+        if type(v) not in (float, int):
+            self.fail(field, f"is {self._describe(v)}, expected a number")
+        return float(v)
+
+    def text(self, v, field: str) -> str:
+        if not isinstance(v, str):
+            self.fail(field, f"is {self._describe(v)}, expected text")
+        return v
+
+    def json(self, v, field: str, kind: type):
+        if not isinstance(v, str):
+            self.fail(field, f"is {self._describe(v)}, expected JSON text")
+        try:
+            out = json.loads(v)
+        except ValueError as e:
+            self.fail(field, f"is not valid JSON ({e}): {v[:60]!r}")
+        if kind is dict and not isinstance(out, dict):
+            self.fail(field, f"is JSON {type(out).__name__}, expected a JSON object")
+        return out
 
 
 def _grasp_rows(set_id, gs, poses, contacts, normals):

@@ -543,3 +543,17 @@ def test_a_folder_or_fifo_as_a_mesh_says_what_it_is(tmp_path, fifo):
 def test_grasps_build_with_a_folder_as_part_says_it_is_a_folder(tmp_path, capsys):
     rc, _, err, _ = run_main(["grasps", "build", tmp_path, "--db", tmp_path / "g.sqlite"], capsys)
     assert rc == EXIT_BAD_INPUT and "is a directory, not a file" in err
+
+
+def test_grasp_planner_settings_reject_a_negative_seed():
+    from dualasm.grasps import GraspPlannerSettings
+
+    with pytest.raises(dualasm.InputError, match="seed"):
+        GraspPlannerSettings(seed=-1)
+
+
+def test_load_part_says_a_folder_is_a_folder(tmp_path):
+    from dualasm.grasps import load_part
+
+    with pytest.raises(dualasm.MeshError, match="is a directory"):
+        load_part(tmp_path)

@@ -101,7 +101,9 @@ def load_part(mesh, *, unit: float = 1.0, name: str | None = None) -> Part:
     if isinstance(mesh, Part):
         return mesh
     if isinstance(mesh, (str, PathLike)):
-        path = Path(mesh)
+        from ..mesh import check_file_path
+
+        path = Path(check_file_path(mesh, "mesh file"))
         source = str(path.resolve())
         label, default_name = str(path), path.stem
         if not path.is_file():

@@ -108,6 +108,7 @@ class GraspPlannerSettings:
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
             need(np.isfinite(v), f.name, "finite")
+        need(0 <= self.seed <= 2**63 - 1, "seed", "in [0, 2**63 - 1]")
         need(0.0 < self.facet_cos <= 1.0, "facet_cos", "in (0, 1]")
         need(0.0 < self.pair_cos <= 1.0, "pair_cos", "in (0, 1]")
         need(self.samples_per_vertex > 0, "samples_per_vertex", "> 0")

@@ -4,6 +4,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <sstream>
 #include <thread>
 
 #include "dualasm/core/errors.h"
@@ -20,6 +21,14 @@ using Clock = std::chrono::steady_clock;
 constexpr double kOrientationWeight = 0.1;  // m per rad when ranking seed-table entries
 constexpr double kMaxStep = 0.4;            // rad; keeps Gauss-Newton steps in its basin
 constexpr double kDamping = 1e-6;           // squared damping of the least-squares step
+// Seed sampling window (see IkSolver in ik_solver.h): a joint's seeds lie within this distance
+// of the point of its range nearest 0. Revolute: one full turn each side (FK is 2π-periodic,
+// so wider limits add no new poses). Prismatic: 10 m each side.
+constexpr double kRevoluteSeedHalfWindow = 2 * M_PI;  // rad
+constexpr double kPrismaticSeedHalfWindow = 10.0;     // m
+// The seed-table grid never has more cells than this; its cells grow beyond 5 cm when the
+// table's TCP positions spread wider (~6 MB of empty cell vectors at most).
+constexpr double kMaxGridCells = 1 << 18;
 
 /// Pose error [position (m); rotation vector (rad)] in the base frame.
 Vector6 pose_error(const Eigen::Isometry3d& target, const Eigen::Isometry3d& current) {
@@ -30,10 +39,12 @@ Vector6 pose_error(const Eigen::Isometry3d& target, const Eigen::Isometry3d& cur
   return e;
 }
 
-/// Moves each angle by ±2π where that brings it inside [lo, hi].
+/// Moves each angle by ±2π where that brings it inside [lo, hi]. Angles that are not finite or
+/// more than 64 turns outside are left alone (the caller rejects them): the loops stay short.
 Vector6 wrap_into(const Vector6& q, const Vector6& lo, const Vector6& hi) {
   Vector6 w = q;
   for (int i = 0; i < kArmDof; ++i) {
+    if (!(std::abs(w[i] - std::min(std::max(w[i], lo[i]), hi[i])) <= 128 * M_PI)) continue;
     while (w[i] > hi[i] && w[i] - 2 * M_PI >= lo[i]) w[i] -= 2 * M_PI;
     while (w[i] < lo[i] && w[i] + 2 * M_PI <= hi[i]) w[i] += 2 * M_PI;
   }
@@ -63,7 +74,32 @@ IkSolver::IkSolver(const RobotModel& model, Arm arm, int table_size, std::uint64
                      std::to_string(model.chain(arm).getNrOfJoints()));
   if (table_size < 1)
     throw InputError("IK seed table_size must be ≥ 1, got " + std::to_string(table_size));
+  for (int k = 0; k < kArmDof; ++k) {
+    if (!(std::isfinite(lower_[k]) && std::isfinite(upper_[k]) && lower_[k] <= upper_[k] &&
+          std::isfinite(upper_[k] - lower_[k]))) {
+      std::ostringstream msg;
+      msg << "IK: joint \"" << model.joint_names(arm)[k] << "\" of " << model.source()
+          << " has unusable limits [" << lower_[k] << ", " << upper_[k] << "]";
+      throw InputError(msg.str());
+    }
+  }
+  set_seed_window();
   build_table(table_size, table_seed);
+}
+
+void IkSolver::set_seed_window() {
+  seed_lower_ = lower_;
+  seed_upper_ = upper_;
+  for (const LinkInfo& l : model_->links()) {
+    const int k = l.q_index - arm_offset(arm_);
+    if (l.q_index < 0 || k < 0 || k >= kArmDof) continue;
+    const double half =
+        l.joint_type == JointType::Prismatic ? kPrismaticSeedHalfWindow : kRevoluteSeedHalfWindow;
+    const double centre = std::min(std::max(0.0, lower_[k]), upper_[k]);
+    // Exactly the limits when they lie inside the window, so ordinary models are unaffected.
+    if (lower_[k] < centre - half) seed_lower_[k] = centre - half;
+    if (upper_[k] > centre + half) seed_upper_[k] = centre + half;
+  }
 }
 
 std::unique_ptr<IkWorkspace> IkSolver::make_workspace() const {
@@ -73,8 +109,9 @@ std::unique_ptr<IkWorkspace> IkSolver::make_workspace() const {
 Vector6 IkSolver::random_q(std::mt19937_64& rng) const {
   std::uniform_real_distribution<double> u(0.0, 1.0);
   Vector6 q;
-  for (int i = 0; i < kArmDof; ++i) q[i] = lower_[i] + u(rng) * (upper_[i] - lower_[i]);
-  return q;
+  for (int i = 0; i < kArmDof; ++i)
+    q[i] = seed_lower_[i] + u(rng) * (seed_upper_[i] - seed_lower_[i]);
+  return q.cwiseMax(seed_lower_).cwiseMin(seed_upper_);  // rounding never leaves the window
 }
 
 long IkSolver::tables_built() { return g_tables_built.load(); }
@@ -95,14 +132,32 @@ void IkSolver::build_table(int size, std::uint64_t seed) {
     const Eigen::Isometry3d T = to_eigen(F);
     table_p_[i] = T.translation();
     table_r_[i] = Eigen::Quaterniond(T.linear());
+    if (!table_p_[i].allFinite() || !(table_p_[i].cwiseAbs().maxCoeff() < 1e12)) {
+      std::ostringstream msg;
+      msg << "IK seed table of the " << to_string(arm_) << " arm of " << model_->source()
+          << ": the TCP position at q = [" << table_q_[i].transpose() << "] is ["
+          << table_p_[i].transpose() << "] m; check the URDF's joint origins and limits";
+      throw InputError(msg.str());
+    }
     lo = lo.cwiseMin(table_p_[i]);
     hi = hi.cwiseMax(table_p_[i]);
   }
+  // Cells per axis: one empty cell below the lowest entry and at least one above the highest.
+  const Eigen::Array3d extent = (hi - lo).array();
+  const auto dims = [&](double cell) { return ((extent / cell) + 1.0).floor() + 2.0; };
+  if (!(dims(cell_).prod() <= kMaxGridCells)) {
+    cell_ = std::max(cell_, extent.maxCoeff() / (std::cbrt(kMaxGridCells) - 3.0));
+    while (!(dims(cell_).prod() <= kMaxGridCells)) cell_ *= 1.25;
+  }
   grid_min_ = lo.array() - cell_;
-  grid_dim_ = (((hi - grid_min_) / cell_).array().floor() + 2).cast<int>();
+  grid_dim_ = dims(cell_).cast<int>();
   grid_.assign(static_cast<std::size_t>(grid_dim_.prod()), {});
   for (int i = 0; i < size; ++i) {
-    const Eigen::Vector3i c = ((table_p_[i] - grid_min_) / cell_).array().floor().cast<int>();
+    const Eigen::Vector3i c = ((table_p_[i] - grid_min_) / cell_)
+                                  .array()
+                                  .floor()
+                                  .min(grid_dim_.cast<double>().array() - 1.0)
+                                  .cast<int>();
     grid_[(c.z() * grid_dim_.y() + c.y()) * grid_dim_.x() + c.x()].push_back(i);
   }
   // The first arm joint's origin is fixed relative to the base (held joints only above it).
@@ -121,7 +176,10 @@ void IkSolver::build_table(int size, std::uint64_t seed) {
 std::vector<int> IkSolver::nearest_seeds(const Eigen::Isometry3d& T, int k) const {
   std::vector<int> candidates;
   const Eigen::Vector3d p = T.translation();
-  const Eigen::Vector3i c = ((p - grid_min_) / cell_).array().floor().cast<int>();
+  const Eigen::Array3d cell = ((p - grid_min_) / cell_).array().floor();
+  if (!cell.allFinite()) return {};
+  // Far targets: clamp before converting, so the ring loops below stay within int.
+  const Eigen::Vector3i c = cell.max(-8.0).min(grid_dim_.cast<double>().array() + 8.0).cast<int>();
   const int want = std::max(4 * k, 16);
   for (int ring = 1; ring <= 6 && static_cast<int>(candidates.size()) < want; ++ring) {
     candidates.clear();

@@ -4,6 +4,7 @@
 #include <urdf_parser/urdf_parser.h>
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <mutex>
@@ -199,13 +200,25 @@ class UrdfConverter {
     if (!std::isfinite(n) || n < 1e-9)
       throw UrdfError(source_ + ": joint \"" + j.name + "\" has a zero or non-finite <axis>");
     info.axis /= n;
-    if (j.type == urdf::Joint::CONTINUOUS || !j.limits) return;
-    if (!(j.limits->lower <= j.limits->upper)) {
+    if (!j.limits) return;
+    const double lower = j.limits->lower, upper = j.limits->upper;
+    const auto fail = [&](const std::string& why) {
       std::ostringstream msg;
-      msg << source_ << ": joint \"" << j.name << "\" <limit> is inverted: lower "
-          << j.limits->lower << " > upper " << j.limits->upper;
+      msg << source_ << ": joint \"" << j.name << "\" <limit lower=\"" << lower << "\" upper=\""
+          << upper << "\" velocity=\"" << j.limits->velocity << "\">: " << why;
       throw UrdfError(msg.str());
-    }
+    };
+    // urdfdom 3 rejects "inf"/"nan" text itself; other versions may not.
+    if (!std::isfinite(j.limits->velocity)) fail("velocity is not a finite number");
+    if (j.type == urdf::Joint::CONTINUOUS) return;  // limits are ignored: [-pi, pi] is used
+    if (!std::isfinite(lower) || !std::isfinite(upper)) fail("lower/upper is not a finite number");
+    if (!(lower <= upper)) fail("the limit is inverted (lower > upper)");
+    // Every consumer samples or interpolates over upper - lower (IK seeds, the motion planner,
+    // joint margins): a span that overflows a double is no real joint.
+    if (!std::isfinite(upper - lower))
+      fail(
+          "the span upper - lower overflows a double; give the joint's real range (for an "
+          "unlimited revolute joint use type=\"continuous\")");
   }
 
   void add_geometry(const urdf::Link& link, const urdf::Collision& col, LinkInfo& info) const {

@@ -57,6 +57,15 @@ class IkSolver {
  public:
   /// `table_size` random configurations inside the limits are stored with their TCP poses
   /// (generated from `table_seed`) and used as starting points for hard targets.
+  ///
+  /// Seeds (the table and the random restarts of solve()) are drawn from each joint's seed
+  /// window: its limits, narrowed to 2π (revolute) or 10 m (prismatic) either side of the point
+  /// of the range nearest 0. Ordinary limits lie inside the window and are used as they are;
+  /// wider ones (say ±1e6 rad) would add no new revolute poses and spread a prismatic joint's
+  /// seeds too thin. Solutions may still use the full limits, e.g. when reached from the caller's
+  /// seed. The table's position grid holds at most 2^18 cells (coarser than 5 cm when the TCP
+  /// positions spread wider), so its memory never follows the span of the limits.
+  /// Throws InputError when a table TCP position is not finite or beyond 1e12 m.
   IkSolver(const RobotModel& model, Arm arm, int table_size = 20000, std::uint64_t table_seed = 1);
 
   Arm arm() const { return arm_; }
@@ -91,17 +100,19 @@ class IkSolver {
   static long tables_built();
 
  private:
+  void set_seed_window();
   void build_table(int size, std::uint64_t seed);
-  Vector6 random_q(std::mt19937_64& rng) const;
+  Vector6 random_q(std::mt19937_64& rng) const;  ///< uniform in the seed window
 
   const RobotModel* model_;
   Arm arm_;
-  Vector6 lower_, upper_;
+  Vector6 lower_, upper_;            ///< the model's joint limits
+  Vector6 seed_lower_, seed_upper_;  ///< the seed window inside them (see the constructor)
   std::vector<Vector6> table_q_;
   std::vector<Eigen::Vector3d> table_p_;
   std::vector<Eigen::Quaterniond> table_r_;
   // Seed-table grid over positions: cell -> entry indices.
-  double cell_ = 0.05;
+  double cell_ = 0.05;  ///< m; larger when the positions would need more than 2^18 cells
   Eigen::Vector3d grid_min_ = Eigen::Vector3d::Zero();
   Eigen::Vector3i grid_dim_ = Eigen::Vector3i::Zero();
   std::vector<std::vector<int>> grid_;

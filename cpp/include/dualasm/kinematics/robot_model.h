@@ -70,6 +70,8 @@ class RobotModel {
   const std::vector<std::string>& joint_names(Arm arm) const {
     return joint_names_[arm_index(arm)];
   }
+  /// Joint limits (rad or m): finite, lower <= upper, and upper - lower finite (the loader
+  /// rejects other <limit>s with a UrdfError); continuous joints get [-pi, pi].
   const Vector6& lower_limits(Arm arm) const { return lower_[arm_index(arm)]; }
   const Vector6& upper_limits(Arm arm) const { return upper_[arm_index(arm)]; }
   const Vector6& velocity_limits(Arm arm) const { return velocity_[arm_index(arm)]; }

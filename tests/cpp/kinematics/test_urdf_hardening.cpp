@@ -1,0 +1,222 @@
+// Regression tests for issue 14: URDF joint limits that used to crash the IK seed table.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <string>
+
+#include "dualasm/core/errors.h"
+#include "dualasm/kinematics/ik_solver.h"
+#include "dualasm/kinematics/robot_model.h"
+
+using namespace dualasm;
+namespace fs = std::filesystem;
+
+namespace {
+
+/// What to change in the toy robot: one right-arm joint's type and <limit>, and extra
+/// <collision> elements on one right-arm link.
+struct ToySpec {
+  std::string joint = "RJ2";  ///< the joint that gets `type` and `limit`
+  std::string type = "revolute";
+  std::string limit = "lower=\"-3\" upper=\"3\"";
+  std::string link = "R3";  ///< the link that gets `collisions`
+  std::string collisions;   ///< raw XML placed inside <link name="R3">
+};
+
+/// Base link and two 6-joint spatial arms (axes z y y x y x), each ending in a TCP link.
+/// Every arm link carries one 0.03 m sphere, R3 also `spec.collisions`.
+std::string toy_urdf(const ToySpec& spec = {}) {
+  const char* axes[6] = {"0 0 1", "0 1 0", "0 1 0", "1 0 0", "0 1 0", "1 0 0"};
+  std::string xml = "<robot name=\"toy\"><link name=\"base\"/>";
+  for (const std::string side : {"R", "L"}) {
+    const std::string y = side == "R" ? "-0.3" : "0.3";
+    std::string parent = "base";
+    for (int j = 0; j < 6; ++j) {
+      const std::string link = side + std::to_string(j);
+      const std::string joint = side + "J" + std::to_string(j);
+      const std::string xyz = j == 0 ? "0 " + y + " 0.2" : "0.12 0 0.02";
+      const bool special = joint == spec.joint;
+      const std::string type = special ? spec.type : "revolute";
+      const std::string limit = special ? spec.limit : "lower=\"-3\" upper=\"3\"";
+      xml += "<link name=\"" + link +
+             "\"><collision><geometry><sphere radius=\"0.03\"/></geometry></collision>" +
+             (link == spec.link ? spec.collisions : "") + "</link>";
+      xml += "<joint name=\"" + joint + "\" type=\"" + type + "\"><parent link=\"" + parent +
+             "\"/><child link=\"" + link + "\"/><origin xyz=\"" + xyz + "\"/><axis xyz=\"" +
+             axes[j] + "\"/>";
+      if (!limit.empty()) xml += "<limit " + limit + " velocity=\"1\" effort=\"1\"/>";
+      xml += "</joint>";
+      parent = link;
+    }
+    xml += "<link name=\"" + side + "TCP\"/><joint name=\"" + side +
+           "T\" type=\"fixed\"><parent link=\"" + parent + "\"/><child link=\"" + side +
+           "TCP\"/><origin xyz=\"0.1 0 0\"/></joint>";
+  }
+  return xml + "</robot>";
+}
+
+RobotModelOptions toy_options() {
+  RobotModelOptions o;
+  o.base_link = "base";
+  o.tip_links = {"RTCP", "LTCP"};
+  return o;
+}
+
+/// Writes the URDF to a fresh temp file named after the running test and returns its path.
+std::string write_urdf(const std::string& xml, const std::string& tag = "") {
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  const fs::path dir = fs::path(::testing::TempDir()) / "dualasm_urdf_hardening";
+  fs::create_directories(dir);
+  const fs::path path =
+      dir / (std::string(info->test_suite_name()) + "." + info->name() + tag + ".urdf");
+  std::ofstream(path) << xml;
+  return path.string();
+}
+
+RobotModel load(const ToySpec& spec, const std::string& tag = "") {
+  return RobotModel::from_urdf_file(write_urdf(toy_urdf(spec), tag), toy_options());
+}
+
+/// The UrdfError message of loading `spec`, or "" (with a test failure) when it loads.
+std::string load_error(const ToySpec& spec, const std::string& tag = "") {
+  try {
+    load(spec, tag);
+  } catch (const UrdfError& e) {
+    return e.what();
+  }
+  ADD_FAILURE() << "expected a UrdfError for " << spec.joint << " " << spec.limit << " "
+                << spec.collisions;
+  return "";
+}
+
+#define EXPECT_MENTIONS(message, text)               \
+  EXPECT_NE((message).find(text), std::string::npos) \
+      << "missing \"" << (text) << "\" in: " << (message)
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// Item 1: joint limits.
+
+TEST(UrdfLimits, OverflowingSpanIsRejectedAtLoadNamingJointAndValues) {
+  for (const std::string type : {"revolute", "prismatic"}) {
+    ToySpec s;
+    s.type = type;
+    s.limit = "lower=\"-1e308\" upper=\"1e308\"";
+    const std::string msg = load_error(s, type);
+    EXPECT_MENTIONS(msg, "RJ2");
+    EXPECT_MENTIONS(msg, "1e+308");
+    EXPECT_MENTIONS(msg, ".urdf");
+  }
+}
+
+TEST(UrdfLimits, NonFiniteLimitTextIsAUrdfError) {
+  for (const std::string limit : {"lower=\"-inf\" upper=\"1\"", "lower=\"nan\" upper=\"1\"",
+                                  "lower=\"-1e400\" upper=\"1\""}) {
+    ToySpec s;
+    s.limit = limit;
+    EXPECT_THROW(load(s), UrdfError) << limit;
+  }
+}
+
+TEST(UrdfLimits, InvertedLimitNamesJointAndValues) {
+  ToySpec s;
+  s.limit = "lower=\"2\" upper=\"-2\"";
+  const std::string msg = load_error(s);
+  EXPECT_MENTIONS(msg, "RJ2");
+  EXPECT_MENTIONS(msg, "inverted");
+}
+
+// ±30 m gave std::bad_alloc, ±1e3 m a std::length_error (vector max_size), when the seed grid
+// was sized from the span of the table's TCP positions.
+TEST(UrdfLimits, HugePrismaticSpansBuildABoundedSeedTable) {
+  for (const std::string limit : {"lower=\"-30\" upper=\"30\"", "lower=\"-1e3\" upper=\"1e3\"",
+                                  "lower=\"-1e300\" upper=\"1e300\""}) {
+    SCOPED_TRACE(limit);
+    ToySpec s;
+    s.type = "prismatic";
+    s.limit = limit;
+    const RobotModel m = load(s);
+    std::unique_ptr<IkSolver> ik;
+    ASSERT_NO_THROW(ik = std::make_unique<IkSolver>(m, Arm::Right, 5000));
+    ASSERT_EQ(ik->table_size(), 5000);
+    for (int i = 0; i < ik->table_size(); ++i)
+      ASSERT_TRUE(m.within_limits(Arm::Right, ik->table_q(i))) << i;
+    // A target near the home pose is still solved from a nearby seed.
+    auto ws = ik->make_workspace();
+    Vector6 q;
+    q << 0.3, -0.4, 0.5, 0.2, -0.3, 0.1;
+    const Eigen::Isometry3d T = m.fk(Arm::Right, q);
+    const Vector6 seed = q + Vector6::Constant(0.05);
+    const IkResult r = ik->solve(T, &seed, IkOptions{}, *ws);
+    EXPECT_TRUE(r.ok);
+    for (const int i : ik->nearest_seeds(T, 6)) EXPECT_LT(i, ik->table_size());
+  }
+}
+
+// Revolute limits far beyond a turn: the seed table samples a 4π window inside them, so the
+// table stays useful (FK is 2π-periodic) and the solver finds targets without a seed.
+TEST(UrdfLimits, HugeRevoluteSpansSeedWithinAFullTurnEachSide) {
+  for (const std::string limit :
+       {"lower=\"-1e6\" upper=\"1e6\"", "lower=\"-1e300\" upper=\"1e300\"",
+        "lower=\"100\" upper=\"1e300\""}) {
+    SCOPED_TRACE(limit);
+    ToySpec s;
+    s.limit = limit;
+    const RobotModel m = load(s);
+    const IkSolver ik(m, Arm::Right, 5000);
+    const double lo = m.lower_limits(Arm::Right)[2], hi = m.upper_limits(Arm::Right)[2];
+    const double centre = std::min(std::max(0.0, lo), hi);
+    for (int i = 0; i < ik.table_size(); ++i) {
+      const double q2 = ik.table_q(i)[2];
+      ASSERT_GE(q2, std::max(lo, centre - 2 * M_PI)) << i;
+      ASSERT_LE(q2, std::min(hi, centre + 2 * M_PI)) << i;
+      ASSERT_TRUE(m.within_limits(Arm::Right, ik.table_q(i))) << i;
+    }
+    auto ws = ik.make_workspace();
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<double> u(-2.5, 2.5);
+    int solved = 0;
+    for (int k = 0; k < 40; ++k) {
+      Vector6 q;
+      for (int i = 0; i < 6; ++i) q[i] = u(rng);
+      q[2] += centre;
+      const Eigen::Isometry3d T = m.fk(Arm::Right, q);
+      IkOptions o;
+      o.timeout = 0.05;
+      o.max_attempts = 200;
+      const IkResult r = ik.solve(T, nullptr, o, *ws);
+      if (!r.ok) continue;
+      ++solved;
+      EXPECT_TRUE(m.within_limits(Arm::Right, r.q));
+      EXPECT_LT((m.fk(Arm::Right, r.q).translation() - T.translation()).norm(), 1e-5);
+    }
+    EXPECT_GE(solved, 30);
+  }
+}
+
+TEST(UrdfLimits, ContinuousArmJointUsesPlusMinusPi) {
+  ToySpec s;
+  s.type = "continuous";
+  s.limit = "";
+  const RobotModel m = load(s);
+  EXPECT_DOUBLE_EQ(m.lower_limits(Arm::Right)[2], -M_PI);
+  EXPECT_DOUBLE_EQ(m.upper_limits(Arm::Right)[2], M_PI);
+  EXPECT_NO_THROW(IkSolver(m, Arm::Right, 1000));
+}
+
+TEST(UrdfLimits, FarAndNonFiniteTargetsFindNoSeedsOutsideTheGrid) {
+  const RobotModel m = load({});
+  const IkSolver ik(m, Arm::Right, 2000);
+  for (const double x : {1e12, -1e12, 1e300, std::nan("")}) {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.translation() << x, 0.0, 0.0;
+    for (const int i : ik.nearest_seeds(T, 6)) {
+      EXPECT_GE(i, 0);
+      EXPECT_LT(i, ik.table_size());
+    }
+  }
+}

@@ -32,10 +32,10 @@ target_include_directories(dualasm_core PUBLIC
   $<INSTALL_INTERFACE:include>)
 target_include_directories(dualasm_core SYSTEM PUBLIC
   ${orocos_kdl_INCLUDE_DIRS} ${OMPL_INCLUDE_DIR})
-target_include_directories(dualasm_core SYSTEM PRIVATE ${urdfdom_INCLUDE_DIRS})
+target_include_directories(dualasm_core SYSTEM PRIVATE ${urdfdom_INCLUDE_DIRS} ${TINYXML_INCLUDE_DIR})
 target_link_libraries(dualasm_core
   PUBLIC Eigen3::Eigen ${orocos_kdl_LIBRARIES} fcl ${OMPL_LIBRARIES} Threads::Threads
-  PRIVATE ${urdfdom_LIBRARIES} assimp::assimp)
+  PRIVATE ${urdfdom_LIBRARIES} ${TINYXML_LIBRARY} assimp::assimp)
 target_compile_options(dualasm_core PRIVATE -Wall -Wextra)
 target_compile_definitions(dualasm_core PUBLIC DUALASM_VERSION="${PROJECT_VERSION}")
 

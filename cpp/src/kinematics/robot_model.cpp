@@ -1,12 +1,14 @@
 #include "dualasm/kinematics/robot_model.h"
 
 #include <console_bridge/console.h>
+#include <tinyxml.h>
 #include <urdf_parser/urdf_parser.h>
 
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <locale>
 #include <mutex>
 #include <set>
 #include <sstream>
@@ -47,7 +49,9 @@ class CaptureErrors : public console_bridge::OutputHandler {
   std::string messages;
 };
 
-urdf::ModelInterfaceSharedPtr parse_urdf(const std::string& xml, const std::string& source) {
+/// Parses the URDF with urdfdom; `console` receives what urdfdom reported (warnings and errors).
+urdf::ModelInterfaceSharedPtr parse_urdf(const std::string& xml, const std::string& source,
+                                         std::string& console) {
   static std::mutex mutex;  // console_bridge's handler is process-global
   std::lock_guard<std::mutex> lock(mutex);
   CaptureErrors capture;
@@ -60,11 +64,139 @@ urdf::ModelInterfaceSharedPtr parse_urdf(const std::string& xml, const std::stri
     capture.messages += std::string("  ") + e.what() + "\n";
   }
   console_bridge::useOutputHandler(previous);
+  console = capture.messages;
   if (!model) {
     throw UrdfError(source + ": not a valid URDF" +
                     (capture.messages.empty() ? std::string(".") : ":\n" + capture.messages));
   }
   return model;
+}
+
+// ---- <collision> elements, checked in the raw XML --------------------------------------------
+// urdfdom 3 stops reading a link's <collision> elements at the first one it cannot parse (a NaN
+// or inf number, an empty <geometry>, an unknown shape), keeps the earlier ones and only logs to
+// the console; it accepts negative sizes. So every <collision> is checked here, in the XML, and
+// the converter then requires urdfdom to have kept all of them.
+
+/// Whitespace-separated numbers, each read as urdfdom reads one (classic locale, whole token).
+bool read_numbers(const char* text, std::vector<double>& out) {
+  out.clear();
+  std::istringstream words{std::string(text)};
+  std::string word;
+  while (words >> word) {
+    std::istringstream in(word);
+    in.imbue(std::locale::classic());
+    double v;
+    in >> v;
+    if (in.fail() || !in.eof() || !std::isfinite(v)) return false;
+    out.push_back(v);
+  }
+  return true;
+}
+
+class CollisionXmlChecker {
+ public:
+  CollisionXmlChecker(const std::string& source, const std::string& link, int index, int count,
+                      const TiXmlElement& collision)
+      : col_(collision) {
+    std::ostringstream w;
+    w << source << ": link \"" << link << "\" <collision> " << index + 1 << " of " << count;
+    if (const char* name = collision.Attribute("name"))
+      w << " (\"" << name << "\")";
+    else
+      w << " (unnamed)";
+    where_ = w.str();
+  }
+
+  void check() const {
+    if (const TiXmlElement* origin = col_.FirstChildElement("origin")) {
+      vector3(*origin, "origin", "xyz", false, false);
+      vector3(*origin, "origin", "rpy", false, false);
+    }
+    const TiXmlElement* geometry = col_.FirstChildElement("geometry");
+    if (!geometry) fail("no <geometry> element");
+    const TiXmlElement* shape = geometry->FirstChildElement();
+    if (!shape) fail("empty <geometry> (expected one <box>, <cylinder>, <sphere> or <mesh>)");
+    const std::string kind = shape->ValueStr();
+    if (kind == "box") {
+      vector3(*shape, "box", "size", true, true);
+    } else if (kind == "cylinder") {
+      scalar(*shape, "cylinder", "radius");
+      scalar(*shape, "cylinder", "length");
+    } else if (kind == "sphere") {
+      scalar(*shape, "sphere", "radius");
+    } else if (kind == "mesh") {
+      const char* file = shape->Attribute("filename");
+      if (!file || !*file) fail("<mesh> has no filename");
+      if (shape->Attribute("scale")) {
+        const auto v = vector3(*shape, "mesh", "scale", false, false);
+        if (v[0] == 0 || v[1] == 0 || v[2] == 0)
+          fail(attribute("mesh", "scale", shape->Attribute("scale")) +
+               " has a zero component (the mesh would be flat)");
+      }
+    } else {
+      fail("unsupported geometry <" + kind + "> (box, cylinder, sphere and mesh are supported)");
+    }
+  }
+
+ private:
+  [[noreturn]] void fail(const std::string& why) const { throw UrdfError(where_ + ": " + why); }
+
+  static std::string attribute(const std::string& element, const std::string& name,
+                               const char* value) {
+    return "<" + element + " " + name + "=\"" + value + "\">";
+  }
+
+  std::vector<double> vector3(const TiXmlElement& e, const std::string& element,
+                              const std::string& name, bool required, bool non_negative) const {
+    const char* text = e.Attribute(name.c_str());
+    if (!text) {
+      if (required) fail("<" + element + "> has no " + name + " attribute");
+      return {0, 0, 0};
+    }
+    std::vector<double> v;
+    if (!read_numbers(text, v) || v.size() != 3)
+      fail(attribute(element, name, text) + " is not 3 finite numbers");
+    if (non_negative && (v[0] < 0 || v[1] < 0 || v[2] < 0))
+      fail(attribute(element, name, text) + " has a negative component");
+    return v;
+  }
+
+  void scalar(const TiXmlElement& e, const std::string& element, const std::string& name) const {
+    const char* text = e.Attribute(name.c_str());
+    if (!text) fail("<" + element + "> has no " + name + " attribute");
+    std::vector<double> v;
+    if (!read_numbers(text, v) || v.size() != 1)
+      fail(attribute(element, name, text) + " is not a finite number");
+    if (v[0] < 0) fail(attribute(element, name, text) + " is negative");
+  }
+
+  const TiXmlElement& col_;
+  std::string where_;
+};
+
+/// Checks every <collision> of every link; returns the number of <collision> elements per link.
+std::map<std::string, int> check_collision_xml(const std::string& xml, const std::string& source) {
+  std::map<std::string, int> counts;
+  TiXmlDocument doc;
+  doc.Parse(xml.c_str());
+  const TiXmlElement* robot = doc.Error() ? nullptr : doc.FirstChildElement("robot");
+  if (!robot) return counts;  // urdfdom has accepted it, so this does not happen
+  for (const TiXmlElement* link = robot->FirstChildElement("link"); link;
+       link = link->NextSiblingElement("link")) {
+    const char* name = link->Attribute("name");
+    if (!name) continue;
+    std::vector<const TiXmlElement*> cols;
+    for (const TiXmlElement* c = link->FirstChildElement("collision"); c;
+         c = c->NextSiblingElement("collision"))
+      cols.push_back(c);
+    for (std::size_t i = 0; i < cols.size(); ++i)
+      CollisionXmlChecker(source, name, static_cast<int>(i), static_cast<int>(cols.size()),
+                          *cols[i])
+          .check();
+    counts[name] = static_cast<int>(cols.size());
+  }
+  return counts;
 }
 
 bool is_file(const fs::path& p) {
@@ -141,8 +273,14 @@ std::string close_names(const std::string& name, const std::map<std::string, int
 class UrdfConverter {
  public:
   UrdfConverter(const urdf::ModelInterface& urdf, const RobotModelOptions& options,
-                const std::string& source, const std::string& base_dir)
-      : urdf_(urdf), options_(options), source_(source), base_dir_(base_dir) {}
+                const std::string& source, const std::string& base_dir,
+                std::map<std::string, int> xml_collisions, std::string console)
+      : urdf_(urdf),
+        options_(options),
+        source_(source),
+        base_dir_(base_dir),
+        xml_collisions_(std::move(xml_collisions)),
+        console_(std::move(console)) {}
 
   RobotModel convert() {
     RobotModel m;
@@ -172,7 +310,19 @@ class UrdfConverter {
         info.joint_type = joint_type(*joint);
         if (info.joint_type != JointType::Fixed) check_axis_and_limits(*joint, info);
       }
-      for (const auto& col : link->collision_array) add_geometry(*link, *col, info);
+      const auto& cols = link->collision_array;
+      const auto it = xml_collisions_.find(link->name);
+      const std::size_t in_xml = it == xml_collisions_.end() ? 0 : it->second;
+      if (cols.size() != in_xml) {
+        std::ostringstream msg;
+        msg << source_ << ": link \"" << link->name << "\" has " << in_xml
+            << " <collision> elements but urdfdom read only " << cols.size() << ": <collision> "
+            << cols.size() + 1 << " and later were dropped"
+            << (console_.empty() ? std::string(".") : "; urdfdom said:\n" + console_);
+        throw UrdfError(msg.str());
+      }
+      for (std::size_t k = 0; k < cols.size(); ++k)
+        add_geometry(*link, *cols[k], static_cast<int>(k), info);
       m.link_by_name_[info.name] = static_cast<int>(m.links_.size());
       m.links_.push_back(std::move(info));
       for (const auto& child : link->child_links) queue.push_back(child);
@@ -221,11 +371,14 @@ class UrdfConverter {
           "unlimited revolute joint use type=\"continuous\")");
   }
 
-  void add_geometry(const urdf::Link& link, const urdf::Collision& col, LinkInfo& info) const {
-    if (!col.geometry) return;
+  void add_geometry(const urdf::Link& link, const urdf::Collision& col, int index,
+                    LinkInfo& info) const {
+    const std::string where = source_ + ": link \"" + link.name + "\" <collision> " +
+                              std::to_string(index + 1) + " of " +
+                              std::to_string(link.collision_array.size());
+    if (!col.geometry) throw UrdfError(where + " has no geometry");
     LinkGeometry g;
     g.T_link_geom = to_eigen(col.origin);
-    const std::string where = source_ + ": link \"" + link.name + "\" <collision>";
     switch (col.geometry->type) {
       case urdf::Geometry::BOX: {
         const auto& b = static_cast<const urdf::Box&>(*col.geometry);
@@ -386,12 +539,18 @@ class UrdfConverter {
   const urdf::ModelInterface& urdf_;
   const RobotModelOptions& options_;
   std::string source_, base_dir_;
+  std::map<std::string, int> xml_collisions_;  ///< <collision> elements per link in the XML
+  std::string console_;                        ///< what urdfdom logged while parsing
 };
 
 RobotModel RobotModel::from_urdf_string(const std::string& xml, const RobotModelOptions& options,
                                         const std::string& source, const std::string& base_dir) {
-  const auto urdf = parse_urdf(xml, source);
-  return UrdfConverter(*urdf, options, source, base_dir).convert();
+  std::string console;
+  const auto urdf = parse_urdf(xml, source, console);
+  auto xml_collisions = check_collision_xml(xml, source);
+  return UrdfConverter(*urdf, options, source, base_dir, std::move(xml_collisions),
+                       std::move(console))
+      .convert();
 }
 
 RobotModel RobotModel::from_urdf_file(const std::string& path, const RobotModelOptions& options) {

@@ -1,4 +1,5 @@
-// Regression tests for issue 14: URDF joint limits that used to crash the IK seed table.
+// Regression tests for issue 14: URDF joint limits and <collision> elements that used to crash
+// the IK seed table or silently drop collision shapes.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -95,6 +96,16 @@ std::string load_error(const ToySpec& spec, const std::string& tag = "") {
 #define EXPECT_MENTIONS(message, text)               \
   EXPECT_NE((message).find(text), std::string::npos) \
       << "missing \"" << (text) << "\" in: " << (message)
+
+ToySpec with_collision(const std::string& xml) {
+  ToySpec s;
+  s.collisions = xml;
+  return s;
+}
+
+const std::string kGoodBox =
+    "<collision name=\"after\"><origin xyz=\"0.05 0 0\"/>"
+    "<geometry><box size=\"0.1 0.04 0.02\"/></geometry></collision>";
 
 }  // namespace
 
@@ -218,5 +229,133 @@ TEST(UrdfLimits, FarAndNonFiniteTargetsFindNoSeedsOutsideTheGrid) {
       EXPECT_GE(i, 0);
       EXPECT_LT(i, ik.table_size());
     }
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Item 2: <collision> elements. urdfdom stops reading a link's collisions at the first one it
+// cannot parse, keeps the earlier ones and reports only to the console.
+
+TEST(UrdfCollision, ValidCollisionsAreAllKeptInOrder) {
+  const RobotModel m = load(
+      with_collision("<collision name=\"cyl\"><origin xyz=\"0 0 0.1\" rpy=\"0 1.5707963 0\"/>"
+                     "<geometry><cylinder radius=\"0.02\" length=\"0.2\"/></geometry></collision>" +
+                     kGoodBox));
+  const auto& c = m.links()[m.link_index("R3")].collision;
+  ASSERT_EQ(c.size(), 3u);
+  EXPECT_EQ(c[0].kind, LinkGeometry::Kind::Sphere);
+  EXPECT_EQ(c[1].kind, LinkGeometry::Kind::Cylinder);
+  EXPECT_DOUBLE_EQ(c[1].radius, 0.02);
+  EXPECT_DOUBLE_EQ(c[1].length, 0.2);
+  EXPECT_EQ(c[2].kind, LinkGeometry::Kind::Box);
+  EXPECT_TRUE(c[2].box_size.isApprox(Eigen::Vector3d(0.1, 0.04, 0.02)));
+  EXPECT_TRUE(c[2].T_link_geom.translation().isApprox(Eigen::Vector3d(0.05, 0, 0)));
+}
+
+struct BadCollision {
+  const char* what;
+  std::string xml;
+  std::string bad_value;  ///< must appear in the message
+};
+
+TEST(UrdfCollision, MalformedCollisionIsAUrdfErrorNamingFileLinkIndexAndValue) {
+  const std::vector<BadCollision> cases = {
+      {"nan box size",
+       "<collision name=\"bad\"><geometry><box size=\"nan 0.1 0.1\"/></geometry>"
+       "</collision>",
+       "nan 0.1 0.1"},
+      {"inf box size",
+       "<collision name=\"bad\"><geometry><box size=\"0.1 inf 0.1\"/></geometry>"
+       "</collision>",
+       "0.1 inf 0.1"},
+      {"overflowing box size",
+       "<collision name=\"bad\"><geometry><box size=\"1e400 0.1 0.1\"/></geometry></collision>",
+       "1e400"},
+      {"two-component box size",
+       "<collision name=\"bad\"><geometry><box size=\"0.1 0.1\"/></geometry></collision>",
+       "0.1 0.1"},
+      {"negative box size",
+       "<collision name=\"bad\"><geometry><box size=\"0.1 -0.2 0.1\"/></geometry></collision>",
+       "-0.2"},
+      {"nan origin xyz",
+       "<collision name=\"bad\"><origin xyz=\"nan 0 0\"/><geometry><box size=\"0.1 0.1 0.1\"/>"
+       "</geometry></collision>",
+       "nan 0 0"},
+      {"inf origin rpy",
+       "<collision name=\"bad\"><origin xyz=\"0 0 0\" rpy=\"0 inf 0\"/><geometry><sphere "
+       "radius=\"0.1\"/></geometry></collision>",
+       "0 inf 0"},
+      {"nan mesh scale",
+       "<collision name=\"bad\"><geometry><mesh filename=\"part.stl\" scale=\"nan 1 1\"/>"
+       "</geometry></collision>",
+       "nan 1 1"},
+      {"zero mesh scale",
+       "<collision name=\"bad\"><geometry><mesh filename=\"part.stl\" scale=\"1 0 1\"/>"
+       "</geometry></collision>",
+       "1 0 1"},
+      {"empty geometry", "<collision name=\"bad\"><geometry></geometry></collision>", "<geometry>"},
+      {"no geometry", "<collision name=\"bad\"></collision>", "<geometry>"},
+      {"unknown shape",
+       "<collision name=\"bad\"><geometry><capsule radius=\"0.1\" length=\"0.2\"/></geometry>"
+       "</collision>",
+       "capsule"},
+      {"negative cylinder radius",
+       "<collision name=\"bad\"><geometry><cylinder radius=\"-0.02\" length=\"0.2\"/></geometry>"
+       "</collision>",
+       "-0.02"},
+      {"negative cylinder length",
+       "<collision name=\"bad\"><geometry><cylinder radius=\"0.02\" length=\"-0.2\"/></geometry>"
+       "</collision>",
+       "-0.2"},
+      {"nan cylinder radius",
+       "<collision name=\"bad\"><geometry><cylinder radius=\"nan\" length=\"0.2\"/></geometry>"
+       "</collision>",
+       "nan"},
+      {"inf sphere radius",
+       "<collision name=\"bad\"><geometry><sphere radius=\"inf\"/></geometry></collision>", "inf"},
+      {"negative sphere radius",
+       "<collision name=\"bad\"><geometry><sphere radius=\"-1\"/></geometry></collision>", "-1"},
+      {"box without size", "<collision name=\"bad\"><geometry><box/></geometry></collision>",
+       "size"},
+  };
+  int k = 0;
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.what);
+    // The bad element is the second of three on R3 (after R3's own sphere, before kGoodBox).
+    const std::string msg = load_error(with_collision(c.xml + kGoodBox), std::to_string(k++));
+    EXPECT_MENTIONS(msg, ".urdf");
+    EXPECT_MENTIONS(msg, "\"R3\"");
+    EXPECT_MENTIONS(msg, "<collision> 2");
+    EXPECT_MENTIONS(msg, "\"bad\"");
+    EXPECT_MENTIONS(msg, c.bad_value);
+  }
+}
+
+TEST(UrdfCollision, UnnamedCollisionIsNamedByIndex) {
+  const std::string msg = load_error(with_collision(
+      kGoodBox + "<collision><geometry><box size=\"0.1 nan 0.1\"/></geometry></collision>"));
+  EXPECT_MENTIONS(msg, "\"R3\"");
+  EXPECT_MENTIONS(msg, "<collision> 3");
+  EXPECT_MENTIONS(msg, "0.1 nan 0.1");
+}
+
+TEST(UrdfCollision, ZeroSizedShapesAreAccepted) {
+  const RobotModel m =
+      load(with_collision("<collision><geometry><box size=\"0 0.1 0.1\"/></geometry></collision>"
+                          "<collision><geometry><sphere radius=\"0\"/></geometry></collision>"));
+  EXPECT_EQ(m.links()[m.link_index("R3")].collision.size(), 3u);
+}
+
+// Whatever urdfdom drops that the XML check lets through (here: a tab-separated size, which
+// urdfdom 3 splits on spaces only) is still an error, never a silently shorter shape list.
+TEST(UrdfCollision, ShapesUrdfdomDropsAreNeverLostSilently) {
+  try {
+    const RobotModel m = load(with_collision(
+        "<collision><geometry><box size=\"0.1\t0.1\t0.1\"/></geometry></collision>" + kGoodBox));
+    EXPECT_EQ(m.links()[m.link_index("R3")].collision.size(), 3u);
+  } catch (const UrdfError& e) {
+    const std::string msg = e.what();
+    EXPECT_MENTIONS(msg, "\"R3\"");
+    EXPECT_MENTIONS(msg, "<collision> 2");
   }
 }

@@ -53,7 +53,9 @@ struct RobotModelOptions {
 
 class RobotModel {
  public:
-  /// Parse a URDF file. Throws UrdfError naming the file and element on malformed input.
+  /// Parse a URDF file. Throws UrdfError naming the file and element on malformed input. Every
+  /// <collision> is checked in the XML (finite numbers; sizes, radii, lengths >= 0; non-zero
+  /// mesh scale; one box, cylinder, sphere or mesh): a link gets all its shapes or none load.
   static RobotModel from_urdf_file(const std::string& path, const RobotModelOptions& options = {});
   /// Parse URDF text; `source` names it in error messages, `base_dir` resolves relative meshes.
   static RobotModel from_urdf_string(const std::string& xml, const RobotModelOptions& options,

@@ -53,7 +53,9 @@ struct RobotModelOptions {
 
 class RobotModel {
  public:
-  /// Parse a URDF file. Throws UrdfError naming the file and element on malformed input.
+  /// Parse a URDF file. Throws UrdfError naming the file and element on malformed input. Every
+  /// <collision> is checked in the XML (finite numbers; sizes, radii, lengths >= 0; non-zero
+  /// mesh scale; one box, cylinder, sphere or mesh): a link gets all its shapes or none load.
   static RobotModel from_urdf_file(const std::string& path, const RobotModelOptions& options = {});
   /// Parse URDF text; `source` names it in error messages, `base_dir` resolves relative meshes.
   static RobotModel from_urdf_string(const std::string& xml, const RobotModelOptions& options,
@@ -70,6 +72,8 @@ class RobotModel {
   const std::vector<std::string>& joint_names(Arm arm) const {
     return joint_names_[arm_index(arm)];
   }
+  /// Joint limits (rad or m): finite, lower <= upper, and upper - lower finite (the loader
+  /// rejects other <limit>s with a UrdfError); continuous joints get [-pi, pi].
   const Vector6& lower_limits(Arm arm) const { return lower_[arm_index(arm)]; }
   const Vector6& upper_limits(Arm arm) const { return upper_[arm_index(arm)]; }
   const Vector6& velocity_limits(Arm arm) const { return velocity_[arm_index(arm)]; }

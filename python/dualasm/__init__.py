@@ -61,6 +61,9 @@ _LAZY = {
             "search_assembly",
         )
     },
+    "SegmentName": ("plan", "SegmentName"),
+    "Table": ("world", "Table"),
+    "World": ("world", "World"),
     # The status of one motion query (solved, timeout, invalid start, ...); PlanStatus is the
     # status of a whole Plan.
     "MotionStatus": ("motion", "PlanStatus"),

@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from . import _core
+from .plan import SegmentName
 
 PlanStatus = _core.PlanStatus
 StateValidator = _core.StateValidator
@@ -443,7 +444,7 @@ class MotionSegment:
     ``held`` = (right, left) part names held. Lengths in rad, times in s.
     """
 
-    name: str
+    name: SegmentName
     kind: str
     status: PlanStatus
     message: str
@@ -563,8 +564,8 @@ def plan_assembly_motion(
     # Contacts intended during a motion: the held parts leave the table at the lift, the two
     # parts mate during the insertion (allowed for that motion only).
     intended = {
-        "lift": [(p, "table") for p in parts if p is not None],
-        "insert": [parts] if None not in parts else [],
+        SegmentName.LIFT: [(p, "table") for p in parts if p is not None],
+        SegmentName.INSERT: [parts] if None not in parts else [],
     }
 
     def validator(stage: str, held):
@@ -688,28 +689,35 @@ def plan_assembly_motion(
             failed_segment=None if failed is None else failed.name,
         )
 
-    if not plan12("to_pregrasp", q_home, sol["q_pregrasp"], None, g_open, nothing, 0):
+    if not plan12(SegmentName.TO_PREGRASP, q_home, sol["q_pregrasp"], None, g_open, nothing, 0):
         return end()
-    s = line("approach", sol["q_pregrasp"], tcp_poses(robot, sol["q_grasp"]), None, g_open, nothing)
+    s = line(
+        SegmentName.APPROACH,
+        sol["q_pregrasp"],
+        tcp_poses(robot, sol["q_grasp"]),
+        None,
+        g_open,
+        nothing,
+    )
     if s.status != PlanStatus.solved:
         return end()
     q = s.path[-1]
     held_names = tuple(solution.parts)
-    gripper("close", q, g_open, g_closed, held_names)
+    gripper(SegmentName.CLOSE, q, g_open, g_closed, held_names)
     if solution.q_lift is None:
         T_lift = tcp_poses(robot, q)
         T_lift[:, 2, 3] += task.lift_height
     else:
         T_lift = tcp_poses(robot, robot._q12(solution.q_lift, "solution.q_lift"))
-    s = line("lift", q, T_lift, held_closed, g_closed, held_names)
+    s = line(SegmentName.LIFT, q, T_lift, held_closed, g_closed, held_names)
     if s.status != PlanStatus.solved:
         return end()
     if not plan12(
-        "transfer", s.path[-1], sol["q_preassembly"], held_closed, g_closed, held_names, 1
+        SegmentName.TRANSFER, s.path[-1], sol["q_preassembly"], held_closed, g_closed, held_names, 1
     ):
         return end()
     s = line(
-        "insert",
+        SegmentName.INSERT,
         sol["q_preassembly"],
         tcp_poses(robot, sol["q_assembly"]),
         held_closed,
@@ -719,8 +727,8 @@ def plan_assembly_motion(
     if s.status != PlanStatus.solved or not task.release:
         return end()
     q = s.path[-1]
-    gripper("release", q, g_closed, g_open, nothing)
+    gripper(SegmentName.RELEASE, q, g_closed, g_open, nothing)
     T = tcp_poses(robot, q)
     T[:, :3, 3] -= task.retreat_distance * T[:, :3, 2]
-    line("retreat", q, T, None, g_open, nothing)
+    line(SegmentName.RETREAT, q, T, None, g_open, nothing)
     return end()

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .plan import AssemblyPose, FunnelStage, Grasp, Part, Plan, PlanStatus, Segment
+from .plan import AssemblyPose, FunnelStage, Grasp, Part, Plan, PlanStatus, Segment, SegmentName
 from .plan import Trajectory as PlanTrajectory
 from .robot import ARMS, Robot
 from .task import Task, load_task
@@ -406,9 +406,9 @@ def verify(
             scene.set_object_pose(name, T)
         rel.append(np.linalg.inv(poses[base]) @ poses[other])
         allowed = {
-            "lift": {(base, "table"), (other, "table")},
-            "close": {(base, "table"), (other, "table")},
-            "insert": {(base, other)},
+            SegmentName.LIFT: {(base, "table"), (other, "table")},
+            SegmentName.CLOSE: {(base, "table"), (other, "table")},
+            SegmentName.INSERT: {(base, other)},
         }.get(seg, set())
         pairs = scene.colliding_pairs(traj.q[i], held={}, jaw_width=_widths(traj, i))
         pairs = [
@@ -421,7 +421,7 @@ def verify(
                 problems.append(f"sample {i} ({seg}, t={traj.times[i]:.2f} s) collides: {pairs}")
     if bad > 1:
         problems.append(f"{bad} samples collide in all")
-    insert = next((s for s in traj.segments if s.name == "insert"), None)
+    insert = next((s for s in traj.segments if s.name == SegmentName.INSERT), None)
     if insert is not None:
         problems += _insertion_problems(rel[insert.start : insert.end + 1], tol_pos, tol_rot)
     T_A_B = rel[-1]

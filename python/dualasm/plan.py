@@ -156,13 +156,40 @@ class AssemblyPose:
         return np.linalg.inv(self.T_world_A) @ self.T_world_B
 
 
+class SegmentName(str, enum.Enum):
+    """The segments of an assembly motion, in order (a str: ``SegmentName.LIFT == "lift"``;
+    plan.json stores the value)."""
+
+    TO_PREGRASP = "to_pregrasp"  #: 12-D plan from home to above the parts, grippers open
+    APPROACH = "approach"  #: straight TCP lines down the approach axes to the grasps
+    CLOSE = "close"  #: grippers close on the parts
+    LIFT = "lift"  #: straight lines up, the parts held
+    TRANSFER = "transfer"  #: 12-D plan to the pre-assembly pose, both parts held
+    INSERT = "insert"  #: straight lines along the assembly direction
+    RELEASE = "release"  #: grippers open
+    RETREAT = "retreat"  #: straight lines back along each approach axis
+
+    def __str__(self) -> str:
+        return self.value
+
+    def __format__(self, spec: str) -> str:
+        return format(self.value, spec)
+
+
 @dataclass
 class Segment:
     """A named piece of the trajectory: samples ``start`` .. ``end`` (inclusive indices)."""
 
-    name: str
+    name: SegmentName
     start: int
     end: int
+
+    def __post_init__(self):
+        try:
+            self.name = SegmentName(self.name)
+        except ValueError:
+            known = ", ".join(n.value for n in SegmentName)
+            raise InputError(f"unknown trajectory segment {self.name!r} (known: {known})") from None
 
 
 @dataclass

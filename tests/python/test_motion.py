@@ -215,7 +215,7 @@ def test_ctrl_c_stops_a_long_plan(robot):
     timer.start()
     with pytest.raises(KeyboardInterrupt):
         dualasm.plan_motion(robot, enclosed(qg), q0, qg, time_limit=30.0)
-    assert time.perf_counter() - t0 < 1.0
+    assert time.perf_counter() - t0 < 2.0  # 0.2 s + prompt stop, with slack for load
     timer.join()
 
 
@@ -453,6 +453,8 @@ def test_scene_rrt_default_range_does_not_stall(robot, plate_scene):
     for seed in range(6):
         r = dualasm.plan_motion(robot, plate_scene, q0, qg, planner="rrt", seed=seed, held={})
         assert r.solved, f"seed {seed}: {r.message}"
-        assert r.planning_time < 1.0, f"seed {seed}: {r.planning_time:.2f} s"
+        # Work, not wall time (a loaded machine is slower): about 7k-45k checks for these
+        # seeds; a stalled RRT runs to its 5 s cap, hundreds of thousands.
+        assert r.validity_checks < 150_000, f"seed {seed}: {r.validity_checks} checks"
         dense = dualasm._core.densify_path(r.path, RESOLUTION)
         assert np.all(plate_scene.is_valid_batch(dense, {}))

@@ -33,3 +33,8 @@ add_test(NAME example_cell_controller
 add_test(NAME core_does_not_link_render COMMAND ${CMAKE_OBJDUMP} -p $<TARGET_FILE:dualasm_core>)
 set_tests_properties(core_does_not_link_render PROPERTIES
   FAIL_REGULAR_EXPRESSION "NEEDED +libdualasm_render" PASS_REGULAR_EXPRESSION "NEEDED")
+# C++ benchmarks (bench/cpp/): built with the tests, and ctest runs each with --quick so that
+# none can break unnoticed. Run the full one: build/py/tests/cpp/bench_bvh_vs_fcl
+add_executable(bench_bvh_vs_fcl ${PROJECT_SOURCE_DIR}/bench/cpp/bvh_vs_fcl.cpp)
+target_link_libraries(bench_bvh_vs_fcl PRIVATE dualasm::core)
+add_test(NAME bench_bvh_vs_fcl_quick COMMAND bench_bvh_vs_fcl --quick)

@@ -61,6 +61,9 @@ def icosphere_directions(level: int = 1) -> np.ndarray:
 
     V = 10 * 4**level + 2: 12, 42, 162, 642 for levels 0-3. The order is deterministic
     (the 12 icosahedron vertices first, then the midpoints of each subdivision).
+
+    The same vertex set as ``trimesh.creation.icosphere(level)`` (tested); written here
+    because importing trimesh costs about 0.6 s, a third of a warm ``dualasm demo``.
     """
     if not isinstance(level, (int, np.integer)) or not 0 <= level <= 6:
         raise _core.InputError(f"icosphere level must be an integer in 0..6, got {level!r}")

@@ -397,3 +397,17 @@ def test_time_budget_returns_timeout(task):
     r = search_assembly(task, "exhaustive", time_budget=1e-4)
     assert r.status == SearchStatus.TIMEOUT
     assert r.candidates_examined < 336
+
+
+@pytest.mark.parametrize("level", [0, 1, 2, 3])
+def test_icosphere_directions_are_trimesh_icosphere_vertices(level):
+    """The own icosphere (kept to avoid importing trimesh on the planning path) has exactly
+    trimesh's vertices, in another order."""
+    import trimesh
+
+    ours = icosphere_directions(level)
+    ref = np.asarray(trimesh.creation.icosphere(subdivisions=level, radius=1.0).vertices)
+    assert ours.shape == ref.shape
+    # every vertex of one is a vertex of the other (to 1e-9)
+    d = np.linalg.norm(ours[:, None, :] - ref[None, :, :], axis=2)
+    assert d.min(axis=1).max() < 1e-9 and d.min(axis=0).max() < 1e-9

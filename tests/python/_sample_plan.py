@@ -124,7 +124,7 @@ def sample_plan(robot: dualasm.Robot | None = None, *, samples_per_segment: int 
     closed = np.array([grasps["right"].width, grasps["left"].width])
     plan_segments = [  # (name, from, to, widths at the end, attached during)
         ("approach", "start", "pregrasp", (OPEN, OPEN), False),
-        ("descend", "pregrasp", "grasp", (OPEN, OPEN), False),
+        ("approach", "pregrasp", "grasp", (OPEN, OPEN), False),
         ("close", "grasp", "grasp", tuple(closed), False),
         ("lift", "grasp", "lift", tuple(closed), True),
         ("transfer", "lift", "preassembly", tuple(closed), True),

@@ -7,9 +7,9 @@
 #include <limits>
 #include <memory>
 #include <mutex>
-#include <thread>
 
 #include "dualasm/core/errors.h"
+#include "dualasm/core/parallel.h"
 
 namespace dualasm {
 namespace {
@@ -197,11 +197,7 @@ class Run {
     for (auto& wk : w)
       for (int a = 0; a < 2; ++a) wk.ws[a] = ik_[a]->make_workspace();
     const auto parallel = [&](auto&& body) {
-      if (workers == 1) return body(w[0], true);
-      std::vector<std::thread> threads;
-      for (int i = 1; i < workers; ++i) threads.emplace_back([&, i] { body(w[i], false); });
-      body(w[0], true);
-      for (auto& t : threads) t.join();
+      for_each_worker(workers, [&](int i) { body(w[i], i == 0); });
     };
     if (opt_.method == SearchMethod::Exhaustive) {
       for (Arm a : p_.arm_for_A)

@@ -11,11 +11,11 @@
 #include <map>
 #include <set>
 #include <sstream>
-#include <thread>
 #include <unordered_map>
 
 #include "bvh_collide.h"
 #include "dualasm/core/errors.h"
+#include "dualasm/core/parallel.h"
 #include "fcl_types.h"
 
 namespace dualasm {
@@ -132,29 +132,6 @@ std::uint64_t pair_key(int a, int b) {
   if (a > b) std::swap(a, b);
   return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(a)) << 32) |
          static_cast<std::uint32_t>(b);
-}
-
-template <typename F>
-void parallel_for(int n, int workers, const F& f) {
-  if (workers < 1) throw InputError("workers must be ≥ 1, got " + std::to_string(workers));
-  workers = std::max(1, std::min(workers, n));
-  if (workers == 1) {
-    for (int i = 0; i < n; ++i) f(i);
-    return;
-  }
-  std::vector<std::thread> threads;
-  std::vector<std::exception_ptr> errors(static_cast<std::size_t>(workers));
-  for (int w = 0; w < workers; ++w)
-    threads.emplace_back([&, w] {
-      try {
-        for (int i = w; i < n; i += workers) f(i);
-      } catch (...) {
-        errors[static_cast<std::size_t>(w)] = std::current_exception();
-      }
-    });
-  for (auto& t : threads) t.join();
-  for (auto& e : errors)
-    if (e) std::rethrow_exception(e);
 }
 
 void require_finite_pose(const Eigen::Isometry3d& T, const std::string& what) {

@@ -5,9 +5,9 @@
 #include <chrono>
 #include <cmath>
 #include <sstream>
-#include <thread>
 
 #include "dualasm/core/errors.h"
+#include "dualasm/core/parallel.h"
 #include "kdl_convert.h"
 
 namespace dualasm {
@@ -309,13 +309,7 @@ std::vector<IkResult> IkSolver::solve_batch(const std::vector<Eigen::Isometry3d>
       if (times) (*times)[i] = std::chrono::duration<double>(Clock::now() - t0).count();
     }
   };
-  if (workers == 1) {
-    run(0);
-  } else {
-    std::vector<std::thread> threads;
-    for (int w = 0; w < workers; ++w) threads.emplace_back(run, w);
-    for (auto& t : threads) t.join();
-  }
+  for_each_worker(workers, run);
   return out;
 }
 

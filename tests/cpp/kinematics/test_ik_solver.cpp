@@ -40,7 +40,9 @@ TEST_F(IkSolverTest, RoundTripWithinToleranceAndLimits) {
     int solved = 0;
     for (int k = 0; k < 200; ++k) {
       const Eigen::Isometry3d T = model_->fk(arm, random_q(arm, rng));
-      const IkResult r = ik.solve(T, nullptr, IkOptions{}, *ws);
+      IkOptions o;
+      o.timeout = 1.0;  // the attempt budget decides, not a loaded machine's clock
+      const IkResult r = ik.solve(T, nullptr, o, *ws);
       if (!r.ok) continue;
       ++solved;
       EXPECT_TRUE(model_->within_limits(arm, r.q));

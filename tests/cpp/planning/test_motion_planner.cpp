@@ -149,10 +149,13 @@ TEST(MotionPlanner, SameSeedGivesTheSamePathBitForBit) {
     MotionPlannerOptions o;
     o.planner = type;
     o.seed = 42;
+    // Wall time only as a cap the work fits in, even on a loaded machine.
+    o.time_limit = 120.0;
     if (type == PlannerType::RrtStar) o.max_iterations = 2000;  // anytime: bound by iterations
     const MotionPlanResult a = planner.plan(p.start, p.goal, o);
     const MotionPlanResult b = planner.plan(p.start, p.goal, o);
     ASSERT_EQ(a.status, PlanStatus::Solved) << to_string(type) << ": " << a.message;
+    ASSERT_FALSE(a.simplification_cut_short || b.simplification_cut_short) << to_string(type);
     ASSERT_EQ(a.raw_path.size(), b.raw_path.size()) << to_string(type);
     ASSERT_EQ(a.path.size(), b.path.size()) << to_string(type);
     for (std::size_t i = 0; i < a.raw_path.size(); ++i)

@@ -62,17 +62,84 @@ class Progress:
 
 
 def make_robot(task: Task) -> Robot:
-    """The task's robot: the bundled Nextage or a URDF."""
+    """The task's robot: the bundled Nextage or a URDF. A ``robot.base_link`` or
+    ``robot.tip_links`` that is not a link of the robot (the bundled Nextage's are always
+    WAIST and RARM_TCP / LARM_TCP), or a ``robot.chest`` outside the chest joint's limits, is
+    a :class:`TaskError` naming the field and the close link names."""
+    import difflib
+
+    from ._core import InputError, UrdfError
+    from .task import TaskError
+
     spec = task.robot
-    if spec.name == "nextage":
-        return Robot.nextage(chest=spec.chest)
-    return Robot.from_urdf(
-        spec.urdf,
-        package_dirs=spec.package_dirs,
-        base_link=spec.base_link,
-        tip_links=spec.tip_links,
-        held_joints={"CHEST_JOINT0": spec.chest} if spec.chest else None,
-    )
+
+    def fail(where: str, message: str):
+        raise TaskError(f"{task.path or '<task>'}: {where}: {message}") from None
+
+    def urdf_links() -> list[str]:  # the URDF's link names ([] if unreadable), for messages
+        from xml.etree import ElementTree
+
+        try:
+            return [
+                el.get("name", "")
+                for _, el in ElementTree.iterparse(str(spec.urdf))
+                if el.tag == "link" and el.get("name")
+            ]
+        except Exception:  # the loader has already said what is wrong with the file
+            return []
+
+    def close_links(name: str, links) -> str:
+        links = list(links)
+        close = difflib.get_close_matches(name, links, n=3, cutoff=0.5)
+        if close:
+            return f" (close link names: {', '.join(close)})"
+        more = ", ..." if len(links) > 20 else ""
+        return f" (its links: {', '.join(links[:20])}{more})" if links else ""
+
+    try:
+        if spec.name == "nextage":
+            robot = Robot.nextage(chest=spec.chest)
+        else:
+            robot = Robot.from_urdf(
+                spec.urdf,
+                package_dirs=spec.package_dirs,
+                base_link=spec.base_link,
+                tip_links=spec.tip_links,
+                held_joints={"CHEST_JOINT0": spec.chest} if spec.chest else None,
+            )
+    except UrdfError as e:
+        text = str(e)
+        if f'base link "{spec.base_link}"' in text:
+            close = "" if "did you mean" in text else close_links(spec.base_link, urdf_links())
+            fail("robot.base_link", text + close)
+        for tip in spec.tip_links:
+            if f'tip link "{tip}"' in text:
+                close = "" if "did you mean" in text else close_links(tip, urdf_links())
+                fail("robot.tip_links", text + close)
+        raise
+    except InputError as e:
+        if "CHEST_JOINT0" in str(e):
+            fail("robot.chest", str(e))
+        raise
+    links = robot.link_names()
+    if spec.name == "nextage":  # the bundled robot's frames are fixed: say so, never ignore
+        if spec.base_link != robot.model.base_link:
+            unknown = spec.base_link not in links
+            fail(
+                "robot.base_link",
+                f"{spec.base_link!r}{f' is not a link of {robot.name}' if unknown else ''}: "
+                f"the bundled Nextage's world frame is always {robot.model.base_link!r} "
+                "(another base needs robot.urdf)"
+                + (close_links(spec.base_link, links) if unknown else ""),
+            )
+        tips = (robot.tip_link("right"), robot.tip_link("left"))
+        if tuple(spec.tip_links) != tips:
+            fail(
+                "robot.tip_links",
+                f"{list(spec.tip_links)}: the bundled Nextage's TCP links are always "
+                f"{list(tips)} (other tips need robot.urdf)",
+            )
+    return robot
 
 
 def plan(
@@ -183,12 +250,30 @@ def _grasp_sets(world: World, grasp_db) -> dict:
 
 
 def _grasp_reasons(gs) -> dict:
-    """Why hand poses of the grasp planner were dropped (the planner's counters)."""
+    """Why the grasp planner dropped candidates (its counters): hand poses by the hand piece
+    that hit the part (jaw open, or sinking past the penetration tolerance at the grasp; a
+    pose that hits with two pieces counts for both), contact pairs outside the friction cone
+    or the jaw's stroke. Sets planned before the per-piece counters say open / closed."""
     stats = getattr(gs, "stats", None) or {}
-    reasons = {
-        "hits the part open": stats.get("collide_open", 0),
-        "hits the part closed": stats.get("collide_grasp", 0),
-    }
+    tol = getattr(getattr(gs, "settings", None), "penetration_tol", None)
+    sinks = f"sinks > {tol * 1000:g} mm into the part" if tol is not None else "sinks into it"
+    pieces = [k[len("hit_open_") :] for k in stats if k.startswith("hit_open_")]
+    reasons: dict[str, int] = {}
+    for p in pieces:
+        reasons[f"{p} hits the part (jaw open)"] = stats.get(f"hit_open_{p}", 0)
+        reasons[f"{p} {sinks} (at the grasp)"] = stats.get(f"hit_grasp_{p}", 0)
+    if not pieces:
+        reasons["hits the part open"] = stats.get("collide_open", 0)
+        reasons["hits the part closed"] = stats.get("collide_grasp", 0)
+    friction = getattr(getattr(gs, "settings", None), "friction", None)
+    cone = "outside the friction cone" + (f" (mu {friction:g})" if friction else "")
+    reasons[f"contact pairs {cone}"] = stats.get("contacts_friction", 0) + stats.get(
+        "antipodal_friction", 0
+    )
+    reasons["contact pairs wider than the stroke"] = stats.get(
+        "contacts_over_stroke", 0
+    ) + stats.get("antipodal_too_wide", 0)
+    reasons["contact pairs narrower than the jaw's minimum"] = stats.get("antipodal_too_narrow", 0)
     return {k: int(v) for k, v in reasons.items() if int(v) > 0}
 
 

@@ -8,7 +8,10 @@ assembly has a default. See ``docs/task-file.md`` for the field reference.
 from __future__ import annotations
 
 import difflib
+import errno
 import math
+import os
+import stat
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -123,10 +126,28 @@ class Task:
 
 #: Largest ``seed`` (TOML integers are signed 64-bit; the C++ core takes unsigned ones).
 MAX_SEED = 2**63 - 1
+#: Largest ``search.spins``, and most orientations (icosphere directions x spins) a search takes.
+MAX_SPINS = 10_000
+MAX_ORIENTATIONS = 100_000
+#: Largest ``search.workers`` (threads).
+MAX_WORKERS = 256
+#: Largest value of a field the C++ core takes as a 32-bit ``int``.
+MAX_INT32 = 2**31 - 1
+#: Largest ``planner.time_limit`` (s per segment): a day.
+MAX_TIME_LIMIT = 86_400.0
+#: Largest magnitude of a length (m): positions, sizes and distances beyond 1 km are mistakes.
+MAX_LENGTH = 1_000.0
+#: Range of a quaternion's norm: far outside it, the numbers are a mistake, not a rotation.
+QUAT_NORM_RANGE = (1e-6, 1e6)
+#: Deepest nesting of arrays and tables in a task file (a task needs 4: parts.NAME.pose.xyz).
+MAX_DEPTH = 16
+#: Longest path component (bytes) and whole path (bytes) the file system takes (Linux).
+NAME_MAX = 255
+PATH_MAX = 4096
 
 # Field schema: section -> {key: kind}. Kinds are checked by _Reader.
 _SCHEMA: dict[str, dict[str, str]] = {
-    "": {"seed": "int", "output": "str"},
+    "": {"seed": "int", "output": "outpath"},
     "robot": {
         "name": "str",
         "urdf": "path",
@@ -136,14 +157,14 @@ _SCHEMA: dict[str, dict[str, str]] = {
         "chest": "float",
     },
     "hand": {"name": "str", "file": "path"},
-    "table": {"height": "float", "size": "vec2", "center": "vec2", "thickness": "float"},
+    "table": {"height": "length", "size": "lvec2", "center": "lvec2", "thickness": "length"},
     "part": {"mesh": "path", "unit": "unit", "pose": "pose"},
     "assembly": {
         "base": "str",
         "other": "str",
         "pose": "pose",
         "direction": "vec3",
-        "retreat": "float",
+        "retreat": "length",
         "arm_for_base": "str",
     },
     "search": {
@@ -152,7 +173,7 @@ _SCHEMA: dict[str, dict[str, str]] = {
         "spins": "int",
         "budget": "float",
         "max_solutions": "int",
-        "position": "vec3",
+        "position": "lvec3",
         "workers": "int",
     },
     "planner": {
@@ -174,7 +195,7 @@ _CHOICES = {
 
 
 def _did_you_mean(key: str, known) -> str:
-    close = difflib.get_close_matches(key, list(known), n=1, cutoff=0.6)
+    close = difflib.get_close_matches(str(key), [str(k) for k in known], n=1, cutoff=0.6)
     return f" (did you mean {close[0]!r}?)" if close else f" (known: {', '.join(sorted(known))})"
 
 
@@ -193,13 +214,13 @@ class _Reader:
             self.fail(where, f"expected a table, got {type(data).__name__}")
         out = {}
         for key, value in data.items():
-            name = f"{where}.{key}" if where else key
+            name = f"{where}.{key}" if where else str(key)
             if key not in schema:
                 self.fail(name, "unknown key" + _did_you_mean(key, schema))
             out[key] = self.value(value, name, schema[key])
             if name in _CHOICES and out[key] not in _CHOICES[name]:
                 choices = ", ".join(repr(c) for c in _CHOICES[name])
-                self.fail(name, f"{out[key]!r} is not one of {choices}")
+                self.fail(name, f"{_show(out[key])} is not one of {choices}")
         return out
 
     def value(self, v: Any, where: str, kind: str):
@@ -211,8 +232,12 @@ class _Reader:
             return v
         if kind == "float":
             return self.number(v, where)
+        if kind == "length":
+            return self.length(v, where)
         if kind in ("vec2", "vec3"):
             return tuple(self.numbers(v, where, int(kind[-1])))
+        if kind in ("lvec2", "lvec3"):
+            return tuple(self.lengths(v, where, int(kind[-1])))
         if kind == "str2":
             if not (isinstance(v, list) and len(v) == 2 and all(isinstance(s, str) for s in v)):
                 self.fail(where, self._want("two strings [right, left]", v))
@@ -223,6 +248,11 @@ class _Reader:
             if not isinstance(v, list):
                 self.fail(where, self._want("a list of folders", v))
             return [self.folder(p, f"{where}[{i}]") for i, p in enumerate(v)]
+        if kind == "outpath":
+            if not isinstance(v, str):
+                self.fail(where, self._want("a folder path", v))
+            self.path_text(v, where)
+            return v
         if kind == "unit":
             return self.unit(v, where)
         if kind == "pose":
@@ -231,44 +261,100 @@ class _Reader:
 
     @staticmethod
     def _want(what: str, v: Any) -> str:
-        return f"expected {what}, got {type(v).__name__} {v!r}"
+        return f"expected {what}, got {type(v).__name__} {_show(v)}"
 
     def number(self, v: Any, where: str) -> float:
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             self.fail(where, self._want("a number", v))
-        if not math.isfinite(v):
-            self.fail(where, f"{v} is not a finite number")
-        return float(v)
+        try:
+            x = float(v)
+        except OverflowError:  # an integer beyond the float range
+            self.fail(where, f"{_show(v)} is too large a number")
+        if not math.isfinite(x):
+            self.fail(where, f"{x} is not a finite number")
+        return x
+
+    def length(self, v: Any, where: str) -> float:
+        x = self.number(v, where)
+        if abs(x) > MAX_LENGTH:
+            self.fail(where, f"{x} m is beyond the {MAX_LENGTH:g} m any length of a task can be")
+        return x
 
     def numbers(self, v: Any, where: str, n: int) -> list[float]:
         if not isinstance(v, list) or len(v) != n:
             self.fail(where, self._want(f"a list of {n} numbers", v))
         return [self.number(x, f"{where}[{i}]") for i, x in enumerate(v)]
 
-    def file(self, v: Any, where: str) -> Path:
+    def lengths(self, v: Any, where: str, n: int) -> list[float]:
+        self.numbers(v, where, n)
+        return [self.length(x, f"{where}[{i}]") for i, x in enumerate(v)]
+
+    def path_text(self, v: str, where: str) -> Path:
+        """``v`` joined to the task's folder, checked for what no file system takes: a NUL
+        byte (C would read the path only up to it), a name no file system can encode, a
+        component over NAME_MAX bytes or a path over PATH_MAX bytes."""
+        if "\x00" in v:
+            self.fail(where, f"{_show(v)}: the path contains a NUL byte")
+        joined = self.base / v
+        try:
+            raw = os.fsencode(joined)
+        except UnicodeError:
+            self.fail(where, f"{_show(v)}: not a valid file name (cannot be encoded)")
+        long = max(raw.split(b"/"), key=len)
+        if len(long) > NAME_MAX:
+            self.fail(
+                where,
+                f"{_show(v)}: a path component is {len(long)} bytes long, over the "
+                f"{NAME_MAX}-byte limit of a file name",
+            )
+        if len(raw) >= PATH_MAX:
+            self.fail(
+                where, f"{_show(v)}: the path is {len(raw)} bytes long, over the {PATH_MAX - 1}"
+                "-byte limit of a path"
+            )  # fmt: skip
+        return joined
+
+    def existing(self, v: Any, where: str, kind: str) -> Path:
+        """The resolved path of an existing file (``kind`` "file") or folder ("folder")."""
         if not isinstance(v, str):
-            self.fail(where, self._want("a file path", v))
-        p = (self.base / v).resolve()
-        if not p.is_file():
-            self.fail(where, f"file {v!r} does not exist (looked for {p})")
+            self.fail(where, self._want(f"a {kind} path", v))
+        joined = self.path_text(v, where)
+        try:
+            st = os.stat(joined)
+            p = joined.resolve()
+        except (OSError, RuntimeError) as e:  # RuntimeError: a symlink loop (Python < 3.13)
+            code = getattr(e, "errno", None)
+            if code == errno.ELOOP or isinstance(e, RuntimeError):
+                self.fail(where, f"{kind} {_show(v)} is a symbolic link loop ({joined})")
+            if code in (errno.ENOENT, errno.ENOTDIR, None):
+                self.fail(where, f"{kind} {_show(v)} does not exist (looked for {joined})")
+            if code == errno.ENAMETOOLONG:
+                self.fail(where, f"{kind} {_show(v)}: the path is too long ({joined})")
+            self.fail(where, f"{kind} {_show(v)} cannot be accessed: {e.strerror or e}")
+        if kind == "file" and stat.S_ISDIR(st.st_mode):
+            self.fail(where, f"file {_show(v)} is a directory, not a file ({p})")
+        if kind == "file" and not stat.S_ISREG(st.st_mode):
+            self.fail(where, f"file {_show(v)} is not a regular file ({p})")
+        if kind == "folder" and not stat.S_ISDIR(st.st_mode):
+            self.fail(where, f"folder {_show(v)} is not a folder ({p})")
         return p
 
+    def file(self, v: Any, where: str) -> Path:
+        return self.existing(v, where, "file")
+
     def folder(self, v: Any, where: str) -> Path:
-        if not isinstance(v, str):
-            self.fail(where, self._want("a folder path", v))
-        p = (self.base / v).resolve()
-        if not p.is_dir():
-            self.fail(where, f"folder {v!r} does not exist (looked for {p})")
-        return p
+        return self.existing(v, where, "folder")
 
     def unit(self, v: Any, where: str) -> float:
         if isinstance(v, str):
             if v not in UNITS:
-                self.fail(where, f"unknown unit {v!r}" + _did_you_mean(v, UNITS))
+                self.fail(where, f"unknown unit {_show(v)}" + _did_you_mean(v, UNITS))
             return UNITS[v]
         scale = self.number(v, where)
-        if scale <= 0:
-            self.fail(where, f"a unit scale must be > 0, got {scale}")
+        if not 1e-6 <= scale <= 1e3:
+            self.fail(
+                where, f"a unit scale (m per file unit) must be within [1e-6, 1e3], got {scale}"
+            )
         return scale
 
     def pose(self, v: Any, where: str) -> np.ndarray:
@@ -283,12 +369,18 @@ class _Reader:
         if "rpy" in v and "quat_xyzw" in v:
             self.fail(where, "give either rpy or quat_xyzw, not both")
         T = np.eye(4)
-        T[:3, 3] = self.numbers(v.get("xyz", [0.0, 0.0, 0.0]), f"{where}.xyz", 3)
+        T[:3, 3] = self.lengths(v.get("xyz", [0.0, 0.0, 0.0]), f"{where}.xyz", 3)
         if "quat_xyzw" in v:
-            T[:3, :3] = quat_xyzw_to_matrix(
-                self.numbers(v["quat_xyzw"], f"{where}.quat_xyzw", 4),
-                lambda m: self.fail(f"{where}.quat_xyzw", m),
-            )
+            q = self.numbers(v["quat_xyzw"], f"{where}.quat_xyzw", 4)
+            n = math.hypot(*q)
+            lo, hi = QUAT_NORM_RANGE
+            if n != 0 and not lo <= n <= hi:
+                self.fail(
+                    f"{where}.quat_xyzw",
+                    f"quaternion {q} has norm {n:.3g}, outside [{lo:g}, {hi:g}]: give "
+                    "(qx, qy, qz, qw) of about unit norm",
+                )
+            T[:3, :3] = quat_xyzw_to_matrix(q, lambda m: self.fail(f"{where}.quat_xyzw", m))
         else:
             T[:3, :3] = rpy_to_matrix(
                 self.numbers(v.get("rpy", [0.0, 0.0, 0.0]), f"{where}.rpy", 3)
@@ -296,15 +388,36 @@ class _Reader:
         return T
 
 
+def _show(v: Any, limit: int = 80) -> str:
+    """``repr(v)`` cut to ``limit`` characters (a value from a file can be any size; an int
+    of more than 4300 digits has no repr at all)."""
+    if isinstance(v, int) and not isinstance(v, bool) and v.bit_length() > 256:
+        return f"<an integer of {v.bit_length()} bits>"
+    if isinstance(v, (list, dict)) and len(v) > 8:
+        return f"<a {'list' if isinstance(v, list) else 'table'} of {len(v)} items>"
+    try:
+        text = repr(v)
+    except (ValueError, RecursionError):
+        return f"<a {type(v).__name__}>"
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def quat_xyzw_to_matrix(q, fail=None) -> np.ndarray:
-    """Rotation matrix of a quaternion given as (qx, qy, qz, qw); normalised, must be non-zero."""
+    """Rotation matrix of a quaternion given as (qx, qy, qz, qw); normalised, must be non-zero.
+    Scaled by its largest component first, so no norm overflows or underflows."""
     x, y, z, w = (float(c) for c in q)
-    n = math.sqrt(x * x + y * y + z * z + w * w)
-    if n < 1e-9:
-        msg = f"zero quaternion {list(q)}: give (qx, qy, qz, qw) with a non-zero norm"
+    big = max(abs(x), abs(y), abs(z), abs(w))
+    if not math.isfinite(big) or big == 0.0:
+        msg = (
+            f"zero quaternion {list(q)}: give (qx, qy, qz, qw) with a non-zero norm"
+            if big == 0.0
+            else f"quaternion {list(q)} is not finite"
+        )
         if fail:
             fail(msg)
         raise TaskError(msg)
+    x, y, z, w = x / big, y / big, z / big, w / big
+    n = math.sqrt(x * x + y * y + z * z + w * w)  # within [1, 2]
     x, y, z, w = x / n, y / n, z / n, w / n
     return np.array(
         [
@@ -330,25 +443,160 @@ def rpy_to_matrix(rpy) -> np.ndarray:
 
 def load_task(path) -> Task:
     """Read and validate a task file. Raises :class:`TaskError` naming the file and field."""
-    path = Path(path)
-    if not path.is_file():
-        raise TaskError(f"task file {str(path)!r} does not exist")
     try:
-        data = tomllib.loads(path.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        text_path = os.fsdecode(os.fspath(path))
+    except (TypeError, UnicodeError):
+        raise TaskError(f"task file {path!r}: not a file path") from None
+    if "\x00" in text_path:
+        raise TaskError(f"task file {text_path!r}: the path contains a NUL byte")
+    path = Path(text_path)
+    try:
+        st = os.stat(path)
+    except (OSError, ValueError) as e:
+        code = getattr(e, "errno", None)
+        why = {
+            errno.ELOOP: "is a symbolic link loop",
+            errno.ENAMETOOLONG: "has too long a path",
+            errno.EACCES: "cannot be accessed (permission denied)",
+        }.get(code, "does not exist")
+        raise TaskError(f"task file {str(path)!r} {why}") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise TaskError(f"task file {str(path)!r} is a directory, not a file")
+    if not stat.S_ISREG(st.st_mode):
+        raise TaskError(f"task file {str(path)!r} is not a regular file")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as e:
         raise TaskError(f"{path}: not valid TOML: {e}") from None
+    except OSError as e:
+        raise TaskError(f"{path}: cannot be read: {e.strerror or e}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise TaskError(f"{path}: not valid TOML: {e}") from None
+    except RecursionError:  # arrays or inline tables nested ~300 deep: tomllib recurses
+        where = _statement_where(text, deeper_than=MAX_DEPTH) or "<unknown field>"
+        raise TaskError(
+            f"{path}: {where}: arrays or inline tables nested more than {MAX_DEPTH} levels deep"
+        ) from None
+    except ValueError as e:  # an integer of more than 4300 digits
+        where = _statement_where(text)
+        raise TaskError(f"{path}: {where or '<unknown field>'}: not a usable number: {e}") from None
     return task_from_dict(data, path)
+
+
+def _statement_where(text: str, *, deeper_than: int | None = None) -> str | None:
+    """Where in a TOML text tomllib's field-less error lies: the dotted key (with the keys of
+    inline tables inside the value) at which arrays and inline tables first nest more than
+    ``deeper_than`` deep, or else (``deeper_than`` None) the key whose value holds a number
+    too long to read. A small scanner: strings, comments, headers, keys and brackets."""
+    table, i, n = "", 0, len(text)
+
+    def skip_string(i: int) -> int:  # i at a quote; returns the index after the string
+        q = text[i]
+        if text.startswith(q * 3, i):
+            end = i + 3
+            while end < n:
+                if q == '"' and text[end] == "\\":
+                    end += 2
+                    continue
+                if text.startswith(q * 3, end):
+                    return end + 3
+                end += 1
+            return n
+        end = i + 1
+        while end < n and text[end] not in (q, "\n"):
+            end += 2 if q == '"' and text[end] == "\\" else 1
+        return end + 1
+
+    def read_key(i: int, stop: str) -> tuple[str, int]:  # the dotted key up to ``=``
+        start = i
+        while i < n and text[i] not in stop:
+            i = skip_string(i) if text[i] in "\"'" else i + 1
+        return ".".join(k.strip() for k in text[start:i].split(".")), i + 1
+
+    def skip_comment(i: int) -> int:
+        i = text.find("\n", i)
+        return n if i < 0 else i
+
+    while i < n:
+        c = text[i]
+        if c in " \t\r\n":
+            i += 1
+        elif c == "#":
+            i = skip_comment(i)
+        elif c == "[":  # a table header
+            end = skip_comment(i)
+            header = text[i:end].split("#")[0].strip().strip("[]").strip()
+            table = ".".join(k.strip() for k in header.split("."))
+            i = end
+        else:  # key = value
+            key, i = read_key(i, "=\n")
+            where = f"{table}.{key}" if table else key
+            stack: list[list] = []  # open brackets: [bracket, key of the inline-table entry]
+            expect_key, run = False, 0
+            while i < n:
+                c = text[i]
+                if expect_key and c not in " \t\r\n,}":
+                    stack[-1][1], i = read_key(i, "=}\n")
+                    expect_key = False
+                    continue
+                if c in "\"'":
+                    i = skip_string(i)
+                    continue
+                if c == "#":
+                    i = skip_comment(i)
+                    continue
+                run = run + 1 if c.isalnum() or c == "_" else 0
+                if deeper_than is None and run > 4000:
+                    return where
+                if c in "[{":
+                    stack.append([c, None])
+                    expect_key = c == "{"
+                    if deeper_than is not None and len(stack) > deeper_than:
+                        return ".".join([where] + [k for b, k in stack if b == "{" and k])
+                elif c in "]}":
+                    if stack:
+                        stack.pop()
+                elif c == "," and stack and stack[-1][0] == "{":
+                    expect_key = True
+                elif c == "\n" and not stack:
+                    break
+                i += 1
+    return None
+
+
+def _check_depth(r: _Reader, data: dict) -> None:
+    """No value nests arrays and tables more than MAX_DEPTH deep (the checks and plan.json's
+    writer recurse into values); walked without recursion. The field named is the dotted key
+    down to the first array (or to the depth where the limit is passed)."""
+    stack = [(v, str(k), 1, False) for k, v in data.items()]
+    while stack:
+        v, where, depth, in_list = stack.pop()
+        if depth > MAX_DEPTH:
+            r.fail(where, f"arrays or tables nested more than {MAX_DEPTH} levels deep")
+        if isinstance(v, dict):
+            stack += [(x, where if in_list else f"{where}.{k}", depth + 1, in_list)
+                      for k, x in v.items()]  # fmt: skip
+        elif isinstance(v, list):
+            stack += [(x, where, depth + 1, True) for x in v]
 
 
 def task_from_dict(data: dict, path: Path | None = None) -> Task:
     """Validate a task given as a dict (the parsed TOML); ``path`` resolves relative files."""
     r = _Reader(path)
+    if not isinstance(data, dict):
+        r.fail("<task>", f"expected a table, got {type(data).__name__}")
     for key in data:
+        if not isinstance(key, str):
+            r.fail(_show(key), "a key must be a string")
         if key not in _SECTIONS and key not in _SCHEMA[""]:
             r.fail(key, "unknown key" + _did_you_mean(key, _SECTIONS + list(_SCHEMA[""])))
+    _check_depth(r, data)
     top = r.table({k: v for k, v in data.items() if k in _SCHEMA[""]}, "", _SCHEMA[""])
     if not 0 <= top.get("seed", 0) <= MAX_SEED:
-        r.fail("seed", f"must be a whole number in 0..{MAX_SEED} (2**63 - 1), got {top['seed']}")
+        r.fail("seed", f"must be a whole number in 0..{MAX_SEED} (2**63 - 1), got "
+               f"{_show(top['seed'])}")  # fmt: skip
     robot = RobotSpec(**r.table(data.get("robot", {}), "robot", _SCHEMA["robot"]))
     if robot.name == "urdf" and robot.urdf is None:
         r.fail("robot.urdf", 'robot.name = "urdf" needs robot.urdf = "path/to/robot.urdf"')
@@ -364,24 +612,63 @@ def task_from_dict(data: dict, path: Path | None = None) -> Task:
     parts = _parts(r, data.get("parts"))
     assembly, arm = _assembly(r, data.get("assembly"), parts)
     search = SearchSpec(**r.table(data.get("search", {}), "search", _SCHEMA["search"]))
-    if not 0 <= search.level <= 3:
-        r.fail("search.level", f"icosphere level must be 0..3, got {search.level}")
-    for key in ("spins", "workers"):
-        if getattr(search, key) < 1:
-            r.fail(f"search.{key}", f"must be >= 1, got {getattr(search, key)}")
-    if search.budget <= 0:
-        r.fail("search.budget", f"must be > 0 s, got {search.budget}")
+    _check_search(r, search)
     planner = PlannerSpec(**r.table(data.get("planner", {}), "planner", _SCHEMA["planner"]))
-    if not 0.0 <= planner.goal_bias <= 1.0:
-        r.fail("planner.goal_bias", f"must be within [0, 1], got {planner.goal_bias}")
-    if planner.time_limit <= 0:
-        r.fail("planner.time_limit", f"must be > 0 s, got {planner.time_limit}")
+    _check_planner(r, planner)
     output = Path(top["output"]) if "output" in top else None
     return Task(
         path=path, parts=parts, assembly=assembly, arm_for_base=arm, robot=robot, hand=hand,
         table=table, search=search, planner=planner, seed=top.get("seed", 0), output=output,
         raw=data,
     )  # fmt: skip
+
+
+def _check_search(r: _Reader, search: SearchSpec) -> None:
+    if not 0 <= search.level <= 3:
+        r.fail("search.level", f"icosphere level must be 0..3, got {_show(search.level)}")
+    for key in ("spins", "workers"):
+        if getattr(search, key) < 1:
+            r.fail(f"search.{key}", f"must be >= 1, got {_show(getattr(search, key))}")
+    if search.spins > MAX_SPINS:
+        r.fail("search.spins", f"at most {MAX_SPINS:,} spins, got {_show(search.spins)}")
+    directions = 10 * 4**search.level + 2
+    if directions * search.spins > MAX_ORIENTATIONS:
+        r.fail(
+            "search.spins",
+            f"level {search.level} ({directions} directions) x {search.spins} spins = "
+            f"{directions * search.spins:,} orientations, over the {MAX_ORIENTATIONS:,} a "
+            f"search takes: at most {MAX_ORIENTATIONS // directions} spins at this level",
+        )
+    if search.workers > MAX_WORKERS:
+        r.fail("search.workers", f"at most {MAX_WORKERS} threads, got {_show(search.workers)}")
+    if search.budget <= 0:
+        r.fail("search.budget", f"must be > 0 s, got {search.budget}")
+    if not 0 <= search.max_solutions <= MAX_INT32:
+        r.fail(
+            "search.max_solutions",
+            f"must be a whole number in 0..{MAX_INT32} (0 = all), got "
+            f"{_show(search.max_solutions)}",
+        )
+
+
+def _check_planner(r: _Reader, planner: PlannerSpec) -> None:
+    """The bounds :func:`dualasm.plan_motion` (its C++ options) puts on the same settings."""
+    if not 0.0 <= planner.goal_bias <= 1.0:
+        r.fail("planner.goal_bias", f"must be within [0, 1], got {planner.goal_bias}")
+    if not 0 < planner.time_limit <= MAX_TIME_LIMIT:
+        r.fail(
+            "planner.time_limit",
+            f"must be > 0 s and at most {MAX_TIME_LIMIT:g} s (a day), got {planner.time_limit}",
+        )
+    if planner.range < 0:
+        r.fail(
+            "planner.range", f"must be >= 0 rad (0 = the planner's default), got {planner.range}"
+        )
+    if not 0 <= planner.shortcut_attempts <= MAX_INT32:
+        r.fail(
+            "planner.shortcut_attempts",
+            f"must be a whole number in 0..{MAX_INT32}, got {_show(planner.shortcut_attempts)}",
+        )
 
 
 def _hand(r: _Reader, data: Any) -> HandSpec:
@@ -400,7 +687,8 @@ def _parts(r: _Reader, data: Any) -> dict[str, PartSpec]:
     if not isinstance(data, dict) or len(data) != 2:
         r.fail(
             "parts",
-            f"expected exactly two parts, got {len(data) if isinstance(data, dict) else data!r}",
+            "expected exactly two parts, got "
+            + (str(len(data)) if isinstance(data, dict) else _show(data)),
         )
     parts = {}
     for name, spec in data.items():
@@ -425,16 +713,26 @@ def _assembly(r: _Reader, data: Any, parts: dict[str, PartSpec]) -> tuple[Assemb
             r.fail(f"assembly.{key}", "missing")
     for key in ("base", "other"):
         if f[key] not in parts:
-            r.fail(f"assembly.{key}", f"{f[key]!r} is not a part" + _did_you_mean(f[key], parts))
+            r.fail(
+                f"assembly.{key}", f"{_show(f[key])} is not a part" + _did_you_mean(f[key], parts)
+            )
     if f["base"] == f["other"]:
         r.fail("assembly.other", "must differ from assembly.base")
-    d = np.asarray(f["direction"])
-    if np.linalg.norm(d) < 1e-9:
+    d = np.asarray(f["direction"], dtype=float)
+    norm = math.hypot(*d)  # no overflow: [0, 0, 1e300] has norm 1e300, not inf
+    if norm == 0.0:
         r.fail("assembly.direction", "must be a non-zero vector")
+    lo, hi = QUAT_NORM_RANGE
+    if not lo <= norm <= hi:
+        r.fail(
+            "assembly.direction",
+            f"{list(f['direction'])} has length {norm:.3g}, outside [{lo:g}, {hi:g}]: give an "
+            "axis of about unit length",
+        )
     retreat = f.get("retreat", 0.07)
     if retreat <= 0:
         r.fail("assembly.retreat", f"must be > 0 m, got {retreat}")
-    spec = AssemblySpec(f["base"], f["other"], f["pose"], d / np.linalg.norm(d), retreat)
+    spec = AssemblySpec(f["base"], f["other"], f["pose"], d / norm, retreat)
     return spec, f.get("arm_for_base", "right")
 
 

@@ -24,6 +24,11 @@ if TYPE_CHECKING:
     from .task import Task
 
 
+#: How far (m) a part's lowest point may lie from the table top, and two parts overlap, at
+#: their table poses (:meth:`World.check_placement`).
+REST_TOLERANCE = 0.002
+
+
 @dataclass(frozen=True)
 class Table:
     """A box table: its top face at z = ``height`` (m, world), ``size`` (x, y) m centred at
@@ -75,8 +80,21 @@ class World:
     table: Table
 
     @classmethod
-    def from_task(cls, task: Task, *, robot: Robot | None = None, hand: Hand | None = None):
-        """Load the task's robot (unless given), hand (unless given) and part meshes, once."""
+    def from_task(
+        cls,
+        task: Task,
+        *,
+        robot: Robot | None = None,
+        hand: Hand | None = None,
+        check: bool = True,
+        tolerance: float = REST_TOLERANCE,
+    ):
+        """Load the task's robot (unless given), hand (unless given) and part meshes, once.
+
+        ``check``: the task's placement is checked (:meth:`check_placement`, ``tolerance``
+        m) and a :class:`dualasm.TaskError` naming the field raised: parts that float above
+        the table, sink into it, lie off it or overlap each other, a table the arms cannot
+        work on."""
         from .pipeline import make_robot
 
         robot = make_robot(task) if robot is None else robot
@@ -85,7 +103,153 @@ class World:
         for name, spec in task.parts.items():
             meshes[name], parts[name] = load_part_mesh(spec.mesh, spec.unit, name)
         poses = {n: np.array(p.T_world_part, dtype=float) for n, p in task.parts.items()}
-        return cls(robot, hand, meshes, parts, poses, task.table)
+        world = cls(robot, hand, meshes, parts, poses, task.table)
+        if check:
+            world.check_placement(task.path, tolerance=tolerance)
+        return world
+
+    def check_placement(self, path=None, *, tolerance: float = REST_TOLERANCE) -> None:
+        """Raise a :class:`dualasm.TaskError` (naming the task file ``path`` and the field)
+        unless the scene is one the robot can start from:
+
+        - ``table.height``: the table top lies below both arms' shoulders (the first link of
+          each arm, at the initial pose) and within each arm's reach below them (the summed
+          lengths of its links, a bound on how far it reaches);
+        - ``parts.NAME.pose``: each part rests on the table top: its lowest point (mesh
+          vertices at its table pose) within ``tolerance`` m of the top (else it "floats" or
+          "sinks" so many mm), its footprint (the vertices within ``tolerance`` of the lowest)
+          on the table's x-y extent;
+        - ``parts.NAME.pose``: the parts do not overlap each other at their table poses
+          (touching, or overlapping by less than ``tolerance``, is allowed).
+        """
+        from .task import TaskError
+
+        where = str(path) if path is not None else "<task>"
+
+        def fail(field: str, message: str):
+            raise TaskError(f"{where}: {field}: {message}")
+
+        self._check_table_height(fail)
+        t = self.table
+        cx, cy = t.center
+        hx, hy = t.size[0] / 2, t.size[1] / 2
+        for name in self.meshes:
+            V = self._world_vertices(name)
+            field = f"parts.{name}.pose"
+            low = float(V[:, 2].min())
+            foot = V[V[:, 2] <= low + tolerance]
+            beyond = max(
+                float(np.max(np.abs(foot[:, 0] - cx)) - hx),
+                float(np.max(np.abs(foot[:, 1] - cy)) - hy),
+            )
+            if beyond > tolerance:
+                fail(
+                    field,
+                    f"part {name!r} lies off the table: its footprint reaches {beyond * 1e3:.1f} "
+                    f"mm beyond the table's edge (the table spans x {cx - hx:.3f}..{cx + hx:.3f} "
+                    f"m, y {cy - hy:.3f}..{cy + hy:.3f} m)",
+                )
+            gap = low - t.height
+            if gap > tolerance:
+                fail(
+                    field,
+                    f"part {name!r} floats {gap * 1e3:.1f} mm above the table (its lowest point is "
+                    f"at z = {low:.4f} m, the table top at z = {t.height:.4f} m): a part must "
+                    "rest on the table",
+                )
+            if gap < -tolerance:
+                fail(
+                    field,
+                    f"part {name!r} sinks {-gap * 1e3:.1f} mm into the table (its lowest point is "
+                    f"at z = {low:.4f} m, the table top at z = {t.height:.4f} m): a part must "
+                    "rest on the table",
+                )
+        names = list(self.meshes)
+        for i, a in enumerate(names):
+            for b in names[i + 1 :]:
+                depth = self._overlap(a, b, tolerance)
+                if depth is not None:
+                    fail(
+                        f"parts.{a}.pose",
+                        f"part {a!r} overlaps part {b} at their table poses (by about "
+                        f"{depth * 1e3:.1f} mm: the shortest shift along x, y or z that parts "
+                        "them)",
+                    )
+
+    def _world_vertices(self, name: str) -> np.ndarray:
+        T = self.T_world_part[name]
+        return np.asarray(self.meshes[name].vertices) @ T[:3, :3].T + T[:3, 3]
+
+    def _check_table_height(self, fail) -> None:
+        """The table top below both shoulders and within both arms' reach below them."""
+        model, q0 = self.robot.model, self.robot.initial_pose
+        h = self.table.height
+        for arm in ("right", "left"):
+            try:
+                chain = [self.robot.tip_link(arm)]
+                while True:
+                    parent = model.link_parent(chain[-1])
+                    if parent is None or model.link_arm(parent) != arm:
+                        break
+                    chain.append(parent)
+                P = np.array([self.robot.link_pose(link, q0)[:3, 3] for link in chain])
+            except (_core.InputError, RuntimeError):  # a model without a plain arm chain
+                continue
+            shoulder, z = chain[-1], float(P[-1, 2])
+            reach = float(np.sum(np.linalg.norm(np.diff(P, axis=0), axis=1)))
+            if h >= z:
+                fail(
+                    "table.height",
+                    f"the table top at z = {h:.3f} m is not below the {arm} arm's shoulder "
+                    f"({shoulder} at z = {z:.3f} m, world frame {model.base_link}): the arms "
+                    "work on a table below them",
+                )
+            if h < z - reach:
+                fail(
+                    "table.height",
+                    f"the table top at z = {h:.3f} m is out of the {arm} arm's reach: it reaches "
+                    f"at most {reach:.3f} m below its shoulder ({shoulder} at z = {z:.3f} m), to "
+                    f"z = {z - reach:.3f} m",
+                )
+
+    def _overlap(self, a: str, b: str, tolerance: float) -> float | None:
+        """None if parts ``a`` and ``b`` at their table poses are apart, touch or overlap by
+        less than ``tolerance`` m (an axis shift of ``tolerance`` parts them); else about
+        how deep they overlap (m): the shortest shift along ±x, ±y, ±z that parts them."""
+        from .scene import Scene
+
+        scene = Scene(None, self.hand)
+        for name in (a, b):
+            scene.core.add_object(name, self.meshes[name], self.T_world_part[name])
+        # The scene checks free parts only against moving bodies: hold ``a`` in a hand far
+        # away, so the only body that can meet ``b`` is ``a`` itself.
+        far = np.eye(4)
+        far[:3, 3] = 1e3
+        T_a = self.T_world_part[a]
+
+        def collides(shift) -> bool:
+            T = T_a.copy()
+            T[:3, 3] += shift
+            held = (a, np.linalg.inv(far) @ T)
+            return bool(scene.check_hand(self.hand.max_width, far[None], [b], held=held)[0])
+
+        if not collides(np.zeros(3)):
+            return None
+        Va, Vb = self._world_vertices(a), self._world_vertices(b)
+        span = float(np.max(np.maximum(Va.max(0), Vb.max(0)) - np.minimum(Va.min(0), Vb.min(0))))
+        best = None
+        for axis in range(3):
+            for sign in (1.0, -1.0):
+                step = np.zeros(3)
+                step[axis] = sign
+                if not collides(step * tolerance):
+                    return None  # only touching: a shift of ``tolerance`` parts them
+                lo, hi = tolerance, span + tolerance  # colliding at lo; apart at hi
+                for _ in range(12):
+                    mid = (lo + hi) / 2
+                    lo, hi = (mid, hi) if collides(step * mid) else (lo, mid)
+                best = hi if best is None else min(best, hi)
+        return best
 
     def scene(self) -> Scene:
         """A new collision scene: the robot with this world's hand on both wrists, the table,
@@ -141,4 +305,4 @@ def _vec2(v, what: str) -> tuple[float, float]:
     return _finite(a, what), _finite(b, what)
 
 
-__all__ = ["Table", "World", "load_part_mesh"]
+__all__ = ["REST_TOLERANCE", "Table", "World", "load_part_mesh"]

@@ -227,6 +227,17 @@ void bind_scene(py::module_& m) {
           py::arg("q12"), py::arg("held") = py::none(),
           "Every colliding body pair [(a, b)] of q12 (12,) rad; empty when valid.")
       .def(
+          "colliding_pairs_batch",
+          [](const CollisionScene& s, const py::handle& Q, const std::vector<HeldParts>& held,
+             int workers) {
+            const Eigen::MatrixXd M = to_matrix(Q, kDualDof, "Q");
+            py::gil_scoped_release release;
+            return s.colliding_pairs_batch(M, held, workers);
+          },
+          py::arg("Q"), py::arg("held"), py::kw_only(), py::arg("workers") = 1,
+          "colliding_pairs for each row of Q (N, 12) rad, held[i] (HeldParts) its hands' state\n"
+          "(N entries, or one for all rows): [[(a, b)]] per row. GIL released.")
+      .def(
           "min_distance",
           [](const CollisionScene& s, const py::handle& q12, const std::optional<HeldParts>& held) {
             const Vector12 q = to_q12(q12, *s.robot());

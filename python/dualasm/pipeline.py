@@ -481,21 +481,17 @@ def verify(
         else:
             scene.add_object(name, part.mesh, part.T_world_part, unit=part.scale)
     base, other = p.assembly.base, p.assembly.other
-    bad = 0
-    rel = []  # T_A_B at every sample, for the insertion and final checks
     all_poses = p.part_poses(robot)
-    for i in range(len(traj.times)):
+    rel = [np.linalg.inv(A) @ B for A, B in zip(all_poses[base], all_poses[other])]
+    allowed_in = {
+        SegmentName.LIFT: {(base, "table"), (other, "table")},
+        SegmentName.CLOSE: {(base, "table"), (other, "table")},
+        SegmentName.INSERT: {(base, other)},
+    }
+    bad = 0
+    for i, pairs in enumerate(_colliding_pairs_along(p, scene, all_poses)):
         seg = traj.segment_at(i).name
-        poses = {name: P[i] for name, P in all_poses.items()}
-        for name, T in poses.items():
-            scene.set_object_pose(name, T)
-        rel.append(np.linalg.inv(poses[base]) @ poses[other])
-        allowed = {
-            SegmentName.LIFT: {(base, "table"), (other, "table")},
-            SegmentName.CLOSE: {(base, "table"), (other, "table")},
-            SegmentName.INSERT: {(base, other)},
-        }.get(seg, set())
-        pairs = scene.colliding_pairs(traj.q[i], held={}, jaw_width=_widths(traj, i))
+        allowed = allowed_in.get(seg, set())
         pairs = [
             (a, b) for a, b in pairs if (a, b) not in allowed and (b, a) not in allowed
             and not _hand_holds(p, a, b, traj, i)
@@ -518,6 +514,44 @@ def verify(
     return problems
 
 
+def _colliding_pairs_along(p: Plan, scene, all_poses: dict) -> list[list[tuple[str, str]]]:
+    """Every colliding pair at every trajectory sample, checked in C++ in one call per run of
+    samples whose free (not held) parts stay put: held parts ride on their hand (HeldParts),
+    the others are placed where :meth:`Plan.part_poses` puts them (on the table, or where a
+    hand released them)."""
+    from . import _core
+
+    traj = p.trajectory
+    n = len(traj.times)
+    holds = [(k, arm, p.grasps[arm]) for k, arm in enumerate(ARMS) if arm in p.grasps]
+    held, free_key = [], []
+    for i in range(n):
+        h = _core.HeldParts()
+        held_names = set()
+        for k, arm, g in holds:
+            if traj.attached[i, k]:
+                h.hold(arm, g.part, np.linalg.inv(g.T_part_tcp))
+                held_names.add(g.part)
+        for k, arm in enumerate(ARMS):
+            h.set_jaw_width(arm, float(traj.gripper_widths[i, k]))
+        held.append(h)
+        free = sorted(name for name in all_poses if name not in held_names)
+        free_key.append(b"".join(f.encode() + all_poses[f][i].tobytes() for f in free))
+    out: list[list[tuple[str, str]]] = []
+    start = 0
+    while start < n:
+        end = start
+        while end + 1 < n and free_key[end + 1] == free_key[start]:
+            end += 1
+        for name, P in all_poses.items():
+            scene.set_object_pose(name, P[start])
+        Q = np.ascontiguousarray(traj.q[start : end + 1])
+        batch = scene.core.colliding_pairs_batch(Q, held[start : end + 1], workers=2)
+        out += [[tuple(pair) for pair in pairs] for pairs in batch]
+        start = end + 1
+    return out
+
+
 def _insertion_problems(rel: list[np.ndarray], tol_pos: float, tol_rot: float) -> list[str]:
     """``rel``: T_A_B over the 'insert' segment. B must stay on the line from its first to its
     last relative position, with the last relative orientation."""
@@ -538,10 +572,6 @@ def _insertion_problems(rel: list[np.ndarray], tol_pos: float, tol_rot: float) -
 
 def _angle(R: np.ndarray) -> float:
     return float(np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1)))
-
-
-def _widths(traj, i) -> tuple[float, float]:
-    return float(traj.gripper_widths[i, 0]), float(traj.gripper_widths[i, 1])
 
 
 def _hand_holds(p: Plan, a: str, b: str, traj, i: int) -> bool:

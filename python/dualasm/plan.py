@@ -229,7 +229,7 @@ class Trajectory:
         for s in self.segments:
             if not (0 <= s.start <= s.end < n):
                 raise InputError(
-                    f"trajectory segment {s.name!r} spans samples {s.start}..{s.end}, "
+                    f"trajectory segment '{s.name}' spans samples {s.start}..{s.end}, "
                     f"outside 0..{n - 1}"
                 )
 

@@ -880,6 +880,28 @@ std::vector<std::pair<std::string, std::string>> CollisionScene::colliding_pairs
   return out;
 }
 
+std::vector<std::vector<std::pair<std::string, std::string>>> CollisionScene::colliding_pairs_batch(
+    const Eigen::Ref<const Eigen::MatrixXd>& Q, const std::vector<HeldParts>& held,
+    int workers) const {
+  if (Q.cols() != kDualDof)
+    throw InputError("Q has " + std::to_string(Q.cols()) + " columns, expected 12 (q12 per row)");
+  if (!Q.allFinite()) throw InputError("Q has non-finite entries (NaN or inf)");
+  const auto n = static_cast<std::size_t>(Q.rows());
+  if (held.size() != n && held.size() != 1)
+    throw InputError("held has " + std::to_string(held.size()) + " entries for " +
+                     std::to_string(n) + " states: expected one per state (or one for all)");
+  const auto held_at = [&](std::size_t i) -> const HeldParts& {
+    return held.size() == 1 ? held[0] : held[i];
+  };
+  // A bad name or width in held[i] throws in its worker; parallel_for rethrows it here.
+  std::vector<std::vector<std::pair<std::string, std::string>>> out(n);
+  parallel_for(static_cast<int>(n), workers, [&](int i) {
+    const auto k = static_cast<std::size_t>(i);
+    out[k] = colliding_pairs(Q.row(i).transpose(), held_at(k));
+  });
+  return out;
+}
+
 Clearance CollisionScene::min_distance(const Vector12& q12, const HeldParts& held) const {
   Impl::Scratch scratch;
   const Impl::Posed posed = impl_->pose_state(q12, held, scratch);

@@ -117,4 +117,21 @@ TEST(CollisionScene, RobotStatesAreThreadSafeAndNamed) {
     EXPECT_EQ(pairs.empty(), serial[static_cast<std::size_t>(i)] == 1);
     for (const auto& p : pairs) EXPECT_FALSE(scene.allowed(p.first, p.second));
   }
+
+  // The batched report (verify's trajectory check): per row, colliding_pairs with that row's
+  // hands, whatever the worker count; one HeldParts may serve every row.
+  std::vector<HeldParts> held(static_cast<std::size_t>(Q.rows()));
+  for (std::size_t i = 0; i < held.size(); ++i) held[i].jaw_width = {0.01 * (i % 8), 0.08};
+  const auto batch1 = scene.colliding_pairs_batch(Q, held, 1);
+  const auto batch2 = scene.colliding_pairs_batch(Q, held, 2);
+  ASSERT_EQ(batch1.size(), static_cast<std::size_t>(Q.rows()));
+  EXPECT_EQ(batch1, batch2);
+  for (int i = 0; i < Q.rows(); i += 7)
+    EXPECT_EQ(batch1[static_cast<std::size_t>(i)],
+              scene.colliding_pairs(Q.row(i).transpose(), held[static_cast<std::size_t>(i)]));
+  const auto shared = scene.colliding_pairs_batch(Q, {HeldParts{}}, 2);
+  for (int i = 0; i < Q.rows(); ++i)
+    EXPECT_EQ(shared[static_cast<std::size_t>(i)].empty(),
+              serial[static_cast<std::size_t>(i)] == 1);
+  EXPECT_THROW(scene.colliding_pairs_batch(Q, std::vector<HeldParts>(3), 1), InputError);
 }

@@ -133,6 +133,12 @@ class CollisionScene {
   /// Every colliding body pair of the state (each pair once, in check order).
   std::vector<std::pair<std::string, std::string>> colliding_pairs(
       const Vector12& q12, const HeldParts& held = {}) const;
+  /// colliding_pairs for each row of Q (N, 12) rad with held[i] its hands' state (held has N
+  /// entries, or one used for every row): a trajectory checked sample by sample in one call.
+  /// Answer i does not depend on `workers`.
+  std::vector<std::vector<std::pair<std::string, std::string>>> colliding_pairs_batch(
+      const Eigen::Ref<const Eigen::MatrixXd>& Q, const std::vector<HeldParts>& held,
+      int workers = 1) const;
   /// The smallest distance (m) between any checked pair, and which pair.
   Clearance min_distance(const Vector12& q12, const HeldParts& held = {}) const;
 

@@ -161,9 +161,13 @@ def test_box_grasps(box_grasps, box_part, hand):
         np.einsum("nji,njk->nik", R, R), np.broadcast_to(np.eye(3), R.shape), atol=1e-12
     )
     np.testing.assert_allclose(np.linalg.det(R), 1.0, atol=1e-12)
-    o, y = gs.poses[:, :3, 3], gs.poses[:, :3, 1]
-    np.testing.assert_allclose(o + gs.widths[:, None] / 2 * y, gs.contacts[:, 0], atol=1e-12)
-    np.testing.assert_allclose(o - gs.widths[:, None] / 2 * y, gs.contacts[:, 1], atol=1e-12)
+    o, y, z = gs.poses[:, :3, 3], gs.poses[:, :3, 1], gs.poses[:, :3, 2]
+    # The contacts sit on the pads at one of the pad depths (z in the TCP frame).
+    dz = np.einsum("ij,ij->i", gs.contacts.mean(axis=1) - o, z)
+    assert np.isin(np.round(dz, 9), np.round(planner_mod.pad_depths(gs.settings, hand), 9)).all()
+    c = o + dz[:, None] * z
+    np.testing.assert_allclose(c + gs.widths[:, None] / 2 * y, gs.contacts[:, 0], atol=1e-12)
+    np.testing.assert_allclose(c - gs.widths[:, None] / 2 * y, gs.contacts[:, 1], atol=1e-12)
     assert (np.einsum("ij,ij->i", gs.normals[:, 0], y) > 0.95).all()
     assert (np.diff(gs.scores) <= 0).all() and gs.scores.max() <= 1 and gs.scores.min() >= 0
     # No grasp's fingers penetrate the box: the hand clears it at the grasp width + gap...

@@ -163,20 +163,31 @@ def thin_points(points: np.ndarray, spacing: float) -> np.ndarray:
     m = len(points)
     if m == 0 or spacing <= 0:
         return np.arange(m)
-    keep = np.zeros(m, dtype=bool)
-    removed = np.zeros(m, dtype=bool)
+    # A point is kept when no point kept before it lies closer than ``spacing``; the kept
+    # points are bucketed in cubes of side ``spacing``, so only 27 buckets are looked at.
+    pts = np.asarray(points, dtype=np.float64)
+    cells = np.floor((pts - pts.min(axis=0)) / spacing).astype(np.int64).tolist()
+    xyz = pts.tolist()
     s2 = spacing * spacing
-    chunk = 512
-    for s in range(0, m, chunk):
-        block = points[s : s + chunk]
-        d2 = ((block[:, None, :] - points[None, :, :]) ** 2).sum(-1)  # (c, M)
-        for i in range(len(block)):
-            j = s + i
-            if removed[j]:
-                continue
-            keep[j] = True
-            removed |= d2[i] < s2
-    return np.flatnonzero(keep)
+    buckets: dict[tuple[int, int, int], list[int]] = {}
+    keep = []
+    near = [(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1)]
+    for j in range(m):
+        cx, cy, cz = cells[j]
+        px, py, pz = xyz[j]
+        free = True
+        for a, b, c in near:
+            for i in buckets.get((cx + a, cy + b, cz + c), ()):
+                qx, qy, qz = xyz[i]
+                if (px - qx) ** 2 + (py - qy) ** 2 + (pz - qz) ** 2 < s2:
+                    free = False
+                    break
+            if not free:
+                break
+        if free:
+            keep.append(j)
+            buckets.setdefault((cx, cy, cz), []).append(j)
+    return np.asarray(keep, dtype=np.int64)
 
 
 def plane_basis(direction: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -296,3 +307,61 @@ def cast_along(
         test(pi, ti)
         s = e
     return tri_out, t_out
+
+
+def small_convex_hull(points: np.ndarray, tol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
+    """The convex hull of a few points (P, 3) (brute force over all point triples, for P up
+    to a few dozen): ``(vertices (V, 3), faces (F, 3))``, outward-wound, each planar hull
+    face fanned once (no overlapping triangles). ``tol`` (relative to the points' extent)
+    decides coplanarity."""
+    pts = np.unique(np.asarray(points, dtype=np.float64), axis=0)
+    n = len(pts)
+    if n < 4:
+        raise ValueError("a convex hull needs at least 4 points")
+    eps = tol * max(float(np.ptp(pts, axis=0).max()), 1e-300)
+    i, j, k = (a.ravel() for a in np.meshgrid(*(np.arange(n),) * 3, indexing="ij"))
+    t = (i < j) & (j < k)
+    i, j, k = i[t], j[t], k[t]
+    nrm = np.cross(pts[j] - pts[i], pts[k] - pts[i])
+    length = np.linalg.norm(nrm, axis=1)
+    ok = length > eps * eps
+    i, nrm, length = i[ok], nrm[ok] / length[ok, None], length[ok]
+    dist = pts @ nrm.T - np.einsum("ij,ij->i", pts[i], nrm)[None]  # (n, T)
+    above, below = (dist > eps).any(axis=0), (dist < -eps).any(axis=0)
+    face = above ^ below
+    nrm = np.where(above[:, None], -nrm, nrm)[face]  # outward: every point below the plane
+    # One plane per group of (nearly) equal normals; each is fanned over its points.
+    _, first = np.unique(np.round(nrm, 6), axis=0, return_index=True)
+    faces = []
+    for nv in nrm[np.sort(first)]:
+        h = pts @ nv
+        on = np.flatnonzero(h >= h.max() - 2 * eps)
+        if len(on) < 3:
+            continue
+        u, v = plane_basis(nv)
+        ring = on[_hull_2d(np.column_stack([pts[on] @ u, pts[on] @ v]), eps * eps)]
+        faces += [(ring[0], ring[m], ring[m + 1]) for m in range(1, len(ring) - 1)]
+    faces = np.unique(np.asarray(faces, dtype=np.int64), axis=0)
+    used, faces = np.unique(faces, return_inverse=True)
+    return pts[used], faces.reshape(-1, 3)
+
+
+def _hull_2d(xy: np.ndarray, eps: float = 0.0) -> np.ndarray:
+    """Indices of the 2-D convex hull of ``xy`` (n, 2), counter-clockwise (monotone chain);
+    points within a turn of ``eps`` (a cross product, m^2) of collinear are dropped."""
+    order = np.lexsort((xy[:, 1], xy[:, 0]))
+
+    def half(seq):
+        out: list[int] = []
+        for p in seq:
+            while len(out) >= 2:
+                a, b = xy[out[-2]], xy[out[-1]]
+                c = xy[p]
+                if (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]) > eps:
+                    break
+                out.pop()
+            out.append(int(p))
+        return out
+
+    lower, upper = half(order), half(order[::-1])
+    return np.asarray(lower[:-1] + upper[:-1], dtype=np.int64)

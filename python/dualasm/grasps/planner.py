@@ -5,17 +5,33 @@ Pipeline (every stage array-vectorised, seeded, deterministic):
 1. **facets** -- faces grouped into near-planar facets (:func:`facets.segment_facets`).
 2. **pairs** -- facet pairs with opposite normals (``n_a . n_b <= -pair_cos``) facing away
    from each other, close enough for the jaw and overlapping sideways.
-3. **contacts** -- points sampled on the paired facets (``clip(samples_per_vertex * V,
-   min_samples, max_samples)`` per part, area-weighted), dropped within ``border_margin``
-   of a facet border, thinned to ``spacing``; each point's ray along the pair axis must hit
-   the paired facet, also away from its border, at a distance the jaw can span.
-4. **poses** -- at each contact pair the TCP sits at the midpoint, its y axis along the
-   pair axis (from the -y contact to the +y contact), its approach z turned about y in
-   ``rotation_steps`` equal steps. The 2F-85 is symmetric under 180 deg about z (turning
-   it swaps the fingers and nothing else), so a grasp with the fingers swapped is the same
-   pose and is not emitted; for an asymmetric hand both finger orders are.
-5. **collision** -- the hand-only check against the part (C++, FCL): the hand open at
-   ``min(width + open_clearance, max_width)`` and at ``width + grasp_gap``.
+3. **contacts**, from two sources:
+
+   - *facets* (the paper's): points sampled on the paired facets (``clip(samples_per_vertex
+     * V, min_samples, max_samples)`` per part, area-weighted), dropped within
+     ``border_margin`` of a facet border, thinned to ``spacing``; each point's ray along the
+     pair axis must hit the paired facet, also away from its border, at a distance the jaw
+     can span;
+   - *surface* (:mod:`.antipodal`, for curved and finely tessellated surfaces): on the faces
+     of every facet that got no facet contact, ``antipodal_samples`` points (0: off), each
+     paired with the exit of its inward normal ray when that exit's normal lies in the
+     friction cone (``friction``) of the closing line, both ``border_margin`` off sharp
+     edges, thinned to ``spacing``.
+
+4. **poses** -- at each contact pair the closing axis y runs from the -y contact to the +y
+   contact, the approach z is turned about y in ``rotation_steps`` equal steps, and the
+   contacts sit on the pads at ``depth_steps`` depths along z: from the pad centre (the
+   paper's grasp, TCP at the contacts' midpoint) to the pad's tip end (for the 2F-85 5 mm
+   from the fingertip, so small parts and thin plates are pinched by the fingertips). The
+   2F-85 is symmetric under 180 deg about z (turning it swaps the fingers and nothing
+   else), so a grasp with the fingers swapped is the same pose and is not emitted; for an
+   asymmetric hand both finger orders are.
+5. **collision** -- the hand-only check against the part (C++, FCL): the whole hand open at
+   ``min(width + open_clearance, max_width)`` must clear the part; then the fingers at the
+   grasp, backed off ``penetration_tol`` each (jaw ``width + 2 penetration_tol``), must
+   clear it: the pads touch the part by design, a finger that sinks deeper or touches it
+   elsewhere does not. The funnel in ``stats`` says which piece hit (``hit_open_<piece>``,
+   ``hit_grasp_<piece>``).
 6. **score** -- see :class:`GraspPlannerSettings`; grasps are sorted best first.
 """
 
@@ -32,12 +48,22 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._core import InputError
-from ..hand import Hand, as_hand
-from .facets import Facets, cast_along, segment_distance, segment_facets, thin_points
+from ..hand import Hand, HandPiece, as_hand
+from .antipodal import antipodal_contacts, cone_cos, sharp_edges
+from .facets import (
+    Facets,
+    cast_along,
+    segment_distance,
+    segment_facets,
+    small_convex_hull,
+    thin_points,
+)
 from .part import Part, load_part
 
 #: Bumped whenever the planner's output for the same inputs changes (invalidates DB sets).
-PLANNER_VERSION = 1
+#: 3: contacts at several pad depths, surface (antipodal) contacts, a penetration tolerance,
+#: the per-piece funnel (2 was an unreleased development state of the same).
+PLANNER_VERSION = 3
 
 STAGES = ("load", "facets", "pairs", "contacts", "poses", "collision", "score")
 
@@ -57,12 +83,24 @@ class GraspPlannerSettings:
     8-vertex box gets more than 40 points), none within ``border_margin`` of a facet border,
     no two closer than ``spacing``.
 
+    Surface contacts (curved and finely tessellated surfaces, see :mod:`.antipodal`): at
+    most ``antipodal_samples`` points (0 turns the source off; 4 per ``(spacing / 2)^2`` of
+    area) on the faces of the facets the facet method left without contacts, paired with the
+    exit of their inward normal ray. Every contact pair, of either source, is kept only when
+    both face normals lie in the friction cone of the closing line, half-angle
+    ``atan(friction)`` (0.5: 26.6 deg).
+
     Poses and jaw: ``rotation_steps`` approach directions about the closing axis
-    (8: every 45 deg). A contact pair fits when ``hand.min_width <= width <= max_width -
-    min_open_slack`` (the fingers must open wider than the part to slide over it). The hand
-    is checked open at ``min(width + open_clearance, max_width)`` and closed at ``width +
-    grasp_gap`` (so the pads resting on the part do not count as a collision; a pad that
-    would sink deeper than ``grasp_gap`` into a tilted or curved facet does).
+    (8: every 45 deg), each at ``depth_steps`` contact depths along the pad: the contacts sit
+    at ``z = pad_length / 2 * k / (depth_steps - 1)``, k = 0 .. depth_steps - 1, in the TCP
+    frame (3: the pad centre, halfway, the pad's tip end; 1: the centre only, the paper's
+    grasp). A contact pair fits when ``hand.min_width <= width <= max_width -
+    min_open_slack`` (the fingers must open wider than the part to slide over it). The whole
+    hand is checked open at ``min(width + open_clearance, max_width)``; the fingers at the
+    grasp are checked backed off by ``penetration_tol`` each (jaw ``width + 2 *
+    penetration_tol``): the pads touch the part by design, a grasp whose fingers sink more
+    than ``penetration_tol`` into it (a flat pad on a tilted or concave face) or touch it
+    away from the pad plane is rejected.
 
     Score, in [0, 1], best first: ``(w_area * area + w_com * com + w_margin * margin) /
     (w_area + w_com + w_margin)`` with
@@ -90,7 +128,10 @@ class GraspPlannerSettings:
     rotation_steps: int = 8
     open_clearance: float = 0.010
     min_open_slack: float = 0.002
-    grasp_gap: float = 0.001
+    penetration_tol: float = 0.001
+    depth_steps: int = 3
+    friction: float = 0.5
+    antipodal_samples: int = 1000
     pad_grid: int = 5
     w_area: float = 0.4
     w_com: float = 0.4
@@ -103,7 +144,8 @@ class GraspPlannerSettings:
                     f"GraspPlannerSettings.{name} must be {what}, got {getattr(self, name)!r}"
                 )
 
-        for name in ("seed", "min_samples", "max_samples", "rotation_steps", "pad_grid"):
+        ints = ("seed", "min_samples", "max_samples", "rotation_steps", "pad_grid")
+        for name in (*ints, "depth_steps", "antipodal_samples"):
             need(isinstance(getattr(self, name), (int, np.integer)), name, "an integer")
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
@@ -114,15 +156,25 @@ class GraspPlannerSettings:
         need(self.samples_per_vertex > 0, "samples_per_vertex", "> 0")
         need(self.min_samples >= 1, "min_samples", ">= 1")
         need(self.max_samples >= self.min_samples, "max_samples", ">= min_samples")
-        for name in ("border_margin", "spacing", "open_clearance", "min_open_slack", "grasp_gap"):
+        lengths = ("border_margin", "spacing", "open_clearance", "min_open_slack")
+        for name in (*lengths, "penetration_tol"):
             need(getattr(self, name) >= 0, name, ">= 0 m")
         need(self.rotation_steps >= 1, "rotation_steps", ">= 1")
+        need(self.depth_steps >= 1, "depth_steps", ">= 1")
+        need(self.friction > 0, "friction", "> 0 (a friction coefficient)")
+        need(self.antipodal_samples >= 0, "antipodal_samples", ">= 0")
         need(self.pad_grid >= 1, "pad_grid", ">= 1")
         for name in ("w_area", "w_com", "w_margin"):
             need(getattr(self, name) >= 0, name, ">= 0")
         need(
             self.w_area + self.w_com + self.w_margin > 0, "w_area", "such that the weights sum > 0"
         )
+
+    @property
+    def grasp_gap(self) -> float:
+        """``2 * penetration_tol`` (m): how much wider than the contact width the jaw is when
+        the fingers are checked at the grasp (derived, not a setting of its own)."""
+        return 2.0 * self.penetration_tol
 
     def to_dict(self) -> dict:
         """The settings as a JSON-able dict (field name -> value)."""
@@ -161,7 +213,7 @@ class GraspStatus(enum.Enum):
     """Outcome of planning one part. Only ``FOUND`` has grasps; the others say why not."""
 
     FOUND = "found"
-    NO_FACET_PAIRS = "no_facet_pairs"  #: no two facets with opposite normals facing apart
+    NO_FACET_PAIRS = "no_facet_pairs"  #: no opposite facets facing apart, no surface pair
     TOO_WIDE = "too_wide"  #: opposite facets exist, none close enough for the jaw
     NO_CONTACTS = "no_contacts"  #: pairs fit, but no contact survived border/overlap tests
     ALL_COLLIDE = "all_collide"  #: every hand pose hit the part
@@ -331,64 +383,121 @@ def _plan(part: Part, hand: Hand, s: GraspPlannerSettings, workers: int, done, t
     stats["facets"] = len(facets)
     done("facets")
 
+    # The facet method (the paper's). ``facet_why`` says why it found nothing.
+    facet_why: tuple[GraspStatus, str] | None = None
     pairs = find_facet_pairs(part, facets, s.pair_cos)
     stats["pairs_opposite"] = int(pairs["n_opposite"])
     stats["pairs_facing_apart"] = int(len(pairs["a"]))
+    stats["pairs_fit_jaw"] = 0
     if len(pairs["a"]) == 0:
-        done("pairs")
-        return result(
+        facet_why = (
             GraspStatus.NO_FACET_PAIRS,
-            f"{part.name}: no two facets have opposite normals (within acos({s.pair_cos:g})) "
-            "and face away from each other: nothing for a parallel jaw to pinch",
+            f"no two facets have opposite normals (within acos({s.pair_cos:g})) and face away "
+            "from each other",
         )
-    lower = pairs["lower"]
-    fit = (lower <= max_fit) & pairs["side_overlap"]
-    stats["pairs_fit_jaw"] = int(fit.sum())
-    if not fit.any():
-        done("pairs")
-        narrow = float(pairs["lower"].min())
-        return result(
-            GraspStatus.TOO_WIDE,
-            f"{part.name}: no grasps: the narrowest pair of opposite facets is "
-            f"{narrow * 1000:.1f} mm apart, wider than the {hand.name} jaw can take "
-            f"({max_fit * 1000:.1f} mm: max_width {hand.max_width * 1000:.1f} mm - "
-            f"min_open_slack {s.min_open_slack * 1000:.1f} mm)",
-        )
-    pa, pb, axis = pairs["a"][fit], pairs["b"][fit], pairs["axis"][fit]
+    else:
+        lower = pairs["lower"]
+        fit = (lower <= max_fit) & pairs["side_overlap"]
+        stats["pairs_fit_jaw"] = int(fit.sum())
+        if not fit.any():
+            narrow = float(lower.min())
+            facet_why = (
+                GraspStatus.TOO_WIDE,
+                f"the narrowest pair of opposite facets is {narrow * 1000:.1f} mm apart, wider "
+                f"than the {hand.name} jaw can take ({max_fit * 1000:.1f} mm: max_width "
+                f"{hand.max_width * 1000:.1f} mm - min_open_slack {s.min_open_slack * 1000:.1f} "
+                "mm)",
+            )
     done("pairs")
 
-    c = find_contacts(part, facets, pa, pb, axis, s, hand, max_fit, rng, stats)
-    if len(c["p"]) == 0:
-        done("contacts")
-        done("poses")
-        status, why = (
-            GraspStatus.NO_CONTACTS,
-            (
+    for k in ("samples", "samples_off_border", "samples_thinned", "contact_hits"):
+        stats[k] = 0
+    stats["contacts_in_jaw"] = 0
+    if facet_why is None:
+        c = find_contacts(
+            part, facets, pairs["a"][fit], pairs["b"][fit], pairs["axis"][fit], s, hand,
+            max_fit, rng, stats,
+        )  # fmt: skip
+        if len(c["p"]) == 0:
+            facet_why = (
+                GraspStatus.NO_CONTACTS,
                 f"no contact point {s.border_margin * 1000:g} mm inside a facet has its ray "
-                "along the pair axis hit the paired facet (facets too small or not overlapping)"
-            ),
-        )
-        if stats["contacts_in_jaw"] == 0 and stats["contact_hits"] > 0:
-            status, why = (
-                GraspStatus.TOO_WIDE,
-                (
+                "along the pair axis hit the paired facet (facets too small or not overlapping)",
+            )
+            if stats["contacts_in_jaw"] == 0 and stats["contact_hits"] > 0:
+                facet_why = (
+                    GraspStatus.TOO_WIDE,
                     f"all {stats['contact_hits']} contact pairs are wider than the {hand.name} "
-                    f"jaw can take ({max_fit * 1000:.1f} mm)"
-                ),
+                    f"jaw can take ({max_fit * 1000:.1f} mm)",
+                )
+            elif stats["contacts_in_jaw"] > 0:
+                facet_why = (
+                    GraspStatus.NO_CONTACTS,
+                    f"all {stats['contacts_in_jaw']} contact pairs that fit the jaw land within "
+                    f"{s.border_margin * 1000:g} mm of the paired facet's border",
+                )
+    else:
+        c = _empty_contacts()
+    # Both contact normals in the friction cone of the closing line (faces of a curved
+    # facet can lean further than the facet's mean normal).
+    cc = cone_cos(s.friction)
+    in_cone = (np.einsum("ij,ij->i", c["n_p"], c["y"]) >= cc) & (
+        np.einsum("ij,ij->i", c["n_q"], c["y"]) <= -cc
+    )
+    stats["contacts_friction"] = int((~in_cone).sum())
+    if not in_cone.all():
+        c = {k: v[in_cone] for k, v in c.items()}
+        if len(c["p"]) == 0:
+            facet_why = (
+                GraspStatus.NO_CONTACTS,
+                f"all {stats['contacts_friction']} facet contact pairs have a normal outside "
+                f"the friction cone (mu {s.friction:g})",
             )
-        elif stats["contacts_in_jaw"] > 0:
-            why = (
-                f"all {stats['contacts_in_jaw']} contact pairs that fit the jaw land within "
-                f"{s.border_margin * 1000:g} mm of the paired facet's border"
-            )
-        return result(status, f"{part.name}: no grasps: {why}")
-    done("contacts")
+    stats["contacts_over_stroke"] = int(stats["contact_hits"] - stats["contacts_in_jaw"])
+    stats["contacts_facet"] = int(len(c["p"]))
 
-    g = _poses(c, s, hand)
+    # Surface (antipodal) contacts on the facets the facet method left without contacts.
+    covered = np.unique(np.concatenate([c["fa"], c["fb"]]).astype(np.int64))
+    source = np.flatnonzero(~np.isin(facets.labels, covered))
+    a_stats: dict = {}
+    if s.antipodal_samples > 0 and len(source):
+        a = antipodal_contacts(
+            mesh, source, s.antipodal_samples, rng, friction=s.friction, spacing=s.spacing,
+            edge_margin=s.border_margin, edges=sharp_edges(mesh, s.facet_cos),
+            min_width=hand.min_width, max_width=max_fit, stats=a_stats,
+        )  # fmt: skip
+        a["fa"] = facets.labels[a.pop("face_p")]
+        a["fb"] = facets.labels[a.pop("face_q")]
+        c = {k: np.concatenate([c[k], a[k]]) for k in c}
+    narrowest = a_stats.pop("antipodal_narrowest", float("inf"))
+    stats.update(a_stats)
+    stats["contacts_antipodal"] = int(len(c["p"]) - stats["contacts_facet"])
+    stats["contacts"] = int(len(c["p"]))
+    done("contacts")
+    if len(c["p"]) == 0:
+        done("poses")
+        status, why = facet_why if facet_why is not None else (GraspStatus.NO_CONTACTS, "")
+        if a_stats.get("antipodal_thinned", 0):
+            if status is GraspStatus.NO_FACET_PAIRS and a_stats["antipodal_too_wide"] > 0:
+                status = GraspStatus.TOO_WIDE
+                why += (
+                    f"; the narrowest antipodal surface pair is {narrowest * 1000:.1f} mm apart, "
+                    f"wider than the {hand.name} jaw can take ({max_fit * 1000:.1f} mm)"
+                )
+            else:
+                why += f"; surface points: {_antipodal_summary(a_stats, s)}"
+        what = {
+            GraspStatus.NO_FACET_PAIRS: "nothing for a parallel jaw to pinch",
+        }.get(status)
+        return result(status, f"{part.name}: no grasps: {why}" + (f": {what}" if what else ""))
+
+    g = _at_depths(_poses(c, s, hand), s, hand)
     stats["poses"] = len(g["widths"])
     done("poses")
 
-    keep, n_open, n_closed = _filter_collisions(part, hand, g["poses"], g["widths"], s, workers)
+    keep, n_open, n_closed = _filter_collisions(
+        part, hand, g["poses"], g["widths"], s, workers, stats, depths=pad_depths(s, hand)
+    )
     stats["collide_open"] = n_open
     stats["collide_grasp"] = n_closed
     g = {k: v[keep] for k, v in g.items()}
@@ -399,7 +508,7 @@ def _plan(part: Part, hand: Hand, s: GraspPlannerSettings, workers: int, done, t
         return result(
             GraspStatus.ALL_COLLIDE,
             f"{part.name}: no grasps: all {stats['poses']} hand poses hit the part "
-            f"({n_open} open, {n_closed} more at the grasp width)",
+            f"({n_open} open, {n_closed} more at the grasp width): " + _hit_summary(stats, hand, s),
         )
 
     g["score_terms"] = _score_terms(part, facets, g, s, hand)
@@ -411,10 +520,42 @@ def _plan(part: Part, hand: Hand, s: GraspPlannerSettings, workers: int, done, t
     n = len(g["scores"])
     return result(
         GraspStatus.FOUND,
-        f"{part.name}: {n} grasps ({stats['contacts']} contact pairs x {s.rotation_steps} "
-        f"rotations = {stats['poses']} poses, {n_open + n_closed} hit the part)",
+        f"{part.name}: {n} grasps ({stats['contacts']} contact pairs: "
+        f"{stats['contacts_facet']} on facets, {stats['contacts_antipodal']} on the surface; "
+        f"x {s.rotation_steps} rotations x {s.depth_steps} depths = {stats['poses']} poses, "
+        f"{n_open + n_closed} hit the part)",
         g,
     )
+
+
+def _empty_contacts() -> dict:
+    v = np.zeros((0, 3))
+    i = np.zeros(0, dtype=np.int64)
+    return {"p": v, "q": v, "y": v, "width": np.zeros(0), "n_p": v, "n_q": v, "fa": i, "fb": i}
+
+
+def _antipodal_summary(st: dict, s: GraspPlannerSettings) -> str:
+    return (
+        f"{st.get('antipodal_thinned', 0)} sampled, {st.get('antipodal_no_exit', 0)} with no "
+        f"opposite side, {st.get('antipodal_friction', 0)} outside the friction cone (mu "
+        f"{s.friction:g}), {st.get('antipodal_too_wide', 0)} wider than the jaw, "
+        f"{st.get('antipodal_near_edge', 0)} within {s.border_margin * 1000:g} mm of an edge"
+    )
+
+
+def _hit_summary(stats: dict, hand: Hand, s: GraspPlannerSettings) -> str:
+    """'palm 12, finger_pos 30 (open); finger_pos 4 (sinks > 1 mm)' from the stats."""
+    parts = []
+    for key, what in (("hit_open", "open"), ("hit_grasp", f"sinks > {_mm(s.penetration_tol)}")):
+        hits = [(p.name, stats.get(f"{key}_{p.name}", 0)) for p in hand.pieces]
+        hits = [f"{n} {v}" for n, v in sorted(hits, key=lambda kv: -kv[1]) if v]
+        if hits:
+            parts.append(", ".join(hits) + f" ({what})")
+    return "; ".join(parts) if parts else "no piece named"
+
+
+def _mm(x: float) -> str:
+    return f"{x * 1000:g} mm"
 
 
 def _empty_arrays() -> dict:
@@ -619,41 +760,164 @@ def _poses(c: dict, s: GraspPlannerSettings, hand: Hand) -> dict:
     return g
 
 
-def _filter_collisions(part, hand, poses, widths, s, workers) -> tuple[np.ndarray, int, int]:
-    """Keep mask (N,) of the poses whose hand clears the part open and at the grasp width,
-    and the counts rejected open / (additionally) at the grasp width."""
-    scene = _part_scene(part, hand)
+def pad_depths(s: GraspPlannerSettings, hand: Hand) -> np.ndarray:
+    """The contact positions (D,) m along the pad (TCP z): ``depth_steps`` from the pad
+    centre (0) to its tip end (``pad_length / 2``)."""
+    D = s.depth_steps
+    return hand.pad_length / 2 * (np.arange(D) / (D - 1) if D > 1 else np.zeros(1))
+
+
+def _at_depths(g: dict, s: GraspPlannerSettings, hand: Hand) -> dict:
+    """Each pose of ``g`` (TCP at the contacts' midpoint) at every :func:`pad_depths`
+    depth: the TCP moved back along -z so that the contacts sit at that z on the pads."""
+    dz = pad_depths(s, hand)
+    D = len(dz)
+    out = {k: np.repeat(v, D, axis=0) for k, v in g.items()}
+    z = out["poses"][:, :3, 2]
+    out["poses"][:, :3, 3] -= np.tile(dz, len(g["poses"]))[:, None] * z
+    return out
+
+
+def _filter_collisions(
+    part, hand, poses, widths, s, workers, stats: dict | None = None, depths=None
+) -> tuple[np.ndarray, int, int]:
+    """Keep mask (N,) of the poses whose whole hand clears the part open and whose fingers
+    clear it at the grasp, backed off ``penetration_tol`` each, and the counts rejected
+    open / (additionally) at the grasp. ``stats`` gets, per hand piece, how many rejected
+    poses that piece hit: ``hit_open_<piece>`` open, ``hit_grasp_<piece>`` at the grasp (a
+    pose that hits with two pieces counts for both).
+
+    ``depths`` (D,) m, when the poses come from :func:`_at_depths` (D consecutive poses per
+    contact pair and rotation, the TCP moved back by ``depths[k]``): the fingers of all D
+    are first checked in one go, swept along z over the depths (convex hull); only where
+    the sweep hits are the D checked one by one. The answer is the same."""
+    stats = {} if stats is None else stats
+    scenes = _Scenes(part, hand)
     open_w = np.minimum(widths + s.open_clearance, hand.max_width)
-    hit_open = hand_collides(part, hand, open_w, poses, workers=workers, scene=scene)
+    hit_open = hand_collides(part, hand, open_w, poses, workers=workers, scene=scenes.all)
+    idx = np.flatnonzero(hit_open)
+    for p in hand.pieces:
+        stats[f"hit_open_{p.name}"] = scenes.count_hits(p.name, open_w[idx], poses[idx], workers)
     rest = np.flatnonzero(~hit_open)
     hit_closed = np.zeros(len(poses), dtype=bool)
-    closed_w = np.minimum(widths[rest] + s.grasp_gap, hand.max_width)
-    hit_closed[rest] = hand_collides(
-        part, hand, closed_w, poses[rest], workers=workers, scene=scene
-    )
+    fingers = [p for p in hand.pieces if p.moves != 0]
+    closed_w = np.minimum(widths + 2 * s.penetration_tol, hand.max_width)
+    D = 1 if depths is None else len(depths)
+    swept = scenes.swept(np.asarray(depths)) if D > 1 and len(poses) % D == 0 else None
+    if fingers and rest.size and swept is not None:
+        # Depth-0 frame of each group of D: T_part_tcp(k) = T0 Trans(0, 0, -depths[k]).
+        base = np.unique(rest // D)
+        T0 = poses[base * D].copy()
+        T0[:, :3, 3] += depths[0] * T0[:, :3, 2]
+        sweep_hit = np.zeros(len(poses) // D, dtype=bool)
+        sweep_hit[base] = hand_collides(
+            part, hand, closed_w[base * D], T0, workers=workers, scene=swept, round_up=False
+        )
+        rest = rest[sweep_hit[rest // D]]
+    if fingers and rest.size:
+        hit_closed[rest] = hand_collides(
+            part, hand, closed_w[rest], poses[rest], workers=workers, scene=scenes.fingers,
+            round_up=False,
+        )  # fmt: skip
+        idx = rest[hit_closed[rest]]
+        for p in fingers:
+            n = scenes.count_hits(p.name, closed_w[idx], poses[idx], workers, round_up=False)
+            stats[f"hit_grasp_{p.name}"] = n
+    else:
+        for p in fingers:
+            stats[f"hit_grasp_{p.name}"] = 0
     keep = ~(hit_open | hit_closed)
     return keep, int(hit_open.sum()), int(hit_closed.sum())
+
+
+class _Scenes:
+    """Hand-only scenes with the part: the whole hand (``all``), its moving pieces
+    (``fingers``) and, built on demand, each piece alone and the fingers swept over the
+    contact depths."""
+
+    def __init__(self, part: Part, hand: Hand):
+        self.part, self.hand = part, hand
+        self.all = _part_scene(part, hand)
+        self._one: dict[str, object] = {}
+        fingers = tuple(p for p in hand.pieces if p.moves != 0)
+        self.fingers = _part_scene(part, _sub_hand(hand, fingers)) if fingers else None
+
+    def count_hits(self, piece: str, widths, poses, workers: int, round_up: bool = True) -> int:
+        if len(poses) == 0:
+            return 0
+        if piece not in self._one:
+            pieces = tuple(p for p in self.hand.pieces if p.name == piece)
+            self._one[piece] = _part_scene(self.part, _sub_hand(self.hand, pieces))
+        hit = hand_collides(
+            self.part, self.hand, widths, poses, workers=workers, scene=self._one[piece],
+            round_up=round_up,
+        )  # fmt: skip
+        return int(hit.sum())
+
+    def swept(self, depths: np.ndarray):
+        """A scene with the fingers swept from TCP z offset ``-depths.min()`` to
+        ``-depths.max()`` (the convex hull of both), or None for fingers of too many
+        vertices for :func:`small_convex_hull`."""
+        hand = _swept_fingers(self.hand, float(depths.min()), float(depths.max()))
+        return None if hand is None else _part_scene(self.part, hand)
+
+
+_SWEPT: dict[tuple[str, float, float], Hand | None] = {}
+
+
+def _swept_fingers(hand: Hand, lo: float, hi: float) -> Hand | None:
+    key = (hand.params_sha256, lo, hi)
+    if key not in _SWEPT:
+        pieces = []
+        for p in hand.pieces:
+            if p.moves == 0:
+                continue
+            if len(p.vertices) > 48:
+                pieces = None
+                break
+            v = np.vstack([p.vertices - [0.0, 0.0, lo], p.vertices - [0.0, 0.0, hi]])
+            V, F = small_convex_hull(v)
+            pieces.append(HandPiece(p.name, V, F, p.moves, p.rotate_z_180))
+        _SWEPT[key] = _sub_hand(hand, tuple(pieces)) if pieces else None
+    return _SWEPT[key]
+
+
+def _sub_hand(hand: Hand, pieces: tuple) -> Hand:
+    """A hand made of some of ``hand``'s pieces (same jaw and pad), for per-piece checks."""
+    names = "+".join(p.name for p in pieces)
+    return Hand(
+        name=f"{hand.name}[{names}]",
+        max_width=hand.max_width,
+        min_width=hand.min_width,
+        pad_length=hand.pad_length,
+        pad_width=hand.pad_width,
+        pieces=pieces,
+    )
 
 
 #: Jaw widths are rounded up to this step (m) so poses can be checked in batches.
 WIDTH_STEP = 1e-4
 
 
-def hand_collides(part, hand, widths, poses, *, workers: int = 1, scene=None) -> np.ndarray:
+def hand_collides(
+    part, hand, widths, poses, *, workers: int = 1, scene=None, round_up: bool = True
+) -> np.ndarray:
     """True (N,) where the hand at jaw width ``widths`` (N,) m and pose ``poses`` (N, 4, 4)
     ``T_part_tcp`` intersects ``part`` (a :class:`Part` or anything :func:`load_part`
     takes, in m). Runs the C++ hand-only batch check (:meth:`dualasm.Scene.check_hand`,
     FCL, GIL released, ``workers`` threads) once per distinct width; widths are rounded up
-    to :data:`WIDTH_STEP` (0.1 mm) and capped at the hand's ``max_width``. A hand fully
-    inside a closed part counts as a collision. ``scene`` reuses a scene from
-    :func:`_part_scene`.
+    (``round_up=False``: down) to :data:`WIDTH_STEP` (0.1 mm) and capped at the hand's
+    ``max_width``. A hand fully inside a closed part counts as a collision. ``scene``
+    reuses a scene from :func:`_part_scene`.
     """
     hand = as_hand(hand)
     part = load_part(part)
     poses = np.asarray(poses, dtype=np.float64).reshape(-1, 4, 4)
     widths = np.broadcast_to(np.asarray(widths, dtype=np.float64), (len(poses),))
     scene = _part_scene(part, hand) if scene is None else scene
-    q = np.minimum(np.ceil(widths / WIDTH_STEP - 1e-9) * WIDTH_STEP, hand.max_width)
+    steps = widths / WIDTH_STEP
+    steps = np.ceil(steps - 1e-9) if round_up else np.floor(steps + 1e-9)
+    q = np.minimum(steps * WIDTH_STEP, hand.max_width)
     out = np.zeros(len(poses), dtype=bool)
     uniq, inv = np.unique(q, return_inverse=True)
     inv = inv.ravel()
@@ -689,23 +953,43 @@ def _score_terms(part: Part, facets: Facets, g: dict, s: GraspPlannerSettings, h
     G = s.pad_grid
     gx = np.linspace(-hand.pad_width / 2, hand.pad_width / 2, G) if G > 1 else np.zeros(1)
     gz = np.linspace(-hand.pad_length / 2, hand.pad_length / 2, G) if G > 1 else np.zeros(1)
-    GX, GZ = (a.ravel() for a in np.meshgrid(gx, gz))
     tris = np.asarray(part.mesh.triangles, dtype=np.float64)
     area = np.zeros(n)
-    pair_key = g["facets"][:, 0] * (len(facets) + 1) + g["facets"][:, 1]
-    _, first, inv = np.unique(pair_key, return_index=True, return_inverse=True)
+    # The grid of a grasp whose contacts sit at depth dz on the pads is that of the grasp at
+    # depth 0 (TCP at the contacts' midpoint) shifted by -dz along z: grasps that differ
+    # only in depth share one grid, and its lines are cast once.
+    mid = g["contacts"].mean(axis=1)
+    dz = np.einsum("ij,ij->i", mid - o, z)
+    # Grasps of one facet pair and one closing axis share their casts (the facet method's
+    # contacts of a pair do; a surface contact has an axis of its own).
+    key = np.column_stack([g["facets"], np.round(y * 1e9).astype(np.int64)])
+    _, first, inv = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    inv = inv.ravel()
+    order = np.argsort(inv, kind="stable")
+    bounds = np.searchsorted(inv[order], np.arange(len(first) + 1))
     for k, i0 in enumerate(first):
-        idx = np.flatnonzero(inv.ravel() == k)
-        pts = o[idx, None] + GX[None, :, None] * x[idx, None] + GZ[None, :, None] * z[idx, None]
-        pts = pts.reshape(-1, 3)
-        yk = y[i0]
+        idx = order[bounds[k] : bounds[k + 1]]
+        frames = np.round(np.column_stack([mid[idx], x[idx], z[idx]]) * 1e9).astype(np.int64)
+        _, b_first, b_of = np.unique(frames, axis=0, return_index=True, return_inverse=True)
+        b = idx[b_first]  # one grasp per distinct depth-0 frame
+        off = np.round((gz[None, :] - dz[idx, None]) * 1e9).astype(np.int64)  # (m, G)
+        levels, lev_of = np.unique(off, return_inverse=True)
+        lev_of = lev_of.reshape(off.shape)
+        lz = levels * 1e-9
+        pts = (
+            mid[b, None, None]
+            + gx[None, :, None, None] * x[b, None, None]
+            + lz[None, None, :, None] * z[b, None, None]
+        ).reshape(-1, 3)  # (B, Gx, L) lines
         both = np.ones(len(pts), dtype=bool)
         for fk in g["facets"][i0]:
-            hit, _ = cast_along(pts, yk, tris[facets.faces_of(int(fk))], forward=False)
+            hit, _ = cast_along(pts, y[i0], tris[facets.faces_of(int(fk))], forward=False)
             both &= hit >= 0
-        area[idx] = both.reshape(len(idx), -1).mean(axis=1)
-    # Distance of the grasp axis (through the TCP along y) from the centre of mass.
-    rel = part.center_mass - o
+        both = both.reshape(len(b), len(gx), len(levels))
+        per = both[b_of.ravel()[:, None, None], np.arange(len(gx))[None, :, None], lev_of[:, None]]
+        area[idx] = per.reshape(len(idx), -1).mean(axis=1)
+    # Distance of the grasp axis (through the contacts, along y) from the centre of mass.
+    rel = part.center_mass - g["contacts"].mean(axis=1)
     d = np.linalg.norm(rel - np.einsum("ij,ij->i", rel, y)[:, None] * y, axis=1)
     R = max(float(np.linalg.norm(part.mesh.vertices - part.center_mass, axis=1).max()), 1e-12)
     com = np.clip(1.0 - d / R, 0.0, 1.0)

@@ -1,0 +1,200 @@
+"""Antipodal contact pairs sampled on the surface: the grasp planner's second contact source.
+
+The facet method (:mod:`.facets`, the paper's) needs two near-planar facets wide enough to
+keep a contact ``border_margin`` inside each. Curved and finely tessellated surfaces (a pin
+of 96 sides, a capsule, an organic mesh) have no such facets, so contacts there come from
+here, the classic antipodal sampler:
+
+1. points ``p`` sampled on the given faces, area-weighted, in the order of a seeded
+   generator (:data:`DENSITY` per ``(spacing / 2)^2`` of their area, at most ``n_samples``);
+   points within ``edge_margin`` of a sharp edge (dihedral angle beyond the facet
+   threshold) or of an open border are dropped, the rest thinned to ``spacing / 2``;
+2. a ray from each ``p`` into the part along ``-n_p`` (``n_p`` the outward face normal):
+   its first exit ``q`` is the other contact; the closing line is ``y = n_p``, so ``p``'s
+   normal lies on it;
+3. the pair is kept when ``q``'s normal lies in the friction cone of the closing line
+   (``n_q . y <= -1 / sqrt(1 + friction^2)``), the distance fits the jaw and ``q`` keeps off
+   sharp edges too; the kept pairs are thinned to ``spacing`` (by ``p``).
+
+No BVH is needed: rays are tested against all exit-facing triangles in array blocks,
+pruned by each triangle's bounding sphere before the exact (Moller-Trumbore) test.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .facets import segment_distance, thin_points
+
+#: Points sampled per ``(spacing / 2)^2`` of the sampled faces' area (before thinning).
+DENSITY = 4.0
+
+#: Keys of the contact dict (see :func:`antipodal_contacts`); vectors are (C, 3).
+KEYS = ("p", "q", "y", "width", "n_p", "n_q", "face_p", "face_q")
+
+
+def cone_cos(friction: float) -> float:
+    """The cosine of the friction cone's half-angle ``atan(friction)``."""
+    return 1.0 / float(np.sqrt(1.0 + friction * friction))
+
+
+def sharp_edges(mesh, cos_threshold: float) -> np.ndarray:
+    """Segments (S, 2, 3) m: the edges whose two faces' normals differ by more than
+    ``acos(cos_threshold)`` (convex or concave), and the open-border edges of ``mesh``."""
+    verts = np.asarray(mesh.vertices, dtype=np.float64)
+    angles = np.asarray(mesh.face_adjacency_angles, dtype=np.float64)
+    sharp = np.asarray(mesh.face_adjacency_edges, dtype=np.int64)[
+        angles > np.arccos(np.clip(cos_threshold, -1.0, 1.0)) + 1e-9
+    ]
+    e = np.sort(np.asarray(mesh.edges, dtype=np.int64), axis=1)
+    uniq, cnt = np.unique(e, axis=0, return_counts=True)
+    border = uniq[cnt == 1]
+    segs = np.concatenate([sharp, border]) if len(border) else sharp
+    return verts[segs].reshape(-1, 2, 3)
+
+
+def sample_surface(mesh, faces: np.ndarray, n: int, rng: np.random.Generator):
+    """``n`` points (n, 3) area-weighted on ``faces`` (k,) of ``mesh``, and their faces (n,)."""
+    tris = np.asarray(mesh.triangles, dtype=np.float64)
+    area = np.asarray(mesh.area_faces, dtype=np.float64)[faces]
+    if n <= 0 or len(faces) == 0 or area.sum() <= 0:
+        return np.zeros((0, 3)), np.zeros(0, dtype=np.int64)
+    pick = faces[rng.choice(len(faces), size=n, p=area / area.sum())]
+    r1, r2 = rng.random((2, n))
+    sq = np.sqrt(r1)
+    bary = np.column_stack([1 - sq, sq * (1 - r2), sq * r2])
+    return np.einsum("ni,nij->nj", bary, tris[pick]), pick
+
+
+def first_exit(mesh, origins: np.ndarray, directions: np.ndarray):
+    """For rays ``origins`` (M, 3) + t ``directions`` (M, 3, unit) starting on the surface
+    of ``mesh``: the nearest triangle (M,) (-1 for none) with t > 0 whose normal faces along
+    the ray (where the ray leaves the solid), and that t (M,) m (NaN for none)."""
+    tris = np.asarray(mesh.triangles, dtype=np.float64)
+    fn = np.asarray(mesh.face_normals, dtype=np.float64)
+    m = len(origins)
+    out_f = np.full(m, -1, dtype=np.int64)
+    out_t = np.full(m, np.nan)
+    if m == 0 or len(tris) == 0:
+        return out_f, out_t
+    cen = tris.mean(axis=1)
+    rad = np.sqrt(((tris - cen[:, None]) ** 2).sum(-1).max(axis=1)) * (1 + 1e-9) + 1e-12
+    rad2 = rad * rad
+    c2 = np.einsum("ij,ij->i", cen, cen)
+    scale = float(np.abs(tris).max()) or 1.0
+    t_min = 1e-9 * scale
+    chunk = max(1, 1_000_000 // len(tris))
+    for s in range(0, m, chunk):
+        p, d = origins[s : s + chunk], directions[s : s + chunk]
+        facing = d @ fn.T > 1e-9
+        tc = d @ cen.T - np.einsum("ij,ij->i", d, p)[:, None]
+        dist2 = c2[None] - 2.0 * (p @ cen.T) + np.einsum("ij,ij->i", p, p)[:, None]
+        cand = facing & (dist2 - tc * tc <= rad2[None]) & (tc >= -rad[None])
+        ri, fi = np.nonzero(cand)
+        if ri.size == 0:
+            continue
+        hit, t = _ray_triangle(p[ri], d[ri], tris[fi])
+        ok = hit & (t > t_min)
+        ri, fi, t = ri[ok], fi[ok], t[ok]
+        if ri.size == 0:
+            continue
+        order = np.lexsort((fi, t, ri))
+        ri, fi, t = ri[order], fi[order], t[order]
+        first = np.concatenate([[True], ri[1:] != ri[:-1]])
+        out_f[s + ri[first]] = fi[first]
+        out_t[s + ri[first]] = t[first]
+    return out_f, out_t
+
+
+def _ray_triangle(o: np.ndarray, d: np.ndarray, tri: np.ndarray):
+    """Moller-Trumbore for K (ray, triangle) pairs: hit (K,) bool and t (K,)."""
+    e1 = tri[:, 1] - tri[:, 0]
+    e2 = tri[:, 2] - tri[:, 0]
+    h = np.cross(d, e2)
+    a = np.einsum("ij,ij->i", e1, h)
+    ok = np.abs(a) > 1e-300
+    f = np.where(ok, 1.0 / np.where(ok, a, 1.0), 0.0)
+    sv = o - tri[:, 0]
+    u = f * np.einsum("ij,ij->i", sv, h)
+    qv = np.cross(sv, e1)
+    v = f * np.einsum("ij,ij->i", d, qv)
+    t = f * np.einsum("ij,ij->i", e2, qv)
+    eps = -1e-9
+    hit = ok & (u >= eps) & (v >= eps) & (u + v <= 1 - eps)
+    return hit, t
+
+
+def antipodal_contacts(
+    mesh,
+    faces: np.ndarray,
+    n_samples: int,
+    rng: np.random.Generator,
+    *,
+    friction: float,
+    spacing: float,
+    edge_margin: float,
+    edges: np.ndarray,
+    min_width: float,
+    max_width: float,
+    stats: dict,
+) -> dict:
+    """Antipodal contact pairs with ``p`` sampled on ``faces`` (see the module doc): at
+    most ``n_samples`` points, :data:`DENSITY` per ``(spacing / 2)^2`` of their area.
+
+    ``edges`` (S, 2, 3): the segments (:func:`sharp_edges`) both contacts keep
+    ``edge_margin`` m from. Returns a dict of arrays (C, ...): ``p`` on the sampled side
+    (the +y finger), ``q`` the ray's exit, ``y`` = ``n_p`` the closing line (from q to p),
+    ``width`` = |p - q|, ``n_p`` / ``n_q`` the outward face normals, ``face_p`` / ``face_q``
+    the faces. ``stats`` gets the counts ``antipodal_samples``, ``antipodal_near_edge``,
+    ``antipodal_thinned``, ``antipodal_no_exit``, ``antipodal_friction`` (exit normal
+    outside the friction cone), ``antipodal_too_wide`` / ``antipodal_too_narrow`` (outside
+    [min_width, max_width]) and ``antipodal_contacts``; ``antipodal_narrowest`` (m) is the
+    smallest width of a pair in the friction cone (inf for none).
+    """
+    fn = np.asarray(mesh.face_normals, dtype=np.float64)
+    faces = np.asarray(faces, dtype=np.int64)
+    area = float(np.asarray(mesh.area_faces, dtype=np.float64)[faces].sum())
+    if spacing > 0:
+        n_samples = min(n_samples, int(np.ceil(DENSITY * area / (spacing / 2) ** 2)))
+    pts, fp = sample_surface(mesh, faces, n_samples, rng)
+    stats["antipodal_samples"] = len(pts)
+    far = segment_distance(pts, edges) >= edge_margin if len(edges) else np.ones(len(pts), bool)
+    stats["antipodal_near_edge"] = int((~far).sum())
+    pts, fp = pts[far], fp[far]
+    keep = thin_points(pts, spacing / 2)
+    pts, fp = pts[keep], fp[keep]
+    stats["antipodal_thinned"] = len(pts)
+
+    n_p = fn[fp]
+    fq, t = first_exit(mesh, pts, -n_p)
+    exit_ = fq >= 0
+    stats["antipodal_no_exit"] = int((~exit_).sum())
+    pts, fp, n_p, fq, t = pts[exit_], fp[exit_], n_p[exit_], fq[exit_], t[exit_]
+    n_q = fn[fq]
+    in_cone = np.einsum("ij,ij->i", n_q, n_p) <= -cone_cos(friction)
+    stats["antipodal_friction"] = int((~in_cone).sum())
+    pts, fp, n_p, fq, t, n_q = (a[in_cone] for a in (pts, fp, n_p, fq, t, n_q))
+    stats["antipodal_narrowest"] = float(t.min()) if len(t) else float("inf")
+    wide, narrow = t > max_width, t < min_width
+    stats["antipodal_too_wide"] = int(wide.sum())
+    stats["antipodal_too_narrow"] = int(narrow.sum())
+    fit = ~(wide | narrow)
+    pts, fp, n_p, fq, t, n_q = (a[fit] for a in (pts, fp, n_p, fq, t, n_q))
+    q = pts - t[:, None] * n_p
+    if len(edges):
+        off = segment_distance(q, edges) >= edge_margin
+        stats["antipodal_near_edge"] += int((~off).sum())
+        pts, fp, n_p, fq, t, n_q, q = (a[off] for a in (pts, fp, n_p, fq, t, n_q, q))
+    keep = thin_points(pts, spacing)
+    out = {
+        "p": pts[keep],
+        "q": q[keep],
+        "y": n_p[keep],
+        "width": t[keep],
+        "n_p": n_p[keep],
+        "n_q": n_q[keep],
+        "face_p": fp[keep],
+        "face_q": fq[keep],
+    }
+    stats["antipodal_contacts"] = len(keep)
+    return out

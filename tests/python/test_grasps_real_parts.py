@@ -1,0 +1,332 @@
+"""Grasps on parts a user brings (issue 13, item 1): fingertip pinches at several pad depths,
+a penetration tolerance instead of "no touching", surface (antipodal) contacts for curved and
+finely tessellated surfaces, and a funnel that names what the hand hit.
+
+The parts are made here with trimesh. Every accepted grasp is re-checked independently of the
+planner: python-fcl for the pieces that must not touch the part, trimesh queries for how deep
+the fingers sink into it, the contacts on the surface and their normals in the friction cone.
+"""
+
+from __future__ import annotations
+
+import fcl
+import numpy as np
+import pytest
+import trimesh
+
+from dualasm.grasps import GraspPlannerSettings, GraspStatus, Hand, load_part, plan_grasps
+from dualasm.grasps import planner as planner_mod
+from dualasm.pipeline import _grasp_reasons
+
+
+@pytest.fixture(scope="module")
+def hand():
+    return Hand.robotiq_2f85()
+
+
+# ------------------------------------------------------------------------ parts
+def block_25mm():
+    """40 x 30 x 25 mm, lying on the table: bottom at z = 0."""
+    m = trimesh.creation.box((0.040, 0.030, 0.025))
+    m.apply_translation((0, 0, 0.0125))
+    return m
+
+
+def key_plate():
+    """60 mm long (x), 12 mm wide (y), 3 mm thick (z); its +x end goes into a lock."""
+    return trimesh.creation.box((0.060, 0.012, 0.003))
+
+
+def pin(sections: int):
+    """Diameter 12 mm, 40 mm long along z."""
+    return trimesh.creation.cylinder(radius=0.006, height=0.040, sections=sections)
+
+
+def blob():
+    """A smooth organic lump about 80 x 64 x 52 mm: an icosphere subdivided, perturbed by
+    low-order waves, scaled."""
+    m = trimesh.creation.icosphere(subdivisions=4, radius=1.0)
+    v = m.vertices
+    r = (
+        1
+        + 0.15 * np.sin(3 * v[:, 0] + 1.0) * np.cos(2 * v[:, 1] + 2.0)
+        + 0.1 * np.sin(2 * v[:, 2] + 0.5)
+    )
+    return trimesh.Trimesh(v * r[:, None] * np.array([0.040, 0.032, 0.026]), m.faces)
+
+
+def capsule():
+    """Radius 15 mm, 70 mm long."""
+    return trimesh.creation.capsule(height=0.040, radius=0.015, count=[32, 32])
+
+
+PARTS = {
+    "block_25mm": block_25mm,
+    "key_plate": key_plate,
+    "pin_96": lambda: pin(96),
+    "pin_24": lambda: pin(24),
+    "blob": blob,
+    "capsule": capsule,
+}
+
+
+@pytest.fixture(scope="module")
+def planned(hand):
+    out = {}
+    for name, make in PARTS.items():
+        mesh = make()
+        out[name] = (mesh, plan_grasps(mesh, hand=hand, name=name))
+    return out
+
+
+# ------------------------------------------------------------------------ helpers
+def hand_vertices(hand, T, width) -> np.ndarray:
+    """Every hand piece's vertices at jaw ``width`` in the part frame, (V, 3)."""
+    v = np.vstack([p.vertices_at(width) for p in hand.pieces])
+    return v @ T[:3, :3].T + T[:3, 3]
+
+
+def fingertip_z(hand) -> float:
+    return max(float(p.vertices[:, 2].max()) for p in hand.pieces if p.moves != 0)
+
+
+def contact_depth_from_tip(hand, gs) -> np.ndarray:
+    """(N,) m from each grasp's contacts to the fingertips, along the approach z."""
+    mid = gs.contacts.mean(axis=1)
+    z_c = np.einsum("ij,ij->i", mid - gs.poses[:, :3, 3], gs.poses[:, :3, 2])
+    return fingertip_z(hand) - z_c
+
+
+def around_axis(gs, axis=(0, 0, 1), tol=0.1) -> np.ndarray:
+    """Grasps whose closing axis is perpendicular to ``axis`` (around it, not end to end)."""
+    return np.abs(gs.poses[:, :3, 1] @ np.asarray(axis, float)) < tol
+
+
+def fcl_bvh(vertices, faces) -> fcl.BVHModel:
+    m = fcl.BVHModel()
+    m.beginModel(len(vertices), len(faces))
+    m.addSubModel(np.asarray(vertices, float), np.asarray(faces, np.int64))
+    m.endModel()
+    return m
+
+
+def fcl_hits(piece_model, part_obj, T_part_piece) -> bool:
+    obj = fcl.CollisionObject(piece_model, fcl.Transform(T_part_piece[:3, :3], T_part_piece[:3, 3]))
+    return fcl.collide(obj, part_obj, fcl.CollisionRequest(), fcl.CollisionResult()) > 0
+
+
+def check_grasps_independently(mesh, gs, hand):
+    """The checks of issue 13 on every grasp of ``gs``, none through the planner's code."""
+    s = gs.settings
+    tol = s.penetration_tol
+    n = len(gs)
+    assert n > 0
+    # Jaw width within the stroke (and room to open past the part).
+    assert (gs.widths >= hand.min_width).all()
+    assert (gs.widths <= hand.max_width - s.min_open_slack + 1e-12).all()
+
+    # Contacts on the surface (0.5 mm), both normals in the friction cone of the closing line
+    # (normals read from the mesh face nearest the contact, 2 deg of slack at face borders).
+    pts = gs.contacts.reshape(-1, 3)
+    _, dist, tri = trimesh.proximity.closest_point(mesh, pts)
+    assert dist.max() <= 5e-4, dist.max()
+    fn = mesh.face_normals[tri].reshape(n, 2, 3)
+    y = gs.poses[:, :3, 1]
+    slack = np.cos(np.arctan(s.friction) + np.radians(2.0))
+    assert (np.einsum("ij,ij->i", fn[:, 0], y) >= slack).all()
+    assert (np.einsum("ij,ij->i", fn[:, 1], y) <= -slack).all()
+    np.testing.assert_allclose(
+        gs.contacts[:, 0] - gs.contacts[:, 1], gs.widths[:, None] * y, atol=1e-9
+    )
+
+    # The pieces that do not move (palm, coupling) never touch the part; the fingers backed
+    # off by the tolerance do not either (python-fcl).
+    part_obj = fcl.CollisionObject(fcl_bvh(mesh.vertices, mesh.faces), fcl.Transform())
+    models = {p.name: fcl_bvh(p.vertices, p.faces) for p in hand.pieces}
+    for T, w in zip(gs.poses, gs.widths):
+        for p in hand.pieces:
+            width = w if p.moves == 0 else min(w + 2 * tol, hand.max_width)
+            assert not fcl_hits(models[p.name], part_obj, T @ p.transform(width)), p.name
+
+    # How deep the fingers sink at the grasp width, measured both ways with trimesh: part
+    # surface samples inside a finger (convex: depth = distance to its nearest face plane),
+    # finger vertices inside the part (signed distance).
+    samples = np.vstack(
+        [mesh.vertices, trimesh.sample.sample_surface(mesh, 4000, seed=0)[0]]
+    )  # fmt: skip
+    finger_vertices = []
+    for T, w in zip(gs.poses, gs.widths):
+        local = (samples - T[:3, 3]) @ T[:3, :3]  # TCP frame
+        for p in (p for p in hand.pieces if p.moves != 0):
+            fm = trimesh.Trimesh(p.vertices_at(w), p.faces, process=False)
+            assert fm.is_convex
+            depth = np.einsum("ij,ij->i", fm.face_normals, fm.vertices[fm.faces[:, 0]])
+            d = (depth[None, :] - local @ fm.face_normals.T).min(axis=1)
+            assert d.max() <= tol + 1e-6, (p.name, d.max())
+            finger_vertices.append(fm.vertices @ T[:3, :3].T + T[:3, 3])
+    inside = trimesh.proximity.signed_distance(mesh, np.vstack(finger_vertices))
+    assert inside.max() <= tol + 1e-6, inside.max()
+
+
+# ------------------------------------------------------------------------ today's failures
+def test_block_25mm_on_the_table_gets_grasps_clear_of_the_table(planned, hand):
+    mesh, gs = planned["block_25mm"]
+    assert gs.status is GraspStatus.FOUND
+    lowest = np.array([hand_vertices(hand, T, w)[:, 2].min() for T, w in zip(gs.poses, gs.widths)])
+    clear = lowest >= 0.0 - 1e-3
+    assert clear.sum() >= 10, clear.sum()
+    # Among them fingertip pinches straight from above: contacts within 5 mm of the tips.
+    tip = contact_depth_from_tip(hand, gs)
+    from_above = clear & (tip <= 0.005 + 1e-9) & (gs.poses[:, 2, 2] < -0.99)
+    assert from_above.sum() >= 4, (from_above.sum(), clear.sum())
+    # The paper's grasp (contacts at the pad centre) cannot clear the table here.
+    centre = plan_grasps(mesh, hand=hand, settings=GraspPlannerSettings(depth_steps=1))
+    low = [hand_vertices(hand, T, w)[:, 2].min() for T, w in zip(centre.poses, centre.widths)]
+    assert min(low) < -1e-3 and max(low) < -1e-3
+    check_grasps_independently(mesh, gs.subset(np.flatnonzero(clear)), hand)
+
+
+def test_contacts_sit_at_three_or_more_pad_depths_one_at_the_fingertip(planned, hand):
+    _, gs = planned["block_25mm"]
+    tip = np.round(contact_depth_from_tip(hand, gs), 6)
+    depths = np.unique(tip)
+    assert len(depths) >= 3, depths
+    assert depths.min() <= 0.005 + 1e-9
+    # ... all of them on the pad (its centre is the TCP, it is pad_length long).
+    z_c = fingertip_z(hand) - tip
+    assert (np.abs(z_c) <= hand.pad_length / 2 + 1e-9).all()
+    np.testing.assert_allclose(
+        planner_mod.pad_depths(gs.settings, hand), [0, hand.pad_length / 4, hand.pad_length / 2]
+    )
+
+
+def test_key_plate_is_pinched_by_the_fingertips_at_its_end(planned, hand):
+    mesh, gs = planned["key_plate"]
+    assert gs.status is GraspStatus.FOUND
+    tip = contact_depth_from_tip(hand, gs)
+    pinch = (tip <= 0.005 + 1e-9) & (np.abs(gs.widths - 0.003) < 1e-6)
+    assert pinch.sum() >= 8
+    # The hand stays within 15 mm of the plate's -x end: 45 mm of the key are free for the lock.
+    reach = np.array([hand_vertices(hand, T, w)[:, 0].max() for T, w in zip(gs.poses, gs.widths)])
+    end_grip = pinch & (reach <= -0.030 + 0.015)
+    assert end_grip.any()
+    check_grasps_independently(mesh, gs, hand)
+
+
+def test_finely_tessellated_pin_gets_grasps_around_its_axis(planned, hand):
+    _, fine = planned["pin_96"]
+    _, coarse = planned["pin_24"]
+    n_fine, n_coarse = int(around_axis(fine).sum()), int(around_axis(coarse).sum())
+    assert n_fine >= 20, fine.message
+    assert 0.5 <= n_fine / n_coarse <= 2.0, (n_fine, n_coarse)
+    assert fine.stats["contacts_antipodal"] > 0
+    # Without the surface source only the end faces are paired (what the planner did before).
+    no_surface = GraspPlannerSettings(antipodal_samples=0)
+    facets_only = plan_grasps(pin(96), hand=hand, settings=no_surface)
+    assert around_axis(facets_only).sum() < n_fine / 4
+
+
+@pytest.mark.parametrize("name", ["blob", "capsule"])
+def test_curved_parts_get_many_grasps(planned, name):
+    _, gs = planned[name]
+    assert gs.status is GraspStatus.FOUND and len(gs) >= 20, gs.message
+    assert gs.stats["contacts_antipodal"] > 0
+
+
+@pytest.mark.parametrize("name", ["pin_96", "pin_24", "blob", "capsule"])
+def test_every_grasp_passes_the_independent_checks(planned, hand, name):
+    mesh, gs = planned[name]
+    check_grasps_independently(mesh, gs, hand)
+
+
+# ------------------------------------------------------------------------ tolerance, funnel
+def test_penetration_tolerance_is_a_setting(hand):
+    mesh = blob()
+    counts = {}
+    for tol in (0.0, 0.001, 0.003):
+        gs = plan_grasps(mesh, hand=hand, settings=GraspPlannerSettings(penetration_tol=tol))
+        counts[tol] = len(gs)
+        if len(gs):
+            fingers = gs.poses  # the planner's own check, at its definition: w + 2 tol free
+            assert not planner_mod.hand_collides(
+                mesh, hand, np.minimum(gs.widths + 2 * tol + 2e-4, hand.max_width), fingers
+            ).any()
+    assert counts[0.0] <= counts[0.001] <= counts[0.003] and counts[0.003] > counts[0.0]
+
+
+def test_funnel_says_which_piece_hit_and_why_pairs_died(planned, hand):
+    _, gs = planned["blob"]
+    st = gs.stats
+    names = [p.name for p in hand.pieces]
+    for p in names:
+        assert f"hit_open_{p}" in st
+    fingers = [p.name for p in hand.pieces if p.moves != 0]
+    for p in fingers:
+        assert f"hit_grasp_{p}" in st
+    rejected = st["collide_open"] + st["collide_grasp"]
+    assert rejected + len(gs) == st["poses"]
+    # every rejected pose is blamed on at least one piece
+    assert sum(st[f"hit_open_{p}"] for p in names) >= st["collide_open"]
+    assert sum(st[f"hit_grasp_{p}"] for p in fingers) >= st["collide_grasp"]
+    reasons = _grasp_reasons(gs)
+    assert any(k.startswith("finger_") and "sinks > 1 mm" in k for k in reasons), reasons
+    assert reasons.get("contact pairs outside the friction cone (mu 0.5)", 0) > 0, reasons
+    assert reasons.get("contact pairs wider than the stroke", 0) > 0, reasons  # 100 mm long
+    assert "hits the part" in gs.message or gs.status is GraspStatus.FOUND
+
+    # A part whose walls stop the palm: a 60 mm cube with a 30 mm wide, 50 mm deep slot;
+    # the fingers reach into the slot to pinch a wall, the palm lands on the rim.
+    slotted = trimesh.boolean.difference(
+        [trimesh.creation.box((0.06, 0.06, 0.06)), _slot()], engine="manifold"
+    )
+    gs = plan_grasps(slotted, hand=hand, name="slotted")
+    assert gs.stats["hit_open_palm"] > 0
+    assert any(k.startswith("palm hits the part") for k in _grasp_reasons(gs))
+
+
+def _slot():
+    s = trimesh.creation.box((0.03, 0.08, 0.05))
+    s.apply_translation((0, 0, 0.03))
+    return s
+
+
+def test_nothing_to_pinch_still_says_why(hand):
+    cube = trimesh.creation.box((0.1, 0.1, 0.1))
+    gs = plan_grasps(cube, hand=hand, name="cube")
+    assert gs.status is GraspStatus.TOO_WIDE and len(gs) == 0
+    ball = trimesh.creation.icosphere(subdivisions=3, radius=0.06)  # 120 mm: too wide
+    gs = plan_grasps(ball, hand=hand, name="ball")
+    assert gs.status is GraspStatus.TOO_WIDE and "wider than the jaw" in gs.message, gs.message
+
+
+def test_new_settings_are_checked_and_change_the_db_key():
+    import dualasm
+
+    s = GraspPlannerSettings()
+    assert (s.penetration_tol, s.depth_steps, s.friction) == (0.001, 3, 0.5)
+    assert s.antipodal_samples > 0
+    for bad in ({"penetration_tol": -1e-3}, {"depth_steps": 0}, {"friction": 0.0}):
+        with pytest.raises(dualasm.InputError, match=f"GraspPlannerSettings.{next(iter(bad))}"):
+            GraspPlannerSettings(**bad)
+    assert GraspPlannerSettings(depth_steps=1).sha256 != s.sha256
+    assert planner_mod.PLANNER_VERSION >= 2  # sets planned before depths/antipodal: replanned
+
+
+def test_one_depth_is_the_papers_grasp(hand):
+    gs = plan_grasps(
+        block_25mm(), hand=hand, settings=GraspPlannerSettings(depth_steps=1, antipodal_samples=0)
+    )
+    o, y = gs.poses[:, :3, 3], gs.poses[:, :3, 1]
+    np.testing.assert_allclose(o + gs.widths[:, None] / 2 * y, gs.contacts[:, 0], atol=1e-12)
+
+
+def test_same_seed_same_grasps(hand):
+    a = plan_grasps(blob(), hand=hand, settings=GraspPlannerSettings(seed=3))
+    b = plan_grasps(blob(), hand=hand, settings=GraspPlannerSettings(seed=3))
+    for k in a.ARRAYS:
+        assert getattr(a, k).tobytes() == getattr(b, k).tobytes(), k
+
+
+def test_part_loads_once(hand):
+    part = load_part(pin(96), name="pin")
+    assert plan_grasps(part, hand=hand).part_name == "pin"

@@ -1,5 +1,6 @@
 #include "dualasm/collision/triangle_mesh.h"
 
+#include <assimp/config.h>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 
@@ -9,11 +10,13 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <sstream>
 #include <unordered_map>
 #include <vector>
 
 #include "dualasm/core/errors.h"
+#include "dualasm/core/xml_depth.h"
 
 namespace dualasm {
 
@@ -113,21 +116,46 @@ struct PositionHash {
   }
 };
 
-void collect(const aiScene& scene, const aiNode& node, const aiMatrix4x4& parent,
-             std::vector<std::array<double, 3>>& corners) {
-  const aiMatrix4x4 T = parent * node.mTransformation;
-  for (unsigned m = 0; m < node.mNumMeshes; ++m) {
-    const aiMesh& mesh = *scene.mMeshes[node.mMeshes[m]];
-    for (unsigned f = 0; f < mesh.mNumFaces; ++f) {
-      const aiFace& face = mesh.mFaces[f];
-      if (face.mNumIndices != 3) continue;  // points and lines carry no surface
-      for (unsigned k = 0; k < 3; ++k) {
-        const aiVector3D v = T * mesh.mVertices[face.mIndices[k]];
-        corners.push_back({double(v.x), double(v.y), double(v.z)});
+/// The triangle corners of every mesh under the root, in root coordinates. Iterative, with an
+/// explicit stack: a node tree is as deep as the file makes it.
+void collect(const aiScene& scene, std::vector<std::array<double, 3>>& corners) {
+  std::vector<std::pair<const aiNode*, aiMatrix4x4>> stack = {{scene.mRootNode, aiMatrix4x4()}};
+  while (!stack.empty()) {
+    const aiNode& node = *stack.back().first;
+    const aiMatrix4x4 T = stack.back().second * node.mTransformation;
+    stack.pop_back();
+    for (unsigned m = 0; m < node.mNumMeshes; ++m) {
+      const aiMesh& mesh = *scene.mMeshes[node.mMeshes[m]];
+      for (unsigned f = 0; f < mesh.mNumFaces; ++f) {
+        const aiFace& face = mesh.mFaces[f];
+        if (face.mNumIndices != 3) continue;  // points and lines carry no surface
+        for (unsigned k = 0; k < 3; ++k) {
+          const aiVector3D v = T * mesh.mVertices[face.mIndices[k]];
+          corners.push_back({double(v.x), double(v.y), double(v.z)});
+        }
       }
     }
+    for (unsigned c = node.mNumChildren; c-- > 0;) stack.emplace_back(node.mChildren[c], T);
   }
-  for (unsigned c = 0; c < node.mNumChildren; ++c) collect(scene, *node.mChildren[c], T, corners);
+}
+
+/// An XML mesh file (COLLADA, X3D, AMF, ...) nested deeper than kMaxXmlDepth is rejected before
+/// assimp sees it: its XML readers and scene post-processing recurse once per nested element,
+/// and 20,000 nested <node> elements overflow the stack (SIGSEGV). A streaming scan measures
+/// the depth in O(1) memory; binary and non-XML text formats are not affected.
+void check_xml_depth(const std::string& path) {
+  std::filebuf sniff;
+  if (!sniff.open(path, std::ios::in | std::ios::binary)) return;  // assimp reports it
+  const bool xml = looks_like_xml(sniff);
+  sniff.close();
+  if (!xml) return;
+  std::filebuf in;
+  if (!in.open(path, std::ios::in | std::ios::binary)) return;
+  const std::size_t depth = xml_max_depth(in);
+  if (depth > kMaxXmlDepth)
+    throw MeshError("mesh file \"" + path + "\": XML elements nested " + std::to_string(depth) +
+                    " deep, more than the " + std::to_string(kMaxXmlDepth) +
+                    " accepted (deeper nesting would overflow the stack in the importer)");
 }
 }  // namespace
 
@@ -140,13 +168,17 @@ TriangleMesh load_mesh(const std::string& path, double unit_scale) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec))
     throw MeshError("mesh file \"" + path + "\" does not exist");
+  check_xml_depth(path);
   Assimp::Importer importer;
+  // Without this, a COLLADA (or BVH, MD5, ...) file with no geometry gets a made-up mesh of
+  // pyramids along its node tree ("SkeletonMeshBuilder"), and would become a part.
+  importer.SetPropertyBool(AI_CONFIG_IMPORT_NO_SKELETON_MESHES, true);
   const aiScene* scene = importer.ReadFile(path, aiProcess_Triangulate);
   if (!scene || !scene->mRootNode)
     throw MeshError("mesh file \"" + path + "\" cannot be read: " + importer.GetErrorString());
 
   std::vector<std::array<double, 3>> corners;
-  collect(*scene, *scene->mRootNode, aiMatrix4x4(), corners);
+  collect(*scene, corners);
   if (corners.empty())
     throw MeshError("mesh file \"" + path + "\" has no triangles (" +
                     std::to_string(scene->mNumMeshes) + " meshes, none with triangle faces)");

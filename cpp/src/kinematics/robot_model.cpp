@@ -9,11 +9,13 @@
 #include <filesystem>
 #include <fstream>
 #include <locale>
+#include <map>
 #include <mutex>
 #include <set>
 #include <sstream>
 
 #include "dualasm/core/errors.h"
+#include "dualasm/core/xml_depth.h"
 #include "kdl_convert.h"
 
 namespace fs = std::filesystem;
@@ -287,6 +289,7 @@ class UrdfConverter {
     m.name_ = urdf_.getName();
     m.source_ = source_;
     m.options_ = options_;
+    check_one_parent_each();
     add_links(m);
     assign_arm_joints(m);
     build_chains(m);
@@ -295,6 +298,24 @@ class UrdfConverter {
   }
 
  private:
+  /// A link that is the child of two joints is not a tree: urdfdom keeps the last joint as its
+  /// parent but lists it under both parent links, so it would be added twice.
+  void check_one_parent_each() const {
+    std::map<std::string, std::string> parent_joint;  // child link -> the first joint seen
+    for (const auto& [name, joint] : urdf_.joints_) {
+      if (!joint) continue;
+      const auto [it, added] = parent_joint.emplace(joint->child_link_name, name);
+      if (!added) {
+        const auto& other = urdf_.joints_.at(it->second);
+        throw UrdfError(source_ + ": link \"" + joint->child_link_name +
+                        "\" has two parents: it is the child of joint \"" + it->second +
+                        "\" (parent link \"" + other->parent_link_name + "\") and of joint \"" +
+                        name + "\" (parent link \"" + joint->parent_link_name +
+                        "\"); a URDF must be a tree");
+      }
+    }
+  }
+
   void add_links(RobotModel& m) {
     // Breadth-first from the root so every parent precedes its children.
     std::vector<urdf::LinkConstSharedPtr> queue = {urdf_.getRoot()};
@@ -545,6 +566,13 @@ class UrdfConverter {
 
 RobotModel RobotModel::from_urdf_string(const std::string& xml, const RobotModelOptions& options,
                                         const std::string& source, const std::string& base_dir) {
+  // TinyXML (under urdfdom, and check_collision_xml) recurses once per nested element: 60,000
+  // nested elements overflow the stack. Measured first, without recursion.
+  const std::size_t depth = xml_max_depth(xml);
+  if (depth > kMaxXmlDepth)
+    throw UrdfError(source + ": XML elements nested " + std::to_string(depth) +
+                    " deep, more than the " + std::to_string(kMaxXmlDepth) +
+                    " accepted (deeper nesting would overflow the stack in the XML parser)");
   std::string console;
   const auto urdf = parse_urdf(xml, source, console);
   auto xml_collisions = check_collision_xml(xml, source);

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "dualasm/core/errors.h"
+#include "dualasm/core/xml_depth.h"
 #include "dualasm/kinematics/ik_solver.h"
 #include "dualasm/kinematics/robot_model.h"
 
@@ -358,4 +359,62 @@ TEST(UrdfCollision, ShapesUrdfdomDropsAreNeverLostSilently) {
     EXPECT_MENTIONS(msg, "\"R3\"");
     EXPECT_MENTIONS(msg, "<collision> 2");
   }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Item 3: 60,000 nested unknown elements overflowed the stack in TinyXML (SIGSEGV).
+
+namespace {
+std::string with_nested_unknown(int n) {
+  std::string xml = toy_urdf();
+  std::string nest;
+  for (int i = 0; i < n; ++i) nest += "<unknown_thing>";
+  for (int i = 0; i < n; ++i) nest += "</unknown_thing>";
+  const std::string head = "<robot name=\"toy\">";
+  return xml.insert(xml.find(head) + head.size(), nest);
+}
+
+std::string urdf_error(const std::string& xml, const std::string& tag = "") {
+  try {
+    RobotModel::from_urdf_file(write_urdf(xml, tag), toy_options());
+  } catch (const UrdfError& e) {
+    return e.what();
+  }
+  ADD_FAILURE() << "expected a UrdfError";
+  return "";
+}
+}  // namespace
+
+TEST(UrdfNesting, DeeplyNestedElementsAreAUrdfErrorNamingFileAndDepth) {
+  const std::string msg = urdf_error(with_nested_unknown(60000));
+  EXPECT_MENTIONS(msg, "UrdfNesting.DeeplyNestedElementsAreAUrdfErrorNamingFileAndDepth.urdf");
+  EXPECT_MENTIONS(msg, "nested 60001 deep");  // <robot> and 60,000 unknown elements
+  EXPECT_MENTIONS(msg, std::to_string(kMaxXmlDepth));
+  // From a string too, before urdfdom and the <collision> check parse it.
+  EXPECT_THROW(RobotModel::from_urdf_string(with_nested_unknown(60000), toy_options()), UrdfError);
+}
+
+TEST(UrdfNesting, NestingUpToTheLimitStillLoads) {
+  const int n = static_cast<int>(kMaxXmlDepth) - 1;
+  EXPECT_NO_THROW(RobotModel::from_urdf_string(with_nested_unknown(n), toy_options()));
+  EXPECT_MENTIONS(urdf_error(with_nested_unknown(n + 1)),
+                  "nested " + std::to_string(kMaxXmlDepth + 1) + " deep");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Item 6: a link with two parents was accepted; links were duplicated, every state invalid.
+
+TEST(UrdfTree, LinkWithTwoParentsIsAUrdfErrorNamingLinkAndBothJoints) {
+  std::string xml = toy_urdf();
+  const std::string extra =
+      "<joint name=\"SECOND_PARENT\" type=\"fixed\"><parent link=\"L2\"/>"
+      "<child link=\"R4\"/></joint>";
+  xml.insert(xml.rfind("</robot>"), extra);
+  const std::string msg = urdf_error(xml);
+  EXPECT_MENTIONS(msg, "\"R4\" has two parents");
+  EXPECT_MENTIONS(msg, "\"RJ4\"");
+  EXPECT_MENTIONS(msg, "\"SECOND_PARENT\"");
+  EXPECT_MENTIONS(msg, "\"R3\"");
+  EXPECT_MENTIONS(msg, "\"L2\"");
+  EXPECT_MENTIONS(msg, ".urdf");
 }

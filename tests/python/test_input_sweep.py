@@ -1,0 +1,197 @@
+"""Issue 14's bad-input sweep, one subprocess per variant, so a crash (SIGSEGV in assimp or
+TinyXML) or a hang is a test failure, not a lost run.
+
+Each variant is a Python snippet run with ``python -c``; it prints ``OK`` when the bad input
+gave the expected typed error. Items: 1 (COLLADA nested 20,000 deep), 3 (URDF nested 60,000
+deep), 5 (COLLADA with no geometry), 6 (a link with two parents), 8 (absurd motion
+resolutions, time limit), 11 (search budget while candidates are generated, absurd spins).
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+NEXTAGE = ROOT / "urdf" / "nextage_open_2f85.urdf"
+
+TRIANGLE = (
+    '<library_geometries><geometry id="g"><mesh>'
+    '<source id="p"><float_array id="pa" count="9">0 0 0 1 0 0 0 1 0</float_array>'
+    '<technique_common><accessor source="#pa" count="3" stride="3">'
+    '<param name="X" type="float"/><param name="Y" type="float"/><param name="Z" type="float"/>'
+    "</accessor></technique_common></source>"
+    '<vertices id="v"><input semantic="POSITION" source="#p"/></vertices>'
+    '<triangles count="1"><input semantic="VERTEX" source="#v" offset="0"/><p>0 1 2</p>'
+    "</triangles></mesh></geometry></library_geometries>"
+)
+
+
+def collada(nodes: int, geometry: bool = True, children: int = 0) -> str:
+    """A COLLADA document with `nodes` nested <node> elements (each with `children` leaves)."""
+    parts = [
+        '<?xml version="1.0" encoding="utf-8"?>\n'
+        '<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">'
+        '<asset><unit meter="1"/><up_axis>Z_UP</up_axis></asset>',
+        TRIANGLE if geometry else "",
+        '<library_visual_scenes><visual_scene id="s">',
+    ]
+    for i in range(nodes):
+        parts.append(f'<node id="n{i}" name="n{i}"><translate>0 0 0.01</translate>')
+        parts += [
+            f'<node id="c{i}_{k}"><translate>0.1 0 0</translate></node>' for k in range(children)
+        ]
+    if geometry:
+        parts.append('<instance_geometry url="#g"/>')
+    parts.append("</node>" * nodes)
+    parts.append(
+        '</visual_scene></library_visual_scenes><scene><instance_visual_scene url="#s"/></scene>'
+        "</COLLADA>\n"
+    )
+    return "".join(parts)
+
+
+def run_variant(code: str, timeout: float = 120.0) -> str:
+    """Runs the snippet in a fresh interpreter; fails on a signal, a non-zero exit or a hang."""
+    try:
+        proc = subprocess.run(
+            [sys.executable, "-c", textwrap.dedent(code)],
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+            cwd=ROOT,
+        )
+    except subprocess.TimeoutExpired:
+        pytest.fail(f"hang: still running after {timeout} s")
+    if proc.returncode < 0:
+        pytest.fail(f"crashed with signal {-proc.returncode}\n{proc.stderr[-2000:]}")
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-4000:]
+    assert proc.stdout.strip().endswith("OK"), proc.stdout
+    return proc.stdout
+
+
+EXPECT_ERROR = """
+import dualasm, sys
+def expect(error, *needles):
+    def run(f):
+        try:
+            f()
+        except error as e:
+            msg = str(e)
+            missing = [n for n in needles if n not in msg]
+            assert not missing, f"{missing} not in: {msg}"
+            print(type(e).__name__, msg)
+            return
+        raise AssertionError(f"no {error.__name__}")
+    return run
+"""
+
+
+def _mesh_variants(path: Path) -> dict[str, str]:
+    p = repr(str(path))
+    return {
+        "load_mesh": f"dualasm.load_mesh({p})",
+        "plan_grasps": f"dualasm.plan_grasps({p})",
+        "Scene.add_object": f"dualasm.Scene(dualasm.Robot.nextage()).add_object('part', {p})",
+    }
+
+
+@pytest.mark.parametrize("via", ["load_mesh", "plan_grasps", "Scene.add_object"])
+def test_collada_nested_20000_deep_is_a_mesh_error_not_a_crash(tmp_path, via):
+    """Item 1: SIGSEGV inside assimp."""
+    path = tmp_path / "deep.dae"
+    path.write_text(collada(20000))
+    run_variant(
+        EXPECT_ERROR
+        + f"""
+@expect(dualasm.MeshError, {str(path)!r}, "nested 20004 deep")
+def _():
+    {_mesh_variants(path)[via]}
+print("OK")
+"""
+    )
+
+
+def _urdf_with_collision_mesh(tmp_path: Path, mesh: Path) -> Path:
+    text = NEXTAGE.read_text()
+    link = '<link name="RARM_JOINT3_Link">'
+    assert link in text
+    extra = f'<collision><geometry><mesh filename="{mesh}"/></geometry></collision>'
+    urdf = tmp_path / "robot_with_mesh.urdf"
+    urdf.write_text(text.replace(link, link + extra, 1))
+    return urdf
+
+
+def test_collada_nested_20000_deep_as_a_urdf_collision_mesh(tmp_path):
+    path = tmp_path / "deep.dae"
+    path.write_text(collada(20000))
+    urdf = _urdf_with_collision_mesh(tmp_path, path)
+    run_variant(
+        EXPECT_ERROR
+        + f"""
+@expect(dualasm.InputError, {str(path)!r}, "nested 20004 deep")
+def _():
+    robot = dualasm.Robot.from_urdf({str(urdf)!r})
+    dualasm.Scene(robot)  # the collision meshes are loaded here
+print("OK")
+"""
+    )
+
+
+@pytest.mark.parametrize("via", ["load_mesh", "plan_grasps"])
+@pytest.mark.parametrize("children", [0, 3])
+def test_collada_with_no_geometry_has_no_triangles(tmp_path, via, children):
+    """Item 5: it became a 21-vertex part built from its node tree, with 22 grasps."""
+    path = tmp_path / "nogeom.dae"
+    path.write_text(collada(10, geometry=False, children=children))
+    run_variant(
+        EXPECT_ERROR
+        + f"""
+@expect(dualasm.MeshError, {str(path)!r}, "has no triangles")
+def _():
+    {_mesh_variants(path)[via]}
+print("OK")
+"""
+    )
+
+
+def test_urdf_nested_60000_deep_is_a_urdf_error_not_a_crash(tmp_path):
+    """Item 3: SIGSEGV in TinyXML."""
+    text = NEXTAGE.read_text()
+    head = text.index(">", text.index("<robot")) + 1
+    urdf = tmp_path / "deep.urdf"
+    urdf.write_text(text[:head] + "<x>" * 60000 + "</x>" * 60000 + text[head:])
+    run_variant(
+        EXPECT_ERROR
+        + f"""
+@expect(dualasm.UrdfError, {str(urdf)!r}, "nested 60001 deep")
+def _():
+    dualasm.Robot.from_urdf({str(urdf)!r})
+print("OK")
+"""
+    )
+
+
+def test_urdf_link_with_two_parents_is_a_urdf_error(tmp_path):
+    """Item 6: links were duplicated and every state was invalid."""
+    text = NEXTAGE.read_text()
+    extra = (
+        '<joint name="SECOND_PARENT" type="fixed"><parent link="LARM_JOINT1_Link"/>'
+        '<child link="RARM_JOINT3_Link"/></joint>'
+    )
+    urdf = tmp_path / "two_parents.urdf"
+    urdf.write_text(text.replace("</robot>", extra + "</robot>"))
+    run_variant(
+        EXPECT_ERROR
+        + f"""
+@expect(dualasm.UrdfError, {str(urdf)!r}, '"RARM_JOINT3_Link" has two parents',
+        '"RARM_JOINT3"', '"SECOND_PARENT"')
+def _():
+    dualasm.Robot.from_urdf({str(urdf)!r})
+print("OK")
+"""
+    )

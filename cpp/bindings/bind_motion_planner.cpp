@@ -228,7 +228,7 @@ void bind_motion_planner(py::module_& m) {
       .def(
           "check_path",
           [](const StateValidator& v, const py::handle& path, double resolution) {
-            if (!(resolution > 0)) throw InputError("resolution must be > 0 rad");
+            check_resolution(resolution, "resolution");
             const JointPath p = to_path(path, "path");
             PathCheck c;
             {
@@ -482,7 +482,7 @@ void bind_motion_planner(py::module_& m) {
   m.def(
       "densify_path",
       [](const py::handle& path, double resolution) {
-        if (!(resolution > 0)) throw InputError("resolution must be > 0 rad");
+        check_resolution(resolution, "resolution");
         return from_path(densify(to_path(path, "path"), resolution));
       },
       py::arg("path"), py::arg("resolution"),

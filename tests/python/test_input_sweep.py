@@ -195,3 +195,51 @@ def _():
 print("OK")
 """
     )
+
+
+MOTION = """
+import time, numpy as np, dualasm
+from dualasm.motion import plan_motion
+robot = dualasm.Robot.nextage()
+scene = dualasm.Scene(robot)
+q0 = np.asarray(robot.initial_pose, dtype=float)
+q1 = q0.copy()
+q1[0] -= 1.0  # both arms outwards: a valid goal one straight 1 rad motion away
+q1[6] += 1.0
+"""
+
+
+@pytest.mark.parametrize("resolution", [1e-9, 1e-7, 0.0, 2.0])
+def test_plan_motion_rejects_an_absurd_resolution_at_once(resolution):
+    """Item 8: resolution=1e-9 ran for hours and ignored the time limit and Ctrl-C."""
+    run_variant(
+        EXPECT_ERROR
+        + MOTION
+        + f"""
+t0 = time.monotonic()
+@expect(dualasm.InputError, "resolution must be in [1e-05, 1] rad")
+def _():
+    plan_motion(robot, scene, q0, q1, resolution={resolution!r}, time_limit=1)
+assert time.monotonic() - t0 < 0.5
+print("OK")
+""",
+        timeout=60,
+    )
+
+
+def test_plan_motion_at_the_finest_resolution_honours_the_time_limit():
+    """Item 8: 1e-7 took 50 s with time_limit=1; 1e-5 (the finest accepted) must stop."""
+    run_variant(
+        MOTION
+        + """
+for limit in (0.3, 1.0):
+    t0 = time.monotonic()
+    r = plan_motion(robot, scene, q0, q1, resolution=1e-5, time_limit=limit)
+    wall = time.monotonic() - t0
+    print(r.status, round(wall, 3))
+    assert r.status.name in ("solved", "timeout"), r.message
+    assert wall < limit + 0.5, wall
+print("OK")
+""",
+        timeout=120,
+    )

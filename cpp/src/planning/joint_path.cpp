@@ -1,7 +1,11 @@
 #include "dualasm/planning/joint_path.h"
 
 #include <algorithm>
+#include <climits>
 #include <cmath>
+#include <sstream>
+
+#include "dualasm/core/errors.h"
 
 namespace dualasm {
 
@@ -11,9 +15,19 @@ double path_length(const JointPath& path) {
   return length;
 }
 
+void check_resolution(double resolution, const char* field) {
+  if (!(resolution >= kMinResolution && resolution <= kMaxResolution)) {
+    std::ostringstream msg;
+    msg << field << " must be in [" << kMinResolution << ", " << kMaxResolution
+        << "] rad (the largest joint step between checked states), got " << resolution;
+    throw InputError(msg.str());
+  }
+}
+
 int segment_steps(const Vector12& a, const Vector12& b, double resolution) {
-  const double largest = (b - a).cwiseAbs().maxCoeff();
-  return std::max(1, static_cast<int>(std::ceil(largest / resolution - 1e-12)));
+  const double steps = std::ceil((b - a).cwiseAbs().maxCoeff() / resolution - 1e-12);
+  if (!(steps >= 1)) return 1;  // also NaN
+  return steps >= static_cast<double>(INT_MAX) ? INT_MAX : static_cast<int>(steps);
 }
 
 PathCheck check_path(const StateValidator& validator, const JointPath& path, double resolution) {

@@ -58,19 +58,36 @@ void to_state(const Vector12& q, ob::State* s) {
   Eigen::Map<Vector12>(s->as<RvState>()->values) = q;
 }
 
-/// Counts calls to the user's validator (thread safe).
+/// Counts calls to the user's validator (thread safe). With a stop condition (the plan's
+/// deadline and interrupt, polled every kStopPoll calls), every state is invalid once it has
+/// fired: a long motion check, a shortcut or a path re-check at a fine resolution then ends at
+/// once, and nothing that was not checked passes as valid.
 class CountedValidator {
  public:
   explicit CountedValidator(const StateValidator& v) : v_(v) {}
   bool operator()(const Vector12& q) const {
-    checks_.fetch_add(1, std::memory_order_relaxed);
+    if (stopped_.load(std::memory_order_relaxed)) return false;
+    const long n = checks_.fetch_add(1, std::memory_order_relaxed);
+    if (stop_ && n % kStopPoll == 0 && stop_()) {
+      stopped_ = true;
+      return false;
+    }
     return v_.is_valid(q);
   }
   long checks() const { return checks_.load(); }
+  /// Not thread safe: set between planning stages.
+  void set_stop(std::function<bool()> stop) {
+    stop_ = std::move(stop);
+    stopped_ = false;
+  }
+  bool stopped() const { return stopped_.load(); }
 
  private:
+  static constexpr long kStopPoll = 64;
   const StateValidator& v_;
+  std::function<bool()> stop_;
   mutable std::atomic<long> checks_{0};
+  mutable std::atomic<bool> stopped_{false};
 };
 
 class ValidityChecker : public ob::StateValidityChecker {
@@ -241,8 +258,7 @@ void check_options(const MotionPlannerOptions& o) {
   if (!(o.time_limit > 0) || !std::isfinite(o.time_limit))
     throw InputError("time_limit must be a finite number > 0 s, got " +
                      std::to_string(o.time_limit));
-  if (!(o.resolution > 0) || !std::isfinite(o.resolution))
-    throw InputError("resolution must be > 0 rad, got " + std::to_string(o.resolution));
+  check_resolution(o.resolution, "resolution");
   if (!(o.goal_bias >= 0 && o.goal_bias <= 1))
     throw InputError("goal_bias must be in [0, 1], got " + std::to_string(o.goal_bias));
   if (!(o.range >= 0) || !std::isfinite(o.range))
@@ -507,6 +523,10 @@ MotionPlanResult MotionPlanner::plan(const Vector12& start, const Vector12& goal
     return interrupted.load();
   };
 
+  // Every validity check polls the budget too: one motion at a fine resolution is many
+  // thousand checks, longer than the planner's own polling between iterations.
+  setup.counted.set_stop(stop_simplifying);
+
   auto pdef = std::make_shared<ob::ProblemDefinition>(setup.si);
   {
     ob::ScopedState<> s(setup.si->getStateSpace()), g(setup.si->getStateSpace());
@@ -565,16 +585,35 @@ MotionPlanResult MotionPlanner::plan(const Vector12& start, const Vector12& goal
 
   // Independent dense re-check of what is returned, once: the simplified path, or the raw one
   // when that is shorter or the simplified path fails. Never return a path longer than the raw.
+  // The check gets a short grace past the deadline (it is normally milliseconds); when that
+  // runs out too, no path is returned: it is not known to be valid.
+  const auto grace = std::chrono::duration_cast<Clock::duration>(
+      std::chrono::duration<double>(std::min(0.25, 0.1 + 0.05 * o.time_limit)));
+  const auto check_deadline = std::max(deadline, Clock::now()) + grace;
+  setup.counted.set_stop([&] {
+    if (interrupted || Clock::now() >= check_deadline) return true;
+    if (o.interrupt && o.interrupt()) interrupted = true;
+    return interrupted.load();
+  });
   const CountedValidator& counted = setup.counted;
   FunctionValidator recheck([&counted](const Vector12& q) { return counted(q); });
   const auto densely_valid = [&](const JointPath& p) {
     return check_path(recheck, p, o.resolution).valid;
   };
   bool checked_valid = r.length <= r.raw_length && densely_valid(r.path);
-  if (!checked_valid) {
+  if (!checked_valid && !counted.stopped()) {
     r.path = r.raw_path;
     r.length = r.raw_length;
     checked_valid = densely_valid(r.path);
+  }
+  if (counted.stopped()) {
+    collect_checks();
+    r.path.clear();
+    if (interrupted) return finish(PlanStatus::Interrupted, "interrupted in the final path check");
+    std::ostringstream s;
+    s << "the time limit (" << o.time_limit << " s) ran out in the final check of the path at "
+      << "resolution " << o.resolution << " rad";
+    return finish(PlanStatus::Timeout, s.str());
   }
   if (!checked_valid) {
     collect_checks();
@@ -596,8 +635,11 @@ JointPath MotionPlanner::simplify(const JointPath& input, const MotionPlannerOpt
   const auto deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
                                            std::chrono::duration<double>(time_limit));
   JointPath out = input;
-  simplify_path(setup.si, setup.counted, out, o,
-                [&] { return Clock::now() >= deadline || (o.interrupt && o.interrupt()); });
+  const std::function<bool()> stop = [&] {
+    return Clock::now() >= deadline || (o.interrupt && o.interrupt());
+  };
+  setup.counted.set_stop(stop);  // a stopped check is a failed one: `input` is returned
+  simplify_path(setup.si, setup.counted, out, o, stop);
   const CountedValidator& counted = setup.counted;
   FunctionValidator recheck([&counted](const Vector12& q) { return counted(q); });
   if (path_length(out) > path_length(input) || !check_path(recheck, out, o.resolution).valid)

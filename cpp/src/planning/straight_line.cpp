@@ -37,7 +37,7 @@ void check_options(const StraightLineOptions& o) {
   positive(o.step, "step", "m");
   positive(o.rotation_step, "rotation_step", "rad");
   positive(o.max_joint_step, "max_joint_step", "rad");
-  positive(o.resolution, "resolution", "rad");
+  check_resolution(o.resolution, "resolution");
   positive(o.line_tolerance, "line_tolerance", "m");
 }
 

@@ -13,8 +13,18 @@ using JointPath = std::vector<Vector12>;
 /// Sum of the 12-D Euclidean lengths of the segments (rad).
 double path_length(const JointPath& path);
 
+/// The collision-check resolution (rad, largest joint step between checked states) accepted by
+/// the planners and path checks. Finer than 1e-5 rad a single 2π motion would take over 600,000
+/// validity checks (1e-9 rad: 6·10⁹, hours, and more steps than an int counts).
+inline constexpr double kMinResolution = 1e-5;
+inline constexpr double kMaxResolution = 1.0;
+
+/// Throws InputError naming `field` and the value unless kMinResolution ≤ resolution ≤
+/// kMaxResolution.
+void check_resolution(double resolution, const char* field = "resolution");
+
 /// Number of equal steps from a to b such that no joint moves more than `resolution` (rad) in
-/// one step; at least 1.
+/// one step; at least 1, at most INT_MAX.
 int segment_steps(const Vector12& a, const Vector12& b, double resolution);
 
 /// Outcome of a dense sweep along a path.

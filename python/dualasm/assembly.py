@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import enum
 import json
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -117,20 +118,59 @@ def _axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:
     return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
 
 
+#: Most turns about each icosphere direction (the paper: 8). Beyond it the candidates alone
+#: take minutes to generate and gigabytes to hold (1,000,000 spins: 42 million poses).
+MAX_SPINS = 10_000
+#: Most candidate rotations (icosphere vertices x spins): level 1 x 10,000 spins is 420,000.
+MAX_CANDIDATES = 500_000
+
+
+class _OutOfTime(Exception):
+    """The search budget ran out while the candidates were generated."""
+
+
+def check_candidate_count(level: int, spins: int, field: str = "spins") -> None:
+    """InputError naming ``field`` unless 1 <= spins <= MAX_SPINS and there are at most
+    MAX_CANDIDATES rotations."""
+    if isinstance(spins, bool) or not isinstance(spins, (int, np.integer)) or spins < 1:
+        raise _core.InputError(f"{field} must be an integer >= 1, got {spins!r}")
+    if spins > MAX_SPINS:
+        raise _core.InputError(f"{field} must be at most {MAX_SPINS}, got {spins}")
+    n = (10 * 4 ** int(level) + 2) * int(spins)
+    if n > MAX_CANDIDATES:
+        raise _core.InputError(
+            f"{field} = {spins} at icosphere level {level} gives {n} candidate rotations, "
+            f"more than the {MAX_CANDIDATES} accepted"
+        )
+
+
 def icosphere_rotations(level: int = 1, spins: int = 8) -> np.ndarray:
     """Candidate rotations R_world_A (V * spins, 3, 3): vertex-major, spin-minor.
 
     Rotation ``v * spins + k`` takes A's z axis to vertex direction v and then turns about that
     direction by ``2 pi k / spins``. Level 1 with 8 spins gives the paper's 336 rotations.
+    ``spins`` is at most :data:`MAX_SPINS`, V * spins at most :data:`MAX_CANDIDATES`.
     """
-    if not isinstance(spins, (int, np.integer)) or spins < 1:
-        raise _core.InputError(f"spins must be an integer >= 1, got {spins!r}")
+    return _icosphere_rotations(level, spins, None)
+
+
+def _icosphere_rotations(level: int, spins: int, deadline: float | None) -> np.ndarray:
+    """icosphere_rotations; raises _OutOfTime once time.monotonic() passes ``deadline``."""
     dirs = icosphere_directions(level)
+    check_candidate_count(level, spins)
+    spins = int(spins)
     out = np.empty((len(dirs) * spins, 3, 3))
+    angles = 2.0 * np.pi * np.arange(spins) / spins
+    sin = np.sin(angles)[:, None, None]
+    one_minus_cos = (1 - np.cos(angles))[:, None, None]
     for i, d in enumerate(dirs):
-        R0 = rotation_from_z(d)
-        for k in range(spins):
-            out[i * spins + k] = _axis_angle(d, 2.0 * np.pi * k / spins) @ R0
+        if deadline is not None and time.monotonic() > deadline:
+            raise _OutOfTime
+        a = d / np.linalg.norm(d)
+        K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+        # _axis_angle(d, angle_k) for every k at once (the same operations, bit for bit), @ R0.
+        R = np.eye(3) + sin * K + (one_minus_cos * K) @ K
+        out[i * spins : (i + 1) * spins] = R @ rotation_from_z(d)
     return out
 
 
@@ -408,10 +448,10 @@ class AssemblyTask:
         """Candidate rotations R_world_A (K, 3, 3), see :func:`icosphere_rotations`."""
         return icosphere_rotations(self.candidates.level, self.candidates.spins)
 
-    def candidate_poses(self) -> np.ndarray:
+    def candidate_poses(self, *, _deadline: float | None = None) -> np.ndarray:
         """Candidate assembly poses T_world_A (K, 4, 4): rotation k about the pair's centre,
         which sits at the assembly point."""
-        R = self.rotations()
+        R = _icosphere_rotations(self.candidates.level, self.candidates.spins, _deadline)
         p = np.asarray(self.candidates.point, dtype=float)
         T = np.tile(np.eye(4), (len(R), 1, 1))
         T[:, :3, :3] = R
@@ -419,7 +459,7 @@ class AssemblyTask:
         return T
 
     # ------------------------------------------------------------------ engine
-    def engine(self) -> _core.AssemblySearch:
+    def engine(self, *, _deadline: float | None = None) -> _core.AssemblySearch:
         """The C++ search for this task (collision scenes; the robot's own IK solvers, so no
         seed table is built again), built on first use and rebuilt when a setting changed."""
         c = self.candidates
@@ -428,6 +468,9 @@ class AssemblyTask:
             tuple(self.arm_for_A), self.approach_distance, self.open_width,
         )  # fmt: skip
         if self._engine is None or key != self._engine_key:
+            candidates = self.candidate_poses(_deadline=_deadline)
+            if _deadline is not None and time.monotonic() > _deadline:
+                raise _OutOfTime
             table = None
             if self.table is not None:
                 t = self.table
@@ -446,7 +489,7 @@ class AssemblyTask:
                 T_world_B_table=self.T_world_B_table,
                 center_A=self._center(self.mesh_A[0]),
                 center_B=self._center(self.mesh_B[0]),
-                candidates=self.candidate_poses(),
+                candidates=candidates,
                 arm_for_A=self.arm_for_A,
                 approach_distance=self.approach_distance,
                 open_width=self.open_width,
@@ -675,14 +718,34 @@ def search_assembly(
     """
     if method not in METHODS:
         raise _core.InputError(f"method must be one of {METHODS}, got {method!r}")
-    engine = task.engine()
+    time_budget = float(time_budget)
+    if not np.isfinite(time_budget) or time_budget < 0:
+        raise _core.InputError(f"time_budget must be >= 0 s (0 = none), got {time_budget}")
+    started = time.monotonic()
+    try:  # generating the candidates is part of the budget
+        engine = task.engine(_deadline=started + time_budget if time_budget > 0 else None)
+    except _OutOfTime:
+        return SearchResult(
+            status=SearchStatus.TIMEOUT,
+            method=method,
+            solutions=[],
+            funnel=[FunnelStage("candidates", "both", 0, 0)],
+            pairs_per_candidate=[],
+            candidates_examined=0,
+            timings={"wall": time.monotonic() - started, "hand": 0.0, "ik": 0.0, "state": 0.0},
+            ik_calls=0,
+        )
+    if time_budget > 0:
+        # What generation left; when nothing, the engine stops before its first candidate and
+        # reports a timeout with the funnel.
+        time_budget = max(time_budget - (time.monotonic() - started), 1e-9)
     order = [] if candidates is None else [int(c) for c in candidates]
     raw = engine.search(
         method,
         seed=int(seed),
         workers=int(workers),
         max_solutions=int(max_solutions),
-        time_budget=float(time_budget),
+        time_budget=time_budget,
         candidate_order=order,
         ik_max_attempts=int(ik_max_attempts),
         side_constraint=bool(side_constraint),

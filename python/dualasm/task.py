@@ -369,6 +369,13 @@ def task_from_dict(data: dict, path: Path | None = None) -> Task:
     for key in ("spins", "workers"):
         if getattr(search, key) < 1:
             r.fail(f"search.{key}", f"must be >= 1, got {getattr(search, key)}")
+    if search.spins >= 1 and 0 <= search.level <= 3:
+        from .assembly import check_candidate_count
+
+        try:
+            check_candidate_count(search.level, search.spins)
+        except InputError as e:
+            r.fail("search.spins", str(e))
     if search.budget <= 0:
         r.fail("search.budget", f"must be > 0 s, got {search.budget}")
     planner = PlannerSpec(**r.table(data.get("planner", {}), "planner", _SCHEMA["planner"]))

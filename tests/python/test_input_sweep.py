@@ -243,3 +243,69 @@ print("OK")
 """,
         timeout=120,
     )
+
+
+SEARCH = """
+import time, dualasm
+from dualasm.assembly import AssemblyTask, CandidateSettings, SearchStatus, search_assembly
+def task(spins, level=1):
+    settings = CandidateSettings(level=level, spins=spins)
+    return AssemblyTask.from_sample("peg_hole", candidates=settings)
+"""
+
+
+@pytest.mark.parametrize(("level", "spins"), [(1, 20000), (1, 1000000), (3, 1000), (1, 0)])
+def test_absurd_spins_are_an_input_error_at_once(level, spins):
+    """Item 11: spins = 1,000,000 still ran at 120 s (and 10**9 was a numpy MemoryError)."""
+    run_variant(
+        EXPECT_ERROR
+        + SEARCH
+        + f"""
+t = task({spins}, {level})
+t0 = time.monotonic()
+@expect(dualasm.InputError, "spins", "{spins}")
+def _():
+    search_assembly(t, time_budget=10)
+assert time.monotonic() - t0 < 1.0
+print("OK")
+""",
+        timeout=120,
+    )
+
+
+def test_absurd_spins_in_a_task_file_are_a_task_error_naming_the_field():
+    run_variant(
+        EXPECT_ERROR
+        + """
+from dualasm.task import TaskError, bundled_tasks, task_from_dict, tomllib
+path = bundled_tasks()["peg_hole"]
+data = tomllib.loads(path.read_text())
+for spins in (20000, 10**9):
+    bad = {**data, "search": {**data.get("search", {}), "spins": spins}}
+    @expect(TaskError, "search.spins", str(spins))
+    def _():
+        task_from_dict(bad, path)
+print("OK")
+""",
+        timeout=60,
+    )
+
+
+@pytest.mark.parametrize("budget", [0.05, 1.0])
+def test_search_budget_covers_candidate_generation(budget):
+    """Item 11: spins = 20,000 took 25 s with budget = 10; generation ignored the budget."""
+    run_variant(
+        SEARCH
+        + f"""
+t = task(10000)  # 420,000 candidates, the most accepted
+t0 = time.monotonic()
+r = search_assembly(t, time_budget={budget})
+wall = time.monotonic() - t0
+print(r.status, r.candidates_examined, round(wall, 3), r.funnel[:2])
+assert r.status == SearchStatus.TIMEOUT, r.status
+assert r.funnel and r.funnel[0].name == "candidates"
+assert wall < {budget} + 1.0, wall
+print("OK")
+""",
+        timeout=300,
+    )

@@ -162,6 +162,7 @@ class Run {
         col_(col),
         opt_(opt),
         wrist_{search.wrist_bound(Arm::Right), search.wrist_bound(Arm::Left)} {
+    start_ = Clock::now();  // the per-candidate set-up below is part of the time budget
     if (opt.candidate_order.empty()) {
       order_.resize(p_.candidates.size());
       for (std::size_t i = 0; i < order_.size(); ++i) order_[i] = static_cast<int>(i);
@@ -188,7 +189,6 @@ class Run {
     solutions_.resize(total_);
     done_.assign(total_, 0);
     limit_.store(total_);
-    start_ = Clock::now();
   }
 
   SearchResult run() {

@@ -9,9 +9,11 @@ resolutions, time limit), 11 (search budget while candidates are generated, absu
 
 from __future__ import annotations
 
+import signal
 import subprocess
 import sys
 import textwrap
+import time
 from pathlib import Path
 
 import pytest
@@ -243,6 +245,39 @@ print("OK")
 """,
         timeout=120,
     )
+
+
+def test_ctrl_c_stops_plan_motion_at_the_finest_resolution():
+    """Item 8: Ctrl-C was ignored for 26 minutes; it must end the plan within a second."""
+    code = textwrap.dedent(
+        MOTION
+        + """
+import sys
+print("planning", flush=True)
+try:
+    plan_motion(robot, scene, q0, q1, resolution=1e-5, time_limit=120, shortcut_attempts=10**6)
+except KeyboardInterrupt:
+    print("OK", flush=True)
+    sys.exit(0)
+print("no KeyboardInterrupt", flush=True)
+"""
+    )
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    try:
+        assert proc.stdout.readline().strip() == "planning"
+        time.sleep(1.0)
+        proc.send_signal(signal.SIGINT)
+        t0 = time.monotonic()
+        out, err = proc.communicate(timeout=30)
+        waited = time.monotonic() - t0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, out + err
+    assert out.strip().endswith("OK"), out + err
+    assert waited < 1.5, waited
 
 
 SEARCH = """

@@ -7,7 +7,6 @@ FK, against a box and the table), not a canned answer; the collision scene has i
 from __future__ import annotations
 
 import _thread
-import threading
 import time
 
 import numpy as np
@@ -207,16 +206,25 @@ def test_enclosed_goal_times_out_within_the_limit(robot):
 
 
 def test_ctrl_c_stops_a_long_plan(robot):
+    """Ctrl-C while the planner runs (sent from inside the validity callable once planning is
+    under way, so no timer races a loaded machine) raises KeyboardInterrupt promptly."""
     q0 = robot.initial_pose
     qg = q0.copy()
     qg[1] -= 0.8
-    timer = threading.Timer(0.2, _thread.interrupt_main)
+    inner = enclosed(qg)
+    calls = []
+
+    def check(q):
+        calls.append(1)
+        if len(calls) == 200:
+            _thread.interrupt_main()
+        return inner(q)
+
     t0 = time.perf_counter()
-    timer.start()
     with pytest.raises(KeyboardInterrupt):
-        dualasm.plan_motion(robot, enclosed(qg), q0, qg, time_limit=30.0)
-    assert time.perf_counter() - t0 < 2.0  # 0.2 s + prompt stop, with slack for load
-    timer.join()
+        dualasm.plan_motion(robot, check, q0, qg, time_limit=30.0)
+    assert time.perf_counter() - t0 < 5.0  # far below the 30 s limit, with slack for load
+    assert len(calls) >= 200
 
 
 def test_exception_in_the_validity_callable_propagates(robot, problem):

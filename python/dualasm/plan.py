@@ -529,8 +529,10 @@ class Plan:
             raise InputError(f"plan file not found: {p}")
         try:
             d = json.loads(p.read_text(encoding="utf-8"))
-        except json.JSONDecodeError as e:
+        except (json.JSONDecodeError, UnicodeDecodeError) as e:
             raise InputError(f"{p}: not valid JSON ({e})") from None
+        except RecursionError:
+            raise InputError(f"{p}: not valid JSON (nested too deeply)") from None
         return cls.from_dict(d, base_dir=p.parent, where=str(p))
 
     @property

@@ -116,13 +116,18 @@ class Robot:
                 raise _core.UrdfError(f"package_dirs[{i}] {folder!r}: the path contains a NUL byte")
         if srdf is not None:
             srdf = check_file_path(srdf, "SRDF file", _core.UrdfError)
-        model = _core.RobotModel.from_urdf_file(
-            path,
-            base_link=base_link,
-            tip_links=tuple(tip_links),
-            package_dirs=package_dirs,
-            held_joints=dict(held_joints or {}),
-        )
+        try:
+            model = _core.RobotModel.from_urdf_file(
+                path,
+                base_link=base_link,
+                tip_links=tuple(tip_links),
+                package_dirs=package_dirs,
+                held_joints=dict(held_joints or {}),
+            )
+        except UnicodeDecodeError as e:
+            # The core's UrdfError quotes the offending text, which pybind11 cannot turn into
+            # a str when the file is not UTF-8: the same error, the bytes escaped.
+            raise _core.UrdfError(e.object.decode("utf-8", "backslashreplace")) from None
         disabled = read_srdf_disabled(Path(srdf)) if srdf is not None else []
         return cls(model, initial_pose=initial_pose, disabled_collisions=disabled)
 

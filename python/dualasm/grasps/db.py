@@ -435,6 +435,12 @@ class GraspDB:
                     f"{ENV_VAR}"
                 ) from None
             raise GraspDBError(f"{self.path}: grasp DB error while trying to {what}: {msg}") from e
+        except UnicodeDecodeError as e:  # a TEXT value (a table name too) that is not UTF-8
+            raise GraspDBError(
+                f"{self.path} is not a usable grasp database (a text value is not UTF-8: {e}) "
+                f"while trying to {what}; left untouched: move it away, or pass another path "
+                f"or set {ENV_VAR}"
+            ) from None
 
     @contextlib.contextmanager
     def _transaction(self):

@@ -1,0 +1,48 @@
+"""Regression tests for what the fuzz harnesses (tests/fuzz) found in the Python loaders:
+bytes that are not UTF-8, or JSON nested too deeply, gave a raw UnicodeDecodeError or
+RecursionError where the promise is a typed dualasm.InputError."""
+
+from __future__ import annotations
+
+import sqlite3
+from pathlib import Path
+
+import pytest
+
+import dualasm
+from dualasm.grasps import GraspDB, GraspDBError
+from dualasm.plan import Plan
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+@pytest.mark.parametrize("data", [b"\xb7", b'{"schema": "\xff"}', b"[" * 100_000])
+def test_plan_load_of_non_utf8_or_deeply_nested_bytes_is_an_input_error(data, tmp_path):
+    p = tmp_path / "plan.json"
+    p.write_bytes(data)
+    with pytest.raises(dualasm.InputError, match="not valid JSON"):
+        Plan.load(p)
+
+
+def test_a_urdf_error_quoting_non_utf8_bytes_is_a_urdf_error(tmp_path):
+    text = (REPO / "urdf" / "nextage_open_2f85.urdf").read_bytes()
+    bad = text.replace(b'xyz="0 0 0"', b'xyz="\xca\xd1 0 0"', 1)
+    assert bad != text
+    (tmp_path / "urdf").mkdir()
+    (tmp_path / "meshes").symlink_to(REPO / "meshes")
+    p = tmp_path / "urdf" / "robot.urdf"
+    p.write_bytes(bad)
+    with pytest.raises(dualasm.UrdfError, match=r"\\xca\\xd1"):
+        dualasm.Robot.from_urdf(p)
+
+
+def test_a_grasp_db_with_non_utf8_text_is_a_grasp_db_error(tmp_path):
+    p = tmp_path / "grasps.sqlite"
+    conn = sqlite3.connect(p)
+    conn.execute("CREATE TABLE t (x)")
+    conn.execute("PRAGMA writable_schema = ON")  # the table's name: one byte, not UTF-8
+    conn.execute("UPDATE sqlite_master SET name = CAST(X'A1' AS TEXT) WHERE name = 't'")
+    conn.commit()
+    conn.close()
+    with pytest.raises(GraspDBError, match="not UTF-8"):
+        GraspDB(p, timeout=1.0)

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# The whole test suite: set-up (idempotent), lint, ctest, pytest. Fails on any failure.
+# The whole test suite: set-up (idempotent), lint, ctest, pytest, fuzzing.
+# Fails on any failure. DUALASM_FUZZ_SECONDS: per fuzz harness (default 30).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh --test
@@ -11,3 +12,5 @@ echo "== ctest"
 ctest --test-dir build/py --output-on-failure -j2
 echo "== pytest"
 python -m pytest tests/python "$@"
+echo "== fuzz"
+scripts/fuzz.sh "${DUALASM_FUZZ_SECONDS:-30}"

@@ -19,6 +19,21 @@ else()
 endif()
 option(DUALASM_BUILD_PYTHON "Build the pybind11 extension dualasm._core" ${_dualasm_default_python})
 option(DUALASM_BUILD_TESTS "Build the GoogleTest suite (ctest)" OFF)
+# Sanitizers for dualasm_core, dualasm_render and the GoogleTest suite, e.g. "address,undefined"
+# (scripts/sanitize.sh). Halts on the first error; -O1 keeps the suite fast enough to run in CI.
+set(DUALASM_SANITIZE "" CACHE STRING "Sanitizers to build with (-fsanitize=...), e.g. address,undefined")
+if(DUALASM_SANITIZE AND DUALASM_BUILD_PYTHON)
+  # The extension would need libasan preloaded into python; nobody should ship such a wheel.
+  message(FATAL_ERROR "DUALASM_SANITIZE is for plain C++ builds: add -DDUALASM_BUILD_PYTHON=OFF")
+endif()
+function(dualasm_sanitize target)
+  if(DUALASM_SANITIZE)
+    set(_flags -fsanitize=${DUALASM_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer)
+    # After the build type's -O3 on the command line, so -O1 wins.
+    target_compile_options(${target} PRIVATE ${_flags} -O1 -g)
+    target_link_options(${target} PRIVATE ${_flags})
+  endif()
+endfunction()
 
 include(cmake/Dependencies.cmake)
 
@@ -37,6 +52,7 @@ target_link_libraries(dualasm_core
   PUBLIC Eigen3::Eigen ${orocos_kdl_LIBRARIES} fcl ${OMPL_LIBRARIES} Threads::Threads
   PRIVATE ${urdfdom_LIBRARIES} ${TINYXML_LIBRARY} assimp::assimp)
 target_compile_options(dualasm_core PRIVATE -Wall -Wextra)
+dualasm_sanitize(dualasm_core)
 target_compile_definitions(dualasm_core PUBLIC DUALASM_VERSION="${PROJECT_VERSION}")
 
 if(DEFINED SKBUILD)
@@ -52,6 +68,7 @@ add_library(dualasm::render ALIAS dualasm_render)
 set_target_properties(dualasm_render PROPERTIES EXPORT_NAME render OUTPUT_NAME dualasm_render)
 target_link_libraries(dualasm_render PUBLIC dualasm_core)
 target_compile_options(dualasm_render PRIVATE -Wall -Wextra)
+dualasm_sanitize(dualasm_render)
 if(DEFINED SKBUILD)
   set_target_properties(dualasm_render PROPERTIES INSTALL_RPATH "$ORIGIN")
 endif()

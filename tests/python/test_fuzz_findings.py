@@ -46,3 +46,16 @@ def test_a_grasp_db_with_non_utf8_text_is_a_grasp_db_error(tmp_path):
     conn.close()
     with pytest.raises(GraspDBError, match="not UTF-8"):
         GraspDB(p, timeout=1.0)
+
+
+def test_a_grasp_db_whose_set_ids_are_null_is_a_grasp_db_error(tmp_path):
+    # The fuzzer's mutation of the schema: grasp_sets.id no longer INTEGER PRIMARY KEY, so
+    # list() gave set_id None and load(None) a TypeError.
+    data = (REPO / "tests" / "fuzz" / "corpus" / "grasp_db" / "one_set.sqlite").read_bytes()
+    i = data.index(b"CREATE TABLE grasp_sets")
+    j = data.index(b"id INTEGER PRIMARY KEY", i)
+    data = data[:j] + b"id INTEGEARPM IRRY KEY" + data[j + len(b"id INTEGER PRIMARY KEY") :]
+    p = tmp_path / "grasps.sqlite"
+    p.write_bytes(data)
+    with GraspDB(p, timeout=1.0) as db, pytest.raises(GraspDBError, match="not an integer"):
+        db.list()

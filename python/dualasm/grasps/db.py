@@ -692,6 +692,12 @@ class GraspDB:
                 "FROM grasp_sets s JOIN parts p ON p.id = s.part_id "
                 "JOIN hands h ON h.id = s.hand_id ORDER BY s.created_at, s.id"
             ).fetchall()
+        for r in rows:
+            if isinstance(r[0], bool) or not isinstance(r[0], int):  # a corrupt schema's id
+                raise GraspDBError(
+                    f"{self.path}: a grasp set's id is {r[0]!r}, not an integer: the file is "
+                    f"corrupt; move it away, or pass another path or set {ENV_VAR}"
+                )
         return [GraspSetInfo(*r) for r in rows]
 
     def delete(

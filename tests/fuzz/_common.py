@@ -6,8 +6,8 @@ GraspDBError are subclasses) is the promised answer to bad input and is accepted
 exception propagates, and atheris reports it as a finding, as it does a crash, a hang (more
 than -timeout seconds on one input) or running out of memory (-rss_limit_mb).
 
-Coverage feedback comes from dualasm's Python code and tomllib (instrumented below); the C++
-core (assimp, urdfdom, TinyXML) is not instrumented, so there the search is blind mutation.
+Coverage feedback comes from the Python code of dualasm, tomllib and json (instrumented
+below); the C++ core (assimp, urdfdom, TinyXML) is not, so there the search is blind mutation.
 """
 
 from __future__ import annotations
@@ -23,8 +23,10 @@ from pathlib import Path
 import atheris
 
 import dualasm
-import dualasm.grasps.db  # noqa: F401  (the lazily imported submodules the harnesses reach)
-import dualasm.grasps.part  # noqa: F401
+import dualasm.grasps.db  # noqa: F401  (the lazily imported submodules the harnesses reach,
+import dualasm.grasps.part  # noqa: F401  imported before the instrumentation below)
+import dualasm.grasps.planner  # noqa: F401
+import dualasm.hand  # noqa: F401
 
 INSTRUMENTED = ("dualasm", "tomllib", "json")
 
@@ -64,7 +66,4 @@ def fuzz(one_input) -> None:
             shutil.rmtree(folder, ignore_errors=True)
 
     atheris.Setup(sys.argv, test_one)
-    try:
-        atheris.Fuzz()
-    finally:
-        shutil.rmtree(tmp_root, ignore_errors=True)
+    atheris.Fuzz()  # does not return (libFuzzer exits): scripts/fuzz.sh empties TMPDIR

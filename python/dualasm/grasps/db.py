@@ -435,6 +435,12 @@ class GraspDB:
                     f"{ENV_VAR}"
                 ) from None
             raise GraspDBError(f"{self.path}: grasp DB error while trying to {what}: {msg}") from e
+        except UnicodeDecodeError as e:  # a TEXT value (a table name too) that is not UTF-8
+            raise GraspDBError(
+                f"{self.path} is not a usable grasp database (a text value is not UTF-8: {e}) "
+                f"while trying to {what}; left untouched: move it away, or pass another path "
+                f"or set {ENV_VAR}"
+            ) from None
 
     @contextlib.contextmanager
     def _transaction(self):
@@ -686,6 +692,12 @@ class GraspDB:
                 "FROM grasp_sets s JOIN parts p ON p.id = s.part_id "
                 "JOIN hands h ON h.id = s.hand_id ORDER BY s.created_at, s.id"
             ).fetchall()
+        for r in rows:
+            if isinstance(r[0], bool) or not isinstance(r[0], int):  # a corrupt schema's id
+                raise GraspDBError(
+                    f"{self.path}: a grasp set's id is {r[0]!r}, not an integer: the file is "
+                    f"corrupt; move it away, or pass another path or set {ENV_VAR}"
+                )
         return [GraspSetInfo(*r) for r in rows]
 
     def delete(

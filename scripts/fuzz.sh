@@ -3,6 +3,9 @@
 # tests/fuzz/corpus/<name>/, and fails if any finds something: an exception other than
 # dualasm.InputError, a crash, a hang (-timeout s on one input) or more than -rss_limit_mb.
 #   scripts/fuzz.sh [SECONDS] [HARNESS...]     e.g. scripts/fuzz.sh 1800 mesh urdf
+# DUALASM_FUZZ_SEED (default 1) seeds libFuzzer's mutations and DUALASM_FUZZ_RUNS caps the
+# executions per harness (default: no cap, SECONDS decides): with both, a run replays the same
+# inputs wherever it runs, so CI fails only on what a developer's run of the same commit finds.
 # New inputs go to build/fuzz/corpus/<name>/ (kept between runs, not committed); findings
 # to build/fuzz/findings/<name>-crash-... (copy a reproducer to tests/fuzz/findings/).
 set -euo pipefail
@@ -23,6 +26,7 @@ for h in "${harnesses[@]}"; do
   echo "fuzz: $h for ${seconds} s"
   rc=0
   python "tests/fuzz/fuzz_$h.py" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 \
+    -seed="${DUALASM_FUZZ_SEED:-1}" -runs="${DUALASM_FUZZ_RUNS:--1}" \
     -print_final_stats=1 -artifact_prefix="$work/findings/$h-" \
     "$work/corpus/$h" "tests/fuzz/corpus/$h" >"$log" 2>&1 || rc=$?
   runs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)

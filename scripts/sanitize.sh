@@ -22,9 +22,7 @@ built=$SECONDS
 #   cmake-dir`): they would test that Release build, not this one, and need the Python package
 #   this build does not make.
 # - CollisionMesh.Builds10kTrianglesQuickly asserts a build time (< 0.5 s) that ASan's ~3x
-#   slowdown breaks; IkSolverTest.RoundTripWithinToleranceAndLimits counts solves within IK's
-#   wall-clock timeout (191 of 200 under ASan, 196 needed). Both test speed, not memory safety.
-skip='^(consumer_build_and_run|example_cell_controller'
-skip+='|CollisionMesh.Builds10kTrianglesQuickly|IkSolverTest.RoundTripWithinToleranceAndLimits)$'
+#   slowdown breaks: it tests speed, not memory safety.
+skip='^(consumer_build_and_run|example_cell_controller|CollisionMesh.Builds10kTrianglesQuickly)$'
 ctest --test-dir build/asan --output-on-failure -j"$JOBS" -E "$skip" "$@"
 echo "sanitize: build $((built - start)) s, ctest $((SECONDS - built)) s"

@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # The whole test suite: set-up (idempotent), lint, ctest, ctest under ASan + UBSan, pytest,
-# fuzzing. Fails on any failure. DUALASM_FUZZ_SECONDS: per fuzz harness (default 30).
+# fuzzing. Fails on any failure. Fuzzing here is seeded and capped at DUALASM_FUZZ_RUNS
+# executions per harness (default 5000; DUALASM_FUZZ_SECONDS, default 60, caps the time), so
+# the same commit fuzzes the same inputs on every machine; scripts/fuzz.sh runs longer ones.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh --test
@@ -15,4 +17,4 @@ scripts/sanitize.sh
 echo "== pytest"
 python -m pytest tests/python "$@"
 echo "== fuzz"
-scripts/fuzz.sh "${DUALASM_FUZZ_SECONDS:-30}"
+DUALASM_FUZZ_RUNS=${DUALASM_FUZZ_RUNS:-5000} scripts/fuzz.sh "${DUALASM_FUZZ_SECONDS:-60}"

@@ -24,38 +24,12 @@ def known_finding(ext: str, content: bytes) -> bool:
     harness looks for new ones: a PLY header declaring more elements than the file has
     bytes makes assimp allocate for all of them (10**11 vertices: > 2 GB, out of memory),
     in C++ before any check of ours (issue 14; reproducer: findings/mesh-oom-ply-vertex-count).
-    A binary PLY aborts the process (SIGABRT: assimp 5.2.5's ai_assert "numOut !=
-    pMesh->mNumFaces" in TriangulateProcess.cpp:238) even when valid: trimesh's export of a
-    cube does (issue 14; reproducer: findings/mesh-abort-binary-ply-cube.ply)."""
+    (Binary PLY and short OFF files, which aborted the process in assimp's triangulation, are
+    rejected by its validation step now and fuzzed like the rest.)"""
     # assimp falls back to content sniffing when the extension's importer refuses a file.
     if ext == "ply" or b"ply" in content[:64]:
         header = content.split(b"end_header", 1)[0]
-        if re.search(rb"^format\s+binary", header, re.MULTILINE):
-            return True
         return any(int(n) > len(content) for n in PLY_ELEMENT.findall(header))
-    if ext == "off":
-        return off_out_of_range(content)
-    return False
-
-
-def off_out_of_range(content: bytes) -> bool:
-    """An OFF file with fewer vertex lines than its header says, or a face index past them,
-    hits the same assimp ai_assert (SIGABRT; reproducer: findings/mesh-abort-off-short-vertex-
-    list). True when that may be the case, by a rough parse of OFF."""
-    lines = [ln.split(b"#")[0].split() for ln in content.splitlines()]
-    lines = [ln for ln in lines if ln]
-    try:
-        if lines and lines[0][0].endswith(b"OFF"):
-            lines[0] = lines[0][1:] or lines.pop(0) and lines[0]
-        nv, nf = int(lines[0][0]), int(lines[0][1])
-        vertices = lines[1 : 1 + nv]
-        if len(vertices) < nv or any(len(v) < 3 for v in vertices):
-            return True
-        for face in lines[1 + nv : 1 + nv + nf]:
-            if any(not 0 <= int(i) < nv for i in face[1 : 1 + int(face[0])]):
-                return True
-    except (IndexError, ValueError):
-        return False
     return False
 
 

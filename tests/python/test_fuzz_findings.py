@@ -59,3 +59,25 @@ def test_a_grasp_db_whose_set_ids_are_null_is_a_grasp_db_error(tmp_path):
     p.write_bytes(data)
     with GraspDB(p, timeout=1.0) as db, pytest.raises(GraspDBError, match="not an integer"):
         db.list()
+
+
+@pytest.mark.parametrize(
+    "name", ["mesh-abort-binary-ply-cube.ply", "mesh-abort-off-short-vertex-list"]
+)
+def test_meshes_that_aborted_assimp_are_mesh_errors(name):
+    """They aborted the process (SIGABRT in assimp's triangulation): run in a child so that an
+    abort fails the test instead of ending the run."""
+    import subprocess
+    import sys
+
+    path = Path(__file__).resolve().parents[1] / "fuzz" / "findings" / name
+    code = (
+        "import sys, dualasm\n"
+        "try:\n    dualasm.load_mesh(sys.argv[1])\n"
+        "except dualasm.MeshError as e:\n    print('MeshError:', e); sys.exit(0)\n"
+        "sys.exit(1)\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True,
+                       timeout=60)  # fmt: skip
+    assert r.returncode == 0, (r.returncode, r.stderr[-500:])
+    assert name in r.stdout

@@ -159,6 +159,20 @@ void check_xml_depth(const std::string& path) {
 }
 }  // namespace
 
+namespace {
+/// Debian's assimp 5.2 misreads some valid binary PLY files (face indices out of range): say
+/// so, and what works instead.
+std::string binary_ply_hint(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string head(256, '\0');
+  in.read(head.data(), static_cast<std::streamsize>(head.size()));
+  head.resize(static_cast<std::size_t>(in.gcount()));
+  if (head.rfind("ply", 0) != 0 || head.find("format binary") == std::string::npos) return "";
+  return " (assimp, the mesh reader, fails on some valid binary PLY files: save the mesh as "
+         "ASCII PLY, STL or OBJ)";
+}
+}  // namespace
+
 TriangleMesh load_mesh(const std::string& path, double unit_scale) {
   if (!std::isfinite(unit_scale) || unit_scale <= 0.0) {
     std::ostringstream msg;
@@ -173,9 +187,12 @@ TriangleMesh load_mesh(const std::string& path, double unit_scale) {
   // Without this, a COLLADA (or BVH, MD5, ...) file with no geometry gets a made-up mesh of
   // pyramids along its node tree ("SkeletonMeshBuilder"), and would become a part.
   importer.SetPropertyBool(AI_CONFIG_IMPORT_NO_SKELETON_MESHES, true);
-  const aiScene* scene = importer.ReadFile(path, aiProcess_Triangulate);
+  // Validation first: assimp asserts (aborts the process) in later steps on malformed input.
+  const aiScene* scene =
+      importer.ReadFile(path, aiProcess_ValidateDataStructure | aiProcess_Triangulate);
   if (!scene || !scene->mRootNode)
-    throw MeshError("mesh file \"" + path + "\" cannot be read: " + importer.GetErrorString());
+    throw MeshError("mesh file \"" + path + "\" cannot be read: " + importer.GetErrorString() +
+                    binary_ply_hint(path));
 
   std::vector<std::array<double, 3>> corners;
   collect(*scene, corners);

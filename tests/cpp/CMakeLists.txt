@@ -38,4 +38,5 @@ set_tests_properties(core_does_not_link_render PROPERTIES
 # none can break unnoticed. Run the full one: build/py/tests/cpp/bench_bvh_vs_fcl
 add_executable(bench_bvh_vs_fcl ${PROJECT_SOURCE_DIR}/bench/cpp/bvh_vs_fcl.cpp)
 target_link_libraries(bench_bvh_vs_fcl PRIVATE dualasm::core)
+dualasm_sanitize(bench_bvh_vs_fcl)
 add_test(NAME bench_bvh_vs_fcl_quick COMMAND bench_bvh_vs_fcl --quick)

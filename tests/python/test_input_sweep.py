@@ -252,7 +252,10 @@ def test_ctrl_c_stops_plan_motion_at_the_finest_resolution():
     code = textwrap.dedent(
         MOTION
         + """
-import sys
+import signal, sys
+# Ctrl-C as at a terminal: a shell starts background jobs (CI's, say) with SIGINT ignored,
+# and Python then installs no KeyboardInterrupt handler of its own.
+signal.signal(signal.SIGINT, signal.default_int_handler)
 print("planning", flush=True)
 try:
     plan_motion(robot, scene, q0, q1, resolution=1e-5, time_limit=120, shortcut_attempts=10**6)

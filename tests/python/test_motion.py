@@ -7,6 +7,7 @@ FK, against a box and the table), not a canned answer; the collision scene has i
 from __future__ import annotations
 
 import _thread
+import signal
 import time
 
 import numpy as np
@@ -220,10 +221,16 @@ def test_ctrl_c_stops_a_long_plan(robot):
             _thread.interrupt_main()
         return inner(q)
 
-    t0 = time.perf_counter()
-    with pytest.raises(KeyboardInterrupt):
-        dualasm.plan_motion(robot, check, q0, qg, time_limit=30.0)
-    assert time.perf_counter() - t0 < 5.0  # far below the 30 s limit, with slack for load
+    # Python's own SIGINT handler, as at a terminal (a shell starts background jobs, CI's for
+    # one, with SIGINT ignored, and then interrupt_main does nothing).
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        t0 = time.perf_counter()
+        with pytest.raises(KeyboardInterrupt):
+            dualasm.plan_motion(robot, check, q0, qg, time_limit=30.0)
+        assert time.perf_counter() - t0 < 5.0  # far below the 30 s limit, with slack for load
+    finally:
+        signal.signal(signal.SIGINT, previous)
     assert len(calls) >= 200
 
 

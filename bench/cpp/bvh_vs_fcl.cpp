@@ -16,75 +16,14 @@
 #include <vector>
 
 #include "../../cpp/src/collision/bvh_collide.h"
+#include "../../tests/cpp/collision/bvh_fixtures.h"
 #include "dualasm/collision/collision_mesh.h"
 
 using namespace dualasm;
+using namespace dualasm::bvh_fixtures;
 using Clock = std::chrono::steady_clock;
 
 namespace {
-
-/// A lightly perturbed UV sphere: `rings` × `segments` quads, two triangles each.
-TriangleMesh sphere(double r, int rings, int segments, std::mt19937& rng, double noise) {
-  std::normal_distribution<double> n(0.0, noise);
-  TriangleMesh m;
-  const int nv = 2 + (rings - 1) * segments;
-  m.vertices.resize(nv, 3);
-  m.vertices.row(0) << 0, 0, r;
-  m.vertices.row(nv - 1) << 0, 0, -r;
-  for (int i = 1; i < rings; ++i)
-    for (int j = 0; j < segments; ++j) {
-      const double th = M_PI * i / rings, ph = 2 * M_PI * j / segments, rr = r + n(rng);
-      m.vertices.row(1 + (i - 1) * segments + j) << rr * std::sin(th) * std::cos(ph),
-          rr * std::sin(th) * std::sin(ph), rr * std::cos(th);
-    }
-  std::vector<Eigen::Vector3i> f;
-  const auto at = [&](int i, int j) { return 1 + (i - 1) * segments + (j % segments); };
-  for (int j = 0; j < segments; ++j) {
-    f.emplace_back(0, at(1, j), at(1, j + 1));
-    f.emplace_back(nv - 1, at(rings - 1, j + 1), at(rings - 1, j));
-  }
-  for (int i = 1; i + 1 < rings; ++i)
-    for (int j = 0; j < segments; ++j) {
-      f.emplace_back(at(i, j), at(i + 1, j), at(i + 1, j + 1));
-      f.emplace_back(at(i, j), at(i + 1, j + 1), at(i, j + 1));
-    }
-  m.faces.resize(static_cast<Eigen::Index>(f.size()), 3);
-  for (std::size_t k = 0; k < f.size(); ++k) m.faces.row(static_cast<Eigen::Index>(k)) = f[k];
-  return m;
-}
-
-/// FCL's own BVHModel<OBBRSS> build (its default split and fitter).
-std::shared_ptr<FclBvh> fcl_bvh(const TriangleMesh& m) {
-  std::vector<fcl::Vector3d> p(static_cast<std::size_t>(m.vertices.rows()));
-  for (std::size_t i = 0; i < p.size(); ++i)
-    p[i] = m.vertices.row(static_cast<Eigen::Index>(i)).transpose();
-  std::vector<fcl::Triangle> t(static_cast<std::size_t>(m.faces.rows()));
-  for (std::size_t i = 0; i < t.size(); ++i) {
-    const auto r = static_cast<Eigen::Index>(i);
-    t[i] = fcl::Triangle(m.faces(r, 0), m.faces(r, 1), m.faces(r, 2));
-  }
-  auto b = std::make_shared<FclBvh>();
-  b->beginModel();
-  b->addSubModel(p, t);
-  b->endModel();
-  return b;
-}
-
-bool fcl_collide(const FclBvh& a, const Eigen::Isometry3d& Ta, const FclBvh& b,
-                 const Eigen::Isometry3d& Tb) {
-  fcl::CollisionRequestd req;
-  fcl::CollisionResultd res;
-  return fcl::collide(&a, Ta, &b, Tb, req, res) > 0;
-}
-
-Eigen::Isometry3d random_pose(std::mt19937& rng, double spread) {
-  std::uniform_real_distribution<double> u(-spread, spread);
-  std::normal_distribution<double> g;
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = Eigen::Quaterniond(g(rng), g(rng), g(rng), g(rng)).normalized().toRotationMatrix();
-  T.translation() << u(rng), u(rng), u(rng);
-  return T;
-}
 
 template <class F>
 double median_seconds(int repeats, F&& f) {
@@ -113,7 +52,8 @@ int main(int argc, char** argv) {
   for (const int rings : {12, 40, 72}) {
     const TriangleMesh m = sphere(0.03, rings, rings, rng, 2e-4);
     const double ours = median_seconds(repeats, [&] { sink += CollisionMesh(m).hash() & 1; });
-    const double ref = median_seconds(repeats, [&] { sink += fcl_bvh(m)->getNumBVs() & 1; });
+    const double ref =
+        median_seconds(repeats, [&] { sink += fcl_default_bvh(m)->getNumBVs() & 1; });
     std::printf("%6ld triangles            %12.3f %12.3f %7.2fx\n",
                 static_cast<long>(m.faces.rows()), 1e3 * ours, 1e3 * ref, ref / ours);
   }
@@ -125,12 +65,12 @@ int main(int argc, char** argv) {
               "FCL own-BVH", "FCL/ours");
   const TriangleMesh piece = sphere(0.012, 6, 8, rng, 0.0);
   const CollisionMesh piece_m(piece);
-  const auto piece_ref = fcl_bvh(piece);
+  const auto piece_ref = fcl_default_bvh(piece);
   int disagreements = 0;
   for (const int rings : {33, 72}) {
     const TriangleMesh part = sphere(0.03, rings, rings, rng, 2e-4);
     const CollisionMesh part_m(part);
-    const auto part_ref = fcl_bvh(part);
+    const auto part_ref = fcl_default_bvh(part);
     std::vector<Eigen::Isometry3d> Ta(poses), Tb(poses);
     for (int i = 0; i < poses; ++i)
       Ta[i] = random_pose(rng, 0.045), Tb[i] = random_pose(rng, 0.005);

@@ -4,15 +4,13 @@ package folders for URDF meshes, a readable picture title."""
 from __future__ import annotations
 
 import json
-import os
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 import trimesh
+from _cli import run_cli
 
 from dualasm.cli import EXIT_BAD_INPUT, EXIT_INFEASIBLE, EXIT_OK, main
 from dualasm.grasps import GraspDB
@@ -21,14 +19,6 @@ from dualasm.task import bundled_tasks
 REPO = Path(__file__).resolve().parents[2]
 PEG_HOLE = bundled_tasks()["peg_hole"]
 PEG = PEG_HOLE.parent / "peg.stl"
-
-
-def run_cli(*args, cwd, db):
-    env = {**os.environ, "DUALASM_GRASP_DB": str(db), "DUALASM_RENDER_BACKEND": "raster"}
-    return subprocess.run(
-        [sys.executable, "-m", "dualasm", *args], cwd=cwd, env=env, capture_output=True,
-        text=True, timeout=300,
-    )  # fmt: skip
 
 
 @pytest.fixture(scope="module")

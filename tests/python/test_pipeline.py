@@ -3,13 +3,11 @@
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from _cli import run_cli
 
 import dualasm
 from dualasm.cli import EXIT_BAD_INPUT, EXIT_INFEASIBLE
@@ -18,14 +16,6 @@ from dualasm.task import bundled_tasks, load_task
 
 REPO = Path(__file__).resolve().parents[2]
 PEG_HOLE = bundled_tasks()["peg_hole"]
-
-
-def run_cli(*args, cwd, db):
-    env = {**os.environ, "DUALASM_GRASP_DB": str(db), "DUALASM_RENDER_BACKEND": "raster"}
-    return subprocess.run(
-        [sys.executable, "-m", "dualasm", *args], cwd=cwd, env=env, capture_output=True,
-        text=True, timeout=300,
-    )  # fmt: skip
 
 
 @pytest.fixture(scope="module")

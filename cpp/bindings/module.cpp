@@ -5,6 +5,7 @@ namespace py = pybind11;
 
 namespace dualasm::bindings {
 void bind_errors(py::module_& m);
+void bind_termination(py::module_& m);
 void bind_robot_model(py::module_& m);
 void bind_ik_solver(py::module_& m);
 void bind_mesh(py::module_& m);
@@ -23,6 +24,7 @@ PYBIND11_MODULE(_core, m) {
       "rasterizer.";
   m.attr("__version__") = VERSION_INFO;
   bind_errors(m);
+  bind_termination(m);
   bind_robot_model(m);
   bind_ik_solver(m);
   bind_mesh(m);

@@ -14,6 +14,7 @@ same file apart from the ``timings`` block (see :meth:`Plan.to_json`).
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import json
 import math
@@ -194,20 +195,23 @@ class Segment:
 
 @dataclass
 class Trajectory:
-    """The timed trajectory.
+    """A timed 12-D trajectory: the one type for a motion segment and for a whole plan.
 
-    ``times`` (T,) s, strictly increasing from 0; ``q`` (T, 12) rad in q12 order;
-    ``gripper_widths`` (T, 2) m, columns (right, left); ``attached`` (T, 2) bool: whether
-    the right / left hand holds its part at each sample (the part then moves with the
-    TCP, ``T_world_part = T_world_tcp @ inv(T_part_tcp)``); ``segments`` cover the samples
-    in order, consecutive segments sharing their boundary sample.
+    ``times`` (T,) s, strictly increasing; ``q`` (T, 12) rad in q12 order;
+    ``gripper_widths`` (T, 2) m, columns (right, left) (None: closed, zeros); ``attached``
+    (T, 2) bool: whether the right / left hand holds its part at each sample (the part then
+    moves with the TCP, ``T_world_part = T_world_tcp @ inv(T_part_tcp)``); ``segments`` cover
+    the samples in order, consecutive segments sharing their boundary sample. ``qd`` (T, 12)
+    rad/s and ``qdd`` (T, 12) rad/s² when the timing computed them (not stored in plan.json).
     """
 
     times: np.ndarray
     q: np.ndarray
-    gripper_widths: np.ndarray
+    gripper_widths: np.ndarray | None = None
     segments: list[Segment] = field(default_factory=list)
     attached: np.ndarray | None = None
+    qd: np.ndarray | None = None
+    qdd: np.ndarray | None = None
 
     def __post_init__(self):
         self.times = _array(self.times, (None,), "trajectory times")
@@ -221,7 +225,12 @@ class Trajectory:
                 f"times[{i + 1}] = {self.times[i + 1]} s"
             )
         self.q = _array(self.q, (n, 12), "trajectory q")
+        if self.gripper_widths is None:
+            self.gripper_widths = np.zeros((n, 2))
         self.gripper_widths = _array(self.gripper_widths, (n, 2), "trajectory gripper_widths")
+        for name in ("qd", "qdd"):
+            if getattr(self, name) is not None:
+                setattr(self, name, _array(getattr(self, name), (n, 12), f"trajectory {name}"))
         if self.attached is None:
             self.attached = np.zeros((n, 2), dtype=bool)
         self.attached = _array(self.attached, (n, 2), "trajectory attached", dtype=bool)
@@ -237,6 +246,10 @@ class Trajectory:
     def duration(self) -> float:
         """Total time (s)."""
         return float(self.times[-1] - self.times[0])
+
+    def shifted(self, t0: float) -> Trajectory:
+        """The same trajectory with ``t0`` s added to every time."""
+        return dataclasses.replace(self, times=self.times + t0, segments=list(self.segments))
 
     def index_at(self, t: float) -> int:
         """Index of the last sample at or before time ``t`` (s), clamped to the samples."""
@@ -267,11 +280,25 @@ class Trajectory:
 @dataclass
 class FunnelStage:
     """One stage of the funnel: ``count`` candidates survived it; ``reasons`` counts why the
-    others were rejected (reason → number)."""
+    others were rejected (reason → number). The search's stages also say which ``arm``
+    ("right", "left" or "both") and how many candidates were ``tested``; plan.json stores
+    stage, count and reasons."""
 
     stage: str
     count: int
     reasons: dict[str, int] = field(default_factory=dict)
+    arm: str = "both"
+    tested: int | None = None
+
+    @property
+    def name(self) -> str:
+        """The stage's name (alias of ``stage``)."""
+        return self.stage
+
+    @property
+    def passed(self) -> int:
+        """Candidates let through (alias of ``count``)."""
+        return self.count
 
 
 def default_versions() -> dict[str, str]:

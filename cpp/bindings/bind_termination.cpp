@@ -55,6 +55,10 @@ void bind_termination(py::module_& m) {
       .def_property_readonly(
           "label", [](Status s) { return std::string(to_string(s)); },
           "The name stored in plan.json: 'success', 'timeout', ...")
+      // Like a Python str-enum's value (what plan.json and --json print); int(s) is the number.
+      .def_property_readonly(
+          "value", [](Status s) { return std::string(to_string(s)); },
+          "The label ('success', ...), as a str-enum's value; int(status) gives the number.")
       .def_static("parse", &status_from_string, py::arg("label"),
                   "The Status of a label ('success', ...); unknown labels raise InputError.");
 

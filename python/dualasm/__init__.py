@@ -4,9 +4,9 @@ Units are SI (m, rad, s); poses are (4, 4) float64 homogeneous transforms named
 ``T_<to>_<from>``; the 12-D joint vector is ``[RARM_JOINT0..5, LARM_JOINT0..5]``.
 """
 
-from ._core import InputError, MeshError, UrdfError, __version__
+from ._core import InputError, MeshError, Status, Termination, UrdfError, __version__
 from .mesh import MeshWarning, TriangleMesh, load_mesh
-from .plan import Plan, PlanStatus
+from .plan import Plan
 from .robot import Robot
 from .scene import Hand, Scene
 from .task import Task, TaskError, load_task
@@ -75,7 +75,8 @@ __all__ = [
     "MeshError",
     "MeshWarning",
     "Plan",
-    "PlanStatus",
+    "Status",
+    "Termination",
     "Robot",
     "Scene",
     "Task",

@@ -101,8 +101,8 @@ def _run_plan(task_path, out_dir, args: argparse.Namespace) -> int:
     """Plan a task file into out_dir; print where the results are, or the funnel."""
     from pathlib import Path
 
-    from .pipeline import Progress, make_robot, plan
-    from .plan import PlanStatus
+    from .pipeline import Progress, plan
+    from .plan import Status
     from .task import load_task
 
     mode = "json" if args.json else "quiet" if args.quiet else "human"
@@ -125,18 +125,18 @@ def _run_plan(task_path, out_dir, args: argparse.Namespace) -> int:
 
             plots = stack.enter_context(PlotWorker())
         result = plan(task, grasp_db=args.grasp_db, progress=progress)
-        written = result.save(out, robot=make_robot(task), pictures=plots or False)
-    ok = result.status == PlanStatus.SUCCESS
+        written = result.save(out, pictures=plots or False)  # drawn from result.world
+    ok = result.status == Status.success
     if mode == "json":
         files = {k: str(v) for k, v in written.items()}
-        record = {"event": "result", "status": result.status.value, "message": result.message}
+        record = {"event": "result", "status": result.status.label, "message": result.message}
         progress.record({**record, "files": files})
     elif mode == "human":
         if ok:
             traj = result.trajectory
             print(f"planned: trajectory {traj.times[-1]:.2f} s, {len(traj.segments)} segments")
         else:
-            print(f"{result.status.value}: {result.message}")
+            print(f"{result.status.label}: {result.message}")
             print(_funnel_text(result))
         for name, path in sorted(written.items()):
             print(f"  {name:<16} {path}")

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .plan import AssemblyPose, FunnelStage, Grasp, Part, Plan, PlanStatus, Segment, SegmentName
+from .plan import AssemblyPose, FunnelStage, Grasp, Part, Plan, Segment, SegmentName, Status
 from .plan import Trajectory as PlanTrajectory
 from .robot import ARMS, Robot
 from .task import Task, load_task
@@ -148,12 +148,17 @@ def plan(
     grasp_db=None,
     progress: Progress | Callable | None = None,
     max_motion_attempts: int = 5,
+    world: World | None = None,
 ) -> Plan:
     """Plan ``task`` end to end and return the :class:`Plan` (not yet saved).
 
     ``grasp_db``: a :class:`dualasm.GraspDB` or a path (default: the user's cache DB);
     grasp sets are loaded from it and planned only on a miss. The motion is tried for the
-    best ``max_motion_attempts`` search solutions in turn. Deterministic for ``task.seed``.
+    best ``max_motion_attempts`` search solutions in turn. ``world``: the task's
+    :class:`dualasm.World` when the caller already built it (to save the plan with its
+    pictures from it, as the CLI does); else it is built here. Deterministic for
+    ``task.seed``. The plan keeps the world (``plan.world``), so saving it with its pictures
+    reads no file again.
     """
     if not isinstance(task, Task):
         task = load_task(task)
@@ -163,7 +168,7 @@ def plan(
 
     progress.start("robot", task.robot.name)
     # Robot, hand, part meshes and table, each file read once; every stage takes objects.
-    world = World.from_task(task)
+    world = World.from_task(task) if world is None else world
     robot, hand = world.robot, world.hand
     timings["robot"] = progress.done(
         "robot", f"{robot.name}, {len(robot.link_names())} links, hand {hand.name}"
@@ -185,7 +190,7 @@ def plan(
     result_plan.hand = _hand_record(task, hand)
     if any(len(grasp_sets[n].widths) == 0 for n in (base, other)):
         empty = [n for n in (base, other) if len(grasp_sets[n].widths) == 0]
-        result_plan.status = PlanStatus.INFEASIBLE
+        result_plan.status = Status.infeasible
         result_plan.message = f"no grasps for {', '.join(empty)}: " + "; ".join(
             grasp_sets[n].message for n in empty
         )
@@ -205,7 +210,7 @@ def plan(
     if not search.solutions:
         emptied = search.emptied_stage
         result_plan.status = (
-            PlanStatus.TIMEOUT if search.status.value == "timeout" else PlanStatus.INFEASIBLE
+            Status.timeout if search.status.value == "timeout" else Status.infeasible
         )
         result_plan.message = "no assembly pose: " + (
             f"stage '{emptied.name}' ({emptied.arm}) let none of {emptied.tested} through"
@@ -226,7 +231,7 @@ def plan(
     )
     _fill(result_plan, task, robot, solution, motion)
     if not motion.solved:
-        result_plan.status = PlanStatus.INFEASIBLE
+        result_plan.status = Status.infeasible
         result_plan.message = (
             f"no motion for the best {tried} assembly poses (last failure: segment "
             f"'{motion.failed_segment}', {motion.status})"
@@ -236,7 +241,7 @@ def plan(
     progress.start("verify", "dense re-check of the trajectory")
     problems = verify(result_plan, robot, hand=hand, world=world)
     timings["verify"] = progress.done("verify", "ok" if not problems else "; ".join(problems))
-    result_plan.status = PlanStatus.SUCCESS if not problems else PlanStatus.INFEASIBLE
+    result_plan.status = Status.success if not problems else Status.infeasible
     result_plan.message = "" if not problems else "verification failed: " + "; ".join(problems)
     return result_plan
 
@@ -307,7 +312,7 @@ def _search(task: Task, world: World, grasp_sets: dict):
         seed=task.seed,
         workers=task.search.workers,
         max_solutions=task.search.max_solutions,
-        time_budget=task.search.budget,
+        time_budget=task.search.time_budget,
     )
     return search_task, result
 
@@ -344,7 +349,7 @@ def _motion(task: Task, world: World, search, attempts: int):
         scene=world.scene(),
         planner=task.planner.name,
         seed=task.seed,
-        time_limit=task.planner.time_limit,
+        time_limit=task.planner.time_budget,
         # 0.005 rad per joint between checked states moves the hand at most ~3 mm at full
         # reach: the 2 cm default can step over a finger grazing a part.
         resolution=0.005,
@@ -363,7 +368,7 @@ def _motion(task: Task, world: World, search, attempts: int):
 def _base_plan(task: Task, world: World, funnel, timings) -> Plan:
     robot = world.robot
     return Plan(
-        status=PlanStatus.INFEASIBLE,
+        status=Status.infeasible,
         seed=task.seed,
         task=_jsonable(task.raw),
         robot=_robot_spec(task),
@@ -374,6 +379,7 @@ def _base_plan(task: Task, world: World, funnel, timings) -> Plan:
         table=world.table,
         funnel=funnel,
         timings=timings,
+        world=world,
     )
 
 

@@ -3,7 +3,7 @@
 A :class:`Plan` is plain data: the task echoed back, the chosen assembly pose, both
 grasps, key configurations, the timed 12-D trajectory with gripper widths, the funnel
 (how many candidates each stage let through and why the others died), timings and a
-:class:`PlanStatus`. Frames follow the project convention: the world frame is the robot
+:class:`Status`. Frames follow the project convention: the world frame is the robot
 base (``WAIST``: x forward, y left, z up), poses are (4, 4) float64 ``T_<to>_<from>``,
 metres / radians / seconds, and q12 = ``[RARM_JOINT0..5, LARM_JOINT0..5]``.
 
@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from . import _core
 from ._core import InputError
 from .world import Table
 
@@ -42,16 +43,23 @@ GRIPPER_COLUMNS = ("right_gripper_width", "left_gripper_width")
 _DECIMALS = 9  # plan.json / CSV resolution: 1 nm, 1 nrad, 1 ns
 
 
-class PlanStatus(str, enum.Enum):
-    """Outcome of planning (stored as its value in plan.json)."""
-
-    SUCCESS = "success"  #: a verified trajectory that assembles the parts
-    INFEASIBLE = "infeasible"  #: some stage let no candidate through (see the funnel)
-    TIMEOUT = "timeout"  #: the time budget ran out before a plan was found
-    CANCELLED = "cancelled"  #: interrupted (Ctrl-C)
+#: The outcome of a plan: the one status enum of every long call (C++ ``dualasm::Status``).
+#: A plan is success, infeasible, timeout or cancelled; plan.json stores ``status.label``.
+Status = _core.Status
+PLAN_STATUSES = (Status.success, Status.infeasible, Status.timeout, Status.cancelled)
 
 
 # ------------------------------------------------------------------------ validation
+def _plan_status(value: Any) -> Status:
+    # The class attribute, so that `plan.status is Status.success` holds as for a Python enum.
+    if isinstance(value, Status) and value in PLAN_STATUSES:
+        return getattr(Status, value.label)
+    if isinstance(value, str) and value in {s.label for s in PLAN_STATUSES}:
+        return getattr(Status, value)
+    ok = ", ".join(s.label for s in PLAN_STATUSES)
+    raise InputError(f"plan status {value!r} is not one of: {ok}")
+
+
 def _pose(value: Any, what: str) -> np.ndarray:
     T = np.asarray(value, dtype=float)
     if T.shape != (4, 4):
@@ -313,8 +321,8 @@ def default_versions() -> dict[str, str]:
 class Plan:
     """A planning result (see the module doc for frames and units).
 
-    Fields: ``status`` (:class:`PlanStatus`); ``seed``; ``task`` (the task echoed back, a
-    JSON-able dict); ``robot`` (how to rebuild the robot: ``{"name": "nextage"}`` or
+    Fields: ``status`` (:class:`Status`: success, infeasible, timeout or cancelled);
+    ``seed``; ``task`` (the task echoed back, a JSON-able dict); ``robot`` (how to rebuild the robot: ``{"name": "nextage"}`` or
     ``{"urdf": path, "package_dirs": [...], "tip_links": [r, l], "held_joints": {...}}``);
     ``hand`` (the gripper when it is not the bundled Robotiq 2F-85: ``{"name": str, "file":
     hand.json path}``; None = the bundled one); ``joint_names`` (12); ``parts`` (name →
@@ -326,7 +334,7 @@ class Plan:
     one-line explanation, e.g. why it is infeasible); ``versions``.
     """
 
-    status: PlanStatus
+    status: Status
     seed: int = 0
     task: dict = field(default_factory=dict)
     robot: dict = field(default_factory=lambda: {"name": "nextage"})
@@ -342,13 +350,16 @@ class Plan:
     timings: dict[str, float] = field(default_factory=dict)
     message: str = ""
     versions: dict[str, str] = field(default_factory=default_versions)
+    #: The :class:`dualasm.World` the plan was made in (robot, hand, part meshes), or None
+    #: for a plan read from a file; not stored. :meth:`save` draws the pictures from it.
+    world: Any = field(default=None, repr=False, compare=False)
+
+    def __getstate__(self) -> dict:
+        # The world (C++ models) stays in this process: a pickled plan is its data.
+        return {**self.__dict__, "world": None}
 
     def __post_init__(self):
-        try:
-            self.status = PlanStatus(self.status)
-        except ValueError:
-            ok = ", ".join(s.value for s in PlanStatus)
-            raise InputError(f"plan status {self.status!r} is not one of: {ok}") from None
+        self.status = _plan_status(self.status)
         self.seed = int(self.seed)
         if len(self.joint_names) != 12:
             raise InputError(f"plan joint_names has {len(self.joint_names)} names, expected 12")
@@ -373,7 +384,7 @@ class Plan:
     @property
     def ok(self) -> bool:
         """True when the plan succeeded."""
-        return self.status is PlanStatus.SUCCESS
+        return self.status == Status.success
 
     # ------------------------------------------------------------------ dict / JSON
     def to_dict(self, *, include_timings: bool = True) -> dict:
@@ -381,7 +392,7 @@ class Plan:
         d: dict[str, Any] = {
             "schema": SCHEMA,
             "schema_version": SCHEMA_VERSION,
-            "status": self.status.value,
+            "status": self.status.label,
             "message": self.message,
             "seed": self.seed,
             "versions": dict(self.versions),
@@ -508,13 +519,17 @@ class Plan:
             ) from None
 
     # ------------------------------------------------------------------ files
-    def save(self, out_dir: str | PathLike, *, robot=None, pictures=True) -> dict[str, Path]:
+    def save(
+        self, out_dir: str | PathLike, *, robot=None, pictures=True, world=None
+    ) -> dict[str, Path]:
         """Write ``plan.json``, ``trajectory.csv`` (when there is a trajectory) and, with
         ``pictures``, ``assembly.png``, ``keyframes.png``, ``joints.png`` and ``funnel.png``
         into ``out_dir`` (created). ``pictures`` may be a started
-        :class:`dualasm.render.PlotWorker` to draw the plots with. ``robot`` (a
-        :class:`dualasm.Robot`) is rebuilt from ``self.robot`` when not given. Returns
-        name → path of every file written.
+        :class:`dualasm.render.PlotWorker` to draw the plots with. ``world`` (the
+        :class:`dualasm.World` the plan was made in; default :attr:`world`) gives the pictures
+        its robot and part meshes, so no file is read again; else ``robot`` (a
+        :class:`dualasm.Robot`), else both are rebuilt from the plan. Returns name → path of
+        every file written.
 
         The folder ends up holding one complete plan or none, and nothing of an earlier
         plan. Everything is first written into a temporary folder beside ``out_dir``
@@ -566,7 +581,8 @@ class Plan:
                 from .render import save_plan_pictures
 
                 plots = None if pictures is True else pictures
-                drawn = save_plan_pictures(self, tmp, robot=robot, plots=plots)
+                world = world if world is not None else self.world
+                drawn = save_plan_pictures(self, tmp, robot=robot, plots=plots, world=world)
                 names.update({k: Path(p).name for k, p in drawn.items()})
             _move_outputs(tmp, out, set(names.values()))
         finally:

@@ -85,7 +85,7 @@ class SearchSpec:
     method: str = "exhaustive"  # method1 | method2 | exhaustive
     level: int = 1  # icosphere subdivision level (12, 42, 162, 642 directions)
     spins: int = 8  # rotations about each direction
-    budget: float = 10.0  # s
+    time_budget: float = 10.0  # s, the search's termination budget (old key: budget)
     max_solutions: int = 0  # 0 = all
     position: tuple[float, float, float] | None = None  # assembly point, m (None: default)
     workers: int = 2
@@ -97,7 +97,7 @@ class PlannerSpec:
     goal_bias: float = 0.3
     range: float = 0.0  # rad; 0 = OMPL's default
     shortcut_attempts: int = 500
-    time_limit: float = 5.0  # s per 12-D segment
+    time_budget: float = 5.0  # s per 12-D segment (old key: time_limit)
 
 
 @dataclass
@@ -133,7 +133,7 @@ MAX_ORIENTATIONS = 100_000
 MAX_WORKERS = 256
 #: Largest value of a field the C++ core takes as a 32-bit ``int``.
 MAX_INT32 = 2**31 - 1
-#: Largest ``planner.time_limit`` (s per segment): a day.
+#: Largest ``planner.time_budget`` (s per segment): a day.
 MAX_TIME_LIMIT = 86_400.0
 #: Largest magnitude of a length (m): positions, sizes and distances beyond 1 km are mistakes.
 MAX_LENGTH = 1_000.0
@@ -171,6 +171,7 @@ _SCHEMA: dict[str, dict[str, str]] = {
         "method": "str",
         "level": "int",
         "spins": "int",
+        "time_budget": "float",
         "budget": "float",
         "max_solutions": "int",
         "position": "lvec3",
@@ -181,10 +182,13 @@ _SCHEMA: dict[str, dict[str, str]] = {
         "goal_bias": "float",
         "range": "float",
         "shortcut_attempts": "int",
+        "time_budget": "float",
         "time_limit": "float",
     },
 }
 _SECTIONS = ["robot", "hand", "table", "parts", "assembly", "search", "planner"]
+#: Old key → today's name, per section: every time budget is called time_budget now.
+_OLD_KEYS = {"search": {"budget": "time_budget"}, "planner": {"time_limit": "time_budget"}}
 _CHOICES = {
     "robot.name": ("nextage", "urdf"),
     "hand.name": (BUNDLED_HAND,),
@@ -205,6 +209,21 @@ class _Reader:
     def __init__(self, path: Path | None):
         self.path = path
         self.base = path.parent if path else Path.cwd()
+        self.written: dict[str, str] = {}  # field → the (old) key the file used for it
+
+    def renamed(self, fields: dict[str, Any], section: str) -> dict[str, Any]:
+        """Old key names (:data:`_OLD_KEYS`) mapped to today's; both at once is an error."""
+        for old, new in _OLD_KEYS.get(section, {}).items():
+            if old in fields:
+                if new in fields:
+                    self.fail(f"{section}.{old}", f"give {section}.{new} or its old name, not both")
+                fields[new] = fields.pop(old)
+                self.written[f"{section}.{new}"] = f"{section}.{old}"
+        return fields
+
+    def key(self, name: str) -> str:
+        """The key as the file wrote it (an old name, if it used one)."""
+        return self.written.get(name, name)
 
     def fail(self, where: str, message: str):
         raise TaskError(f"{self.path or '<task>'}: {where}: {message}")
@@ -611,9 +630,13 @@ def task_from_dict(data: dict, path: Path | None = None) -> Task:
     table = Table(**table_fields)
     parts = _parts(r, data.get("parts"))
     assembly, arm = _assembly(r, data.get("assembly"), parts)
-    search = SearchSpec(**r.table(data.get("search", {}), "search", _SCHEMA["search"]))
+    search = SearchSpec(
+        **r.renamed(r.table(data.get("search", {}), "search", _SCHEMA["search"]), "search")
+    )
     _check_search(r, search)
-    planner = PlannerSpec(**r.table(data.get("planner", {}), "planner", _SCHEMA["planner"]))
+    planner = PlannerSpec(
+        **r.renamed(r.table(data.get("planner", {}), "planner", _SCHEMA["planner"]), "planner")
+    )
     _check_planner(r, planner)
     output = Path(top["output"]) if "output" in top else None
     return Task(
@@ -641,8 +664,8 @@ def _check_search(r: _Reader, search: SearchSpec) -> None:
         )
     if search.workers > MAX_WORKERS:
         r.fail("search.workers", f"at most {MAX_WORKERS} threads, got {_show(search.workers)}")
-    if search.budget <= 0:
-        r.fail("search.budget", f"must be > 0 s, got {search.budget}")
+    if search.time_budget <= 0:
+        r.fail(r.key("search.time_budget"), f"must be > 0 s, got {search.time_budget}")
     if not 0 <= search.max_solutions <= MAX_INT32:
         r.fail(
             "search.max_solutions",
@@ -655,10 +678,10 @@ def _check_planner(r: _Reader, planner: PlannerSpec) -> None:
     """The bounds :func:`dualasm.plan_motion` (its C++ options) puts on the same settings."""
     if not 0.0 <= planner.goal_bias <= 1.0:
         r.fail("planner.goal_bias", f"must be within [0, 1], got {planner.goal_bias}")
-    if not 0 < planner.time_limit <= MAX_TIME_LIMIT:
+    if not 0 < planner.time_budget <= MAX_TIME_LIMIT:
         r.fail(
-            "planner.time_limit",
-            f"must be > 0 s and at most {MAX_TIME_LIMIT:g} s (a day), got {planner.time_limit}",
+            r.key("planner.time_budget"),
+            f"must be > 0 s and at most {MAX_TIME_LIMIT:g} s (a day), got {planner.time_budget}",
         )
     if planner.range < 0:
         r.fail(

@@ -21,8 +21,8 @@ from dualasm.plan import (
     Grasp,
     Part,
     Plan,
-    PlanStatus,
     Segment,
+    Status,
     Table,
     Trajectory,
 )
@@ -154,7 +154,7 @@ def sample_plan(robot: dualasm.Robot | None = None, *, samples_per_segment: int 
         FunnelStage("motion plan", 1, {"not tried (first success taken)": 40}),
     ]
     return Plan(
-        status=PlanStatus.SUCCESS,
+        status=Status.success,
         seed=7,
         task={"name": "peg_hole sample", "parts": {n: p.mesh for n, p in parts.items()}},
         parts=parts,

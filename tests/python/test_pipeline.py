@@ -39,7 +39,7 @@ def test_demo_writes_every_output(demo):
 def test_demo_plan_reverifies(demo):
     work, _ = demo
     plan = dualasm.Plan.load(work / "dualasm-demo" / "plan.json")
-    assert plan.status == dualasm.PlanStatus.SUCCESS
+    assert plan.status == dualasm.Status.success
     robot = dualasm.Robot.nextage()
     assert verify(plan, robot) == []
     # Independently: FK of the final configuration puts B at T_A_B relative to A.
@@ -77,7 +77,7 @@ def test_csv_matches_plan(demo):
 def test_same_task_and_seed_give_identical_plans(tmp_path):
     a = dualasm.plan(PEG_HOLE, grasp_db=tmp_path / "g.sqlite")
     b = dualasm.plan(PEG_HOLE, grasp_db=tmp_path / "g.sqlite")  # warm database this time
-    assert a.status == dualasm.PlanStatus.SUCCESS
+    assert a.status == dualasm.Status.success
     assert a.to_json(include_timings=False) == b.to_json(include_timings=False)
 
 
@@ -138,5 +138,5 @@ def test_a_part_in_millimetres_plans_like_the_same_part_in_metres(tmp_path):
     task = tmp_path / "task.toml"
     task.write_text(text)
     plan = dualasm.plan(task, grasp_db=tmp_path / "g.sqlite")
-    assert plan.status == dualasm.PlanStatus.SUCCESS, plan.message
+    assert plan.status == dualasm.Status.success, plan.message
     assert plan.parts["peg"].scale == pytest.approx(0.001)

@@ -15,7 +15,7 @@ from dualasm.plan import (
     SCHEMA_VERSION,
     FunnelStage,
     Plan,
-    PlanStatus,
+    Status,
     Trajectory,
     read_trajectory_csv,
 )
@@ -39,7 +39,7 @@ def test_round_trip_is_exact_to_the_file_resolution(plan, tmp_path):
             back.grasps[arm].T_part_tcp, plan.grasps[arm].T_part_tcp, atol=1e-9
         )
     assert list(back.key_configurations) == list(plan.key_configurations)
-    assert back.status is PlanStatus.SUCCESS and back.ok
+    assert back.status is Status.success and back.ok
     assert back.timings == plan.timings
 
 
@@ -122,7 +122,7 @@ def test_trajectory_sampling_interpolates(plan):
 
 def test_infeasible_plan_without_trajectory_round_trips(tmp_path):
     p = Plan(
-        PlanStatus.INFEASIBLE,
+        Status.infeasible,
         seed=3,
         funnel=[
             FunnelStage("assembly orientations", 10),
@@ -133,7 +133,7 @@ def test_infeasible_plan_without_trajectory_round_trips(tmp_path):
     written = p.save(tmp_path, pictures=False)
     assert "trajectory" not in written
     back = Plan.load(tmp_path)
-    assert back.status is PlanStatus.INFEASIBLE and not back.ok
+    assert back.status is Status.infeasible and not back.ok
     assert back.trajectory is None and back.funnel[1].reasons == {"unreachable": 10}
     assert back.to_json() == p.to_json()
 
@@ -184,7 +184,7 @@ def test_constructor_checks(plan):
     with pytest.raises(dualasm.InputError, match=r"gripper_widths has shape \(\d+, 3\)"):
         Trajectory(t.times, t.q, np.zeros((len(t.times), 3)))
     with pytest.raises(dualasm.InputError, match='must be "right" or "left"'):
-        Plan(PlanStatus.SUCCESS, grasps={"middle": plan.grasps["right"]})
-    bad = Plan(PlanStatus.SUCCESS, task={"x": np.inf})
+        Plan(Status.success, grasps={"middle": plan.grasps["right"]})
+    bad = Plan(Status.success, task={"x": np.inf})
     with pytest.raises(dualasm.InputError, match=r"plan.task.x is inf"):
         bad.to_json()

@@ -14,7 +14,7 @@ import pytest
 
 import dualasm
 from dualasm import render
-from dualasm.plan import FunnelStage, Plan, PlanStatus
+from dualasm.plan import FunnelStage, Plan, Status
 
 
 def _near(img, rgb, *, hue_tol=12.0, min_sat=0.55):
@@ -92,7 +92,7 @@ def test_raster_and_pyrender_cover_the_same_pixels(plan, robot, view, monkeypatc
     The background is magenta, a colour no surface has, not even lit to white."""
     _pyrender_or_skip()
     magenta = (1.0, 0.0, 1.0)
-    monkeypatch.setattr(render, "COLOR_BACKGROUND", magenta)
+    monkeypatch.setattr(render.backends, "COLOR_BACKGROUND", magenta)
     r = render.PlanRenderer(plan, robot)
     model = render.SceneModel(robot, r.parts, plan.table, floor=False)
     poses = model.poses(*r.state(None))
@@ -197,7 +197,7 @@ def test_save_plan_pictures(plan, robot, tmp_path):
 
 def test_infeasible_plan_pictures(robot, tmp_path):
     p = Plan(
-        PlanStatus.INFEASIBLE,
+        Status.infeasible,
         funnel=[FunnelStage("assembly orientations", 642), FunnelStage("IK", 0, {"reach": 642})],
     )
     written = render.save_plan_pictures(p, tmp_path, robot=robot)
@@ -244,7 +244,7 @@ def test_plot_worker_raises_the_childs_error(plan, tmp_path):
 def test_funnel_bars_follow_the_counts(tmp_path):
     stages = [FunnelStage("a", 4000), FunnelStage("b", 400, {"rejected": 3600}),
               FunnelStage("c", 40), FunnelStage("d", 0, {"rejected": 40})]  # fmt: skip
-    page = render.funnel_figure(Plan(PlanStatus.INFEASIBLE, funnel=stages))
+    page = render.funnel_figure(Plan(Status.infeasible, funnel=stages))
     img = np.asarray(page.image).astype(int)
     blue = (img[:, :, 2] - img[:, :, 0] > 80) & (img[:, :, 2] > 120)
     red = (img[:, :, 0] - img[:, :, 2] > 80) & (img[:, :, 0] > 150)
@@ -261,14 +261,14 @@ def test_funnel_bars_follow_the_counts(tmp_path):
 def test_plot_worker_that_hangs_is_replaced_by_drawing_here(plan, robot, tmp_path, monkeypatch):
     import os
 
-    parent, draw = os.getpid(), render._draw_plots
+    parent, draw = os.getpid(), render.plots._draw_plots
 
     def hangs_in_the_child(*args):
         if os.getpid() != parent:
             time.sleep(60)
         return draw(*args)
 
-    monkeypatch.setattr(render, "_draw_plots", hangs_in_the_child)
+    monkeypatch.setattr(render.plots, "_draw_plots", hangs_in_the_child)
     worker = render.PlotWorker()
     worker.timeout = 1.0
     t0 = time.perf_counter()

@@ -58,7 +58,7 @@ def test_hand_file_resolves_against_the_task_file(planned):
 
 def test_a_task_with_a_hand_file_plans_and_verifies(planned):
     task, hand_json, _, plan = planned
-    assert plan.status == dualasm.PlanStatus.SUCCESS, plan.message
+    assert plan.status == dualasm.Status.success, plan.message
     assert plan.hand == {"name": "my_gripper", "file": str(hand_json.resolve())}
     robot = dualasm.Robot.nextage()
     assert verify(plan, robot) == []

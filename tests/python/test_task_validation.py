@@ -198,12 +198,22 @@ def test_a_huge_quaternion_is_not_the_identity(tmp_path):
         ("shortcut_attempts = -1", "planner.shortcut_attempts", "must be a whole number in 0.."),
         ("shortcut_attempts = 2147483648", "planner.shortcut_attempts", "0..2147483647"),
         ("goal_bias = 1.5", "planner.goal_bias", "within [0, 1]"),
-        ("time_limit = 1e300", "planner.time_limit", "at most 86400 s"),
+        ("time_budget = 1e300", "planner.time_budget", "at most 86400 s"),
+        ("time_limit = 1e300", "planner.time_limit", "at most 86400 s"),  # the old key
     ],
 )
 def test_planner_settings_have_the_bounds_of_plan_motion(tmp_path, line, field, message):
-    path = write_task(tmp_path, "time_limit = 5.0", line)
+    path = write_task(tmp_path, "time_budget = 5.0", line)
     rejected(path, field, message)
+
+
+def test_old_time_budget_keys_are_read_and_not_both(tmp_path):
+    path = write_task(tmp_path, "time_budget = 5.0", "time_limit = 7.5")
+    assert load_task(path).planner.time_budget == 7.5
+    path = write_task(tmp_path, "spins = 8", "spins = 8\nbudget = 3.0")
+    assert load_task(path).search.time_budget == 3.0
+    path = write_task(tmp_path, "time_budget = 5.0", "time_budget = 5.0\ntime_limit = 5.0")
+    rejected(path, "planner.time_limit", "not both")
 
 
 @pytest.mark.parametrize(
@@ -213,6 +223,7 @@ def test_planner_settings_have_the_bounds_of_plan_motion(tmp_path, line, field, 
         ("max_solutions = 4294967296", "search.max_solutions", "0..2147483647"),
         ("workers = 1000000", "search.workers", "at most 256 threads"),
         ("budget = -3", "search.budget", "must be > 0 s"),
+        ("time_budget = -3", "search.time_budget", "must be > 0 s"),
         ("position = [1e300, 0, 0]", "search.position[0]", "beyond the 1000 m"),
     ],
 )
@@ -400,7 +411,8 @@ FIELDS = [
     ("search", "level"), ("search", "spins"), ("search", "budget"), ("search", "max_solutions"),
     ("search", "position"), ("search", "workers"), ("planner",), ("planner", "name"),
     ("planner", "goal_bias"), ("planner", "range"), ("planner", "shortcut_attempts"),
-    ("planner", "time_limit"), ("extra",), ("search", "extra"),
+    ("planner", "time_limit"), ("planner", "time_budget"), ("search", "time_budget"), ("extra",),
+    ("search", "extra"),
 ]  # fmt: skip
 
 

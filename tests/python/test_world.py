@@ -54,6 +54,22 @@ def test_a_plan_reads_each_part_mesh_once(tmp_path, mesh_loads, db_state):
         assert mesh_loads[spec.mesh.resolve()] == 1, dict(mesh_loads)
 
 
+def test_pictures_are_drawn_from_the_world_not_the_files(tmp_path, mesh_loads):
+    task = load_task(PEG_HOLE)
+    result = dualasm.plan(task, grasp_db=tmp_path / "g.sqlite")
+    assert result.world is not None and set(result.world.meshes) == set(task.parts)
+    mesh_loads.clear()
+    written = result.save(tmp_path / "out", pictures=True)
+    assert {"assembly.png", "keyframes.png", "funnel.png", "joints.png"} <= set(written)
+    assert not any(p in mesh_loads for p in (s.mesh.resolve() for s in task.parts.values()))
+    # A plan read back from its file has no world: the pictures read the recorded paths.
+    back = dualasm.Plan.load(tmp_path / "out")
+    assert back.world is None
+    back.save(tmp_path / "again", pictures=True)
+    for spec in task.parts.values():
+        assert mesh_loads[spec.mesh.resolve()] == 1
+
+
 def test_world_parts_hash_like_a_part_loaded_from_its_file():
     from dualasm.grasps.part import load_part
 

@@ -322,7 +322,8 @@ class Plan:
     """A planning result (see the module doc for frames and units).
 
     Fields: ``status`` (:class:`Status`: success, infeasible, timeout or cancelled);
-    ``seed``; ``task`` (the task echoed back, a JSON-able dict); ``robot`` (how to rebuild the robot: ``{"name": "nextage"}`` or
+    ``seed``; ``task`` (the task echoed back, a JSON-able dict); ``robot`` (how to rebuild
+    the robot: ``{"name": "nextage"}`` or
     ``{"urdf": path, "package_dirs": [...], "tip_links": [r, l], "held_joints": {...}}``);
     ``hand`` (the gripper when it is not the bundled Robotiq 2F-85: ``{"name": str, "file":
     hand.json path}``; None = the bundled one); ``joint_names`` (12); ``parts`` (name →

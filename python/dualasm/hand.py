@@ -63,16 +63,22 @@ class HandPiece:
 
     def transform(self, width: float) -> np.ndarray:
         """``T_tcp_piece`` (4, 4) for a jaw width ``width`` (m)."""
+        return self.transform_of(self.moves, self.rotate_z_180, width)
+
+    @staticmethod
+    def transform_of(moves: int, rotate_z_180: bool, width: float) -> np.ndarray:
+        """``T_tcp_piece = Trans(0, moves * width / 2, 0) @ (RotZ(pi) if rotate_z_180)``: how
+        a jaw width (m) poses a piece (the C++ ``HandModel::piece_pose`` computes the same)."""
         T = np.eye(4)
-        if self.rotate_z_180:
+        if rotate_z_180:
             T[:3, :3] = _ROT_Z_PI
-        T[1, 3] = self.moves * width / 2.0
+        T[1, 3] = moves * width / 2.0
         return T
 
     def vertices_at(self, width: float) -> np.ndarray:
         """Vertices (V, 3) in the TCP frame for a jaw width ``width`` (m)."""
-        v = self.vertices @ _ROT_Z_PI.T if self.rotate_z_180 else self.vertices
-        return v + np.array([0.0, self.moves * width / 2.0, 0.0])
+        T = self.transform(width)
+        return self.vertices @ T[:3, :3].T + T[:3, 3]
 
 
 @dataclass(frozen=True, eq=False)

@@ -20,7 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .render import (
+from ._paths import data_dir
+from .render.scene_model import (
     ARMS,
     COLOR_BACKGROUND,
     COLOR_FINGER,
@@ -29,7 +30,6 @@ from .render import (
     HAND_OPEN,
     _link_color,
     _primitive_mesh,
-    data_dir,
     hand_file_model,
     hand_piece_poses,
     load_part_meshes,

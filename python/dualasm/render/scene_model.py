@@ -37,10 +37,6 @@ class _Item:
     color: tuple[float, float, float]
 
 
-def _rot_z_pi() -> np.ndarray:
-    return np.diag([-1.0, -1.0, 1.0, 1.0])
-
-
 def _convex_mesh(vertices: np.ndarray, faces) -> TriangleMesh:
     """A TriangleMesh of a convex solid around the origin, every face wound outwards (the
     pyrender backend culls back faces and lights by the winding)."""
@@ -151,16 +147,13 @@ def hand_piece_poses(
 
 
 def _piece_poses(model: tuple[dict, tuple], T_world_tcp: np.ndarray, width: float):
+    """T_world_piece of each piece, through :meth:`dualasm.hand.HandPiece.transform`, the one
+    place (in Python) the jaw width poses a piece."""
+    from ..hand import HandPiece
+
     spec, pieces = model
     w = float(np.clip(width, spec.get("min_width", 0.0), spec.get("max_width", HAND_OPEN)))
-    out = []
-    for _, _, moves, rot in pieces:
-        T = np.eye(4)
-        T[1, 3] = moves * w / 2
-        if rot:
-            T = T @ _rot_z_pi()
-        out.append(T_world_tcp @ T)
-    return out
+    return [T_world_tcp @ HandPiece.transform_of(moves, rot, w) for _, _, moves, rot in pieces]
 
 
 def _str_or_none(path) -> str | None:

@@ -226,6 +226,16 @@ def test_finely_tessellated_pin_gets_grasps_around_its_axis(planned, hand):
     assert around_axis(facets_only).sum() < n_fine / 4
 
 
+def test_a_coarse_16_sided_pin_is_grasped_around_its_axis_like_a_round_one(hand):
+    """Its 22.5 deg edges are tessellation, not edges to keep off (sharp_cos): before, every
+    surface point lay within the margin of one and only the end faces were pinched."""
+    counts = {n: int(around_axis(plan_grasps(pin(n), hand=hand)).sum()) for n in (16, 256)}
+    assert counts[16] >= 20, counts
+    assert 0.75 <= counts[16] / counts[256] <= 1.33, counts
+    strict = GraspPlannerSettings(sharp_cos=0.95)  # every 18 deg edge counts as sharp
+    assert around_axis(plan_grasps(pin(16), hand=hand, settings=strict)).sum() < counts[16] / 4
+
+
 @pytest.mark.parametrize("name", ["blob", "capsule"])
 def test_curved_parts_get_many_grasps(planned, name):
     _, gs = planned[name]

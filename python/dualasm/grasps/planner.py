@@ -63,7 +63,9 @@ from .part import Part, load_part
 #: Bumped whenever the planner's output for the same inputs changes (invalidates DB sets).
 #: 3: contacts at several pad depths, surface (antipodal) contacts, a penetration tolerance,
 #: the per-piece funnel (2 was an unreleased development state of the same).
-PLANNER_VERSION = 3
+#: 4: surface contacts keep off edges sharper than ``sharp_cos`` (not ``facet_cos``), so a
+#: 16-sided pin is sampled like a round one.
+PLANNER_VERSION = 4
 
 STAGES = ("load", "facets", "pairs", "contacts", "poses", "collision", "score")
 
@@ -83,7 +85,10 @@ class GraspPlannerSettings:
     8-vertex box gets more than 40 points), none within ``border_margin`` of a facet border,
     no two closer than ``spacing``.
 
-    Surface contacts (curved and finely tessellated surfaces, see :mod:`.antipodal`): at
+    Surface contacts (curved and finely tessellated surfaces, see :mod:`.antipodal`) keep
+    ``border_margin`` off the edges whose faces' normals differ by more than
+    ``acos(sharp_cos)`` (0.75: about 41 deg; a 16-sided pin's 22.5 deg edges are
+    tessellation, a box's 90 deg edges are real). At
     most ``antipodal_samples`` points (0 turns the source off; 4 per ``(spacing / 2)^2`` of
     area) on the faces of the facets the facet method left without contacts, paired with the
     exit of their inward normal ray. Every contact pair, of either source, is kept only when
@@ -119,6 +124,7 @@ class GraspPlannerSettings:
 
     seed: int = 0
     facet_cos: float = 0.95
+    sharp_cos: float = 0.75
     pair_cos: float = 0.95
     samples_per_vertex: float = 5.0
     min_samples: int = 200
@@ -152,6 +158,7 @@ class GraspPlannerSettings:
             need(np.isfinite(v), f.name, "finite")
         need(0 <= self.seed <= 2**63 - 1, "seed", "in [0, 2**63 - 1]")
         need(0.0 < self.facet_cos <= 1.0, "facet_cos", "in (0, 1]")
+        need(-1.0 <= self.sharp_cos < 1.0, "sharp_cos", "in [-1, 1)")
         need(0.0 < self.pair_cos <= 1.0, "pair_cos", "in (0, 1]")
         need(self.samples_per_vertex > 0, "samples_per_vertex", "> 0")
         need(self.min_samples >= 1, "min_samples", ">= 1")
@@ -463,7 +470,7 @@ def _plan(part: Part, hand: Hand, s: GraspPlannerSettings, workers: int, done, t
     if s.antipodal_samples > 0 and len(source):
         a = antipodal_contacts(
             mesh, source, s.antipodal_samples, rng, friction=s.friction, spacing=s.spacing,
-            edge_margin=s.border_margin, edges=sharp_edges(mesh, s.facet_cos),
+            edge_margin=s.border_margin, edges=sharp_edges(mesh, s.sharp_cos),
             min_width=hand.min_width, max_width=max_fit, stats=a_stats,
         )  # fmt: skip
         a["fa"] = facets.labels[a.pop("face_p")]

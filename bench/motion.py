@@ -294,7 +294,7 @@ def assembly_motion(planner: str | None = None):
     if planner:
         task.planner.name = planner
     world = World.from_task(task)
-    _, search = pipeline._search(task, world, pipeline._grasp_sets(world, None))
+    _, search = pipeline._search(task, world, pipeline._grasp_sets(world, None, task))
     t0 = time.perf_counter()
     motion, _, tried = pipeline._motion(task, world, search, 5)
     return task, motion, time.perf_counter() - t0, tried

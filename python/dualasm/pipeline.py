@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ._core import Termination
 from .plan import AssemblyPose, FunnelStage, Grasp, Part, Plan, Segment, SegmentName, Status
 from .plan import Trajectory as PlanTrajectory
 from .robot import ARMS, Robot
@@ -176,7 +177,7 @@ def plan(
 
     base, other = task.assembly.base, task.assembly.other
     progress.start("grasps", f"{base}, {other}")
-    grasp_sets = _grasp_sets(world, grasp_db)
+    grasp_sets = _grasp_sets(world, grasp_db, task)
     for name in (base, other):
         gs = grasp_sets[name]
         funnel.append(FunnelStage(f"grasps {name}", len(gs.widths), _grasp_reasons(gs)))
@@ -190,7 +191,8 @@ def plan(
     result_plan.hand = _hand_record(task, hand)
     if any(len(grasp_sets[n].widths) == 0 for n in (base, other)):
         empty = [n for n in (base, other) if len(grasp_sets[n].widths) == 0]
-        result_plan.status = Status.infeasible
+        stopped = {str(grasp_sets[n].status.value) for n in empty} & {"timeout", "cancelled"}
+        result_plan.status = getattr(Status, stopped.pop()) if stopped else Status.infeasible
         result_plan.message = f"no grasps for {', '.join(empty)}: " + "; ".join(
             grasp_sets[n].message for n in empty
         )
@@ -247,11 +249,21 @@ def plan(
 
 
 # ---------------------------------------------------------------------------- stages
-def _grasp_sets(world: World, grasp_db) -> dict:
+def _grasp_sets(world: World, grasp_db, task: Task | None = None) -> dict:
+    """Each part's grasp set, from the DB or planned with the task's ``[grasps]`` settings
+    and seed (defaults without a task), each planning within ``grasps.time_budget``."""
     from .grasps import GraspDB
+    from .task import GraspsSpec
 
+    spec, seed = (task.grasps, task.seed) if task is not None else (GraspsSpec(), 0)
+    settings = spec.settings(seed)
     db = grasp_db if isinstance(grasp_db, GraspDB) else GraspDB(grasp_db)
-    return {name: db.get_or_plan(part, hand=world.hand) for name, part in world.parts.items()}
+    return {
+        name: db.get_or_plan(
+            part, hand=world.hand, settings=settings, termination=Termination(spec.time_budget)
+        )
+        for name, part in world.parts.items()
+    }
 
 
 def _grasp_reasons(gs) -> dict:

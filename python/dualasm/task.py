@@ -7,6 +7,7 @@ assembly has a default. See ``docs/task-file.md`` for the field reference.
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import errno
 import math
@@ -81,6 +82,27 @@ class AssemblySpec:
 
 
 @dataclass
+class GraspsSpec:
+    """``[grasps]``: the grasp planner's settings a user may set (the rest keep
+    :class:`dualasm.GraspPlannerSettings`' defaults); all part of the grasp-DB key."""
+
+    depth_steps: int = 3  # contact depths along the pad (1 = the pad centre only)
+    friction: float = 0.5  # mu of the friction cone both contact normals must lie in
+    border_margin: float = 0.002  # m, contacts keep this far inside facets / off sharp edges
+    spacing: float = 0.010  # m, no two contacts closer
+    penetration_tol: float = 0.001  # m, how far the fingers may sink into the part
+    max_grasps: int = 0  # keep the best N per part (0 = all)
+    time_budget: float = 60.0  # s per part, when it is planned (not read from the DB)
+
+    def settings(self, seed: int):
+        """The :class:`dualasm.GraspPlannerSettings` (with the task's ``seed``)."""
+        from .grasps.planner import GraspPlannerSettings
+
+        fields = {k: v for k, v in dataclasses.asdict(self).items() if k != "time_budget"}
+        return GraspPlannerSettings(seed=seed, **fields)
+
+
+@dataclass
 class SearchSpec:
     method: str = "exhaustive"  # method1 | method2 | exhaustive
     level: int = 1  # icosphere subdivision level (12, 42, 162, 642 directions)
@@ -111,6 +133,7 @@ class Task:
     table: Table = field(default_factory=Table)
     search: SearchSpec = field(default_factory=SearchSpec)
     planner: PlannerSpec = field(default_factory=PlannerSpec)
+    grasps: GraspsSpec = field(default_factory=GraspsSpec)
     seed: int = 0
     output: Path | None = None
     raw: dict = field(default_factory=dict)  # the file as read, echoed into plan.json
@@ -177,6 +200,15 @@ _SCHEMA: dict[str, dict[str, str]] = {
         "position": "lvec3",
         "workers": "int",
     },
+    "grasps": {
+        "depth_steps": "int",
+        "friction": "float",
+        "border_margin": "length",
+        "spacing": "length",
+        "penetration_tol": "length",
+        "max_grasps": "int",
+        "time_budget": "float",
+    },
     "planner": {
         "name": "str",
         "goal_bias": "float",
@@ -186,7 +218,7 @@ _SCHEMA: dict[str, dict[str, str]] = {
         "time_limit": "float",
     },
 }
-_SECTIONS = ["robot", "hand", "table", "parts", "assembly", "search", "planner"]
+_SECTIONS = ["robot", "hand", "table", "parts", "assembly", "grasps", "search", "planner"]
 #: Old key → today's name, per section: every time budget is called time_budget now.
 _OLD_KEYS = {"search": {"budget": "time_budget"}, "planner": {"time_limit": "time_budget"}}
 _CHOICES = {
@@ -638,12 +670,35 @@ def task_from_dict(data: dict, path: Path | None = None) -> Task:
         **r.renamed(r.table(data.get("planner", {}), "planner", _SCHEMA["planner"]), "planner")
     )
     _check_planner(r, planner)
+    grasps = GraspsSpec(**r.table(data.get("grasps", {}), "grasps", _SCHEMA["grasps"]))
+    _check_grasps(r, grasps, top.get("seed", 0))
     output = Path(top["output"]) if "output" in top else None
     return Task(
         path=path, parts=parts, assembly=assembly, arm_for_base=arm, robot=robot, hand=hand,
-        table=table, search=search, planner=planner, seed=top.get("seed", 0), output=output,
-        raw=data,
+        table=table, search=search, planner=planner, grasps=grasps, seed=top.get("seed", 0),
+        output=output, raw=data,
     )  # fmt: skip
+
+
+def _check_grasps(r: _Reader, grasps: GraspsSpec, seed) -> None:
+    """The bounds :class:`dualasm.GraspPlannerSettings` puts on the same settings, named as
+    the task file's fields."""
+    if not 0 < grasps.time_budget <= MAX_TIME_LIMIT:
+        r.fail(
+            "grasps.time_budget",
+            f"must be > 0 s and at most {MAX_TIME_LIMIT:g} s (a day), got {grasps.time_budget}",
+        )
+    for key, hi in (("depth_steps", 100), ("max_grasps", MAX_INT32)):
+        low = 1 if key == "depth_steps" else 0
+        if not low <= getattr(grasps, key) <= hi:
+            r.fail(f"grasps.{key}", f"must be a whole number in {low}..{hi}, got "
+                   f"{_show(getattr(grasps, key))}")  # fmt: skip
+    try:
+        grasps.settings(seed if isinstance(seed, int) and 0 <= seed <= MAX_SEED else 0)
+    except InputError as e:  # "GraspPlannerSettings.<field> must be ...": name the task's key
+        message = str(e)
+        field_name = message.split(" ", 1)[0].split(".", 1)[-1]
+        r.fail(f"grasps.{field_name}", message.split(" ", 1)[1])
 
 
 def _check_search(r: _Reader, search: SearchSpec) -> None:

@@ -495,16 +495,19 @@ class GraspDB:
         force: bool = False,
         workers: int = 1,
         progress=None,
+        termination=None,
     ):
         """The stored set for (mesh, hand, settings) if there is one and not ``force``;
-        otherwise plan it with :func:`dualasm.plan_grasps`, store it and return it.
+        otherwise plan it with :func:`dualasm.plan_grasps` (within ``termination``, a
+        :class:`dualasm.Termination`), store it and return it.
 
         The returned set's ``cached`` says which happened. Infeasible parts (no grasps) are
-        stored too, so they are not replanned either.
+        stored too, so they are not replanned either; a set cut short by the termination
+        (status ``TIMEOUT`` / ``CANCELLED``) is returned but not stored.
         """
         from ..hand import Hand, as_hand
         from .part import load_part
-        from .planner import GraspPlannerSettings, plan_grasps
+        from .planner import GraspPlannerSettings, GraspStatus, plan_grasps
 
         part = load_part(mesh, unit=unit, name=name)
         hand = Hand.robotiq_2f85() if hand is None else as_hand(hand)
@@ -515,8 +518,13 @@ class GraspDB:
                 return found
         self._require_writable(f"store the grasps planned for part {part.name!r}")
         t0 = time.perf_counter()
-        gs = plan_grasps(part, hand=hand, settings=settings, workers=workers, progress=progress)
+        gs = plan_grasps(
+            part, hand=hand, settings=settings, workers=workers, progress=progress,
+            termination=termination,
+        )  # fmt: skip
         gs.timings.setdefault("total", time.perf_counter() - t0)
+        if gs.status in (GraspStatus.TIMEOUT, GraspStatus.CANCELLED):
+            return gs  # depends on the machine's speed: not a result to cache
         self.put(gs, part=part, hand=hand)
         return gs
 

@@ -47,7 +47,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._core import InputError
+from .._core import InputError, Termination
 from ..hand import Hand, HandPiece, as_hand
 from .antipodal import antipodal_contacts, cone_cos, sharp_edges
 from .facets import (
@@ -119,7 +119,8 @@ class GraspPlannerSettings:
     - ``margin``: ``(max_width - width) / (max_width - min_width)``, the margin to the jaw
       limit.
 
-    ``seed`` seeds every random choice (facet seeds, sample points, thinning order).
+    ``max_grasps`` keeps the best N after scoring (0 = all). ``seed`` seeds every random
+    choice (facet seeds, sample points, thinning order).
     """
 
     seed: int = 0
@@ -142,6 +143,7 @@ class GraspPlannerSettings:
     w_area: float = 0.4
     w_com: float = 0.4
     w_margin: float = 0.2
+    max_grasps: int = 0
 
     def __post_init__(self) -> None:
         def need(ok: bool, name: str, what: str) -> None:
@@ -151,7 +153,7 @@ class GraspPlannerSettings:
                 )
 
         ints = ("seed", "min_samples", "max_samples", "rotation_steps", "pad_grid")
-        for name in (*ints, "depth_steps", "antipodal_samples"):
+        for name in (*ints, "depth_steps", "antipodal_samples", "max_grasps"):
             need(isinstance(getattr(self, name), (int, np.integer)), name, "an integer")
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
@@ -171,6 +173,7 @@ class GraspPlannerSettings:
         need(self.friction > 0, "friction", "> 0 (a friction coefficient)")
         need(self.antipodal_samples >= 0, "antipodal_samples", ">= 0")
         need(self.pad_grid >= 1, "pad_grid", ">= 1")
+        need(self.max_grasps >= 0, "max_grasps", ">= 0 (0 = all)")
         for name in ("w_area", "w_com", "w_margin"):
             need(getattr(self, name) >= 0, name, ">= 0")
         need(
@@ -224,6 +227,8 @@ class GraspStatus(enum.Enum):
     TOO_WIDE = "too_wide"  #: opposite facets exist, none close enough for the jaw
     NO_CONTACTS = "no_contacts"  #: pairs fit, but no contact survived border/overlap tests
     ALL_COLLIDE = "all_collide"  #: every hand pose hit the part
+    TIMEOUT = "timeout"  #: the termination's time budget ran out (not stored in a grasp DB)
+    CANCELLED = "cancelled"  #: the termination was cancelled (not stored in a grasp DB)
 
 
 @dataclass(eq=False)
@@ -326,6 +331,7 @@ def plan_grasps(
     name: str | None = None,
     workers: int = 1,
     progress: ProgressFn | None = None,
+    termination: Termination | None = None,
 ) -> GraspSet:
     """Plan the antipodal grasps of one part for a parallel-jaw hand.
 
@@ -335,6 +341,9 @@ def plan_grasps(
     defaults to the bundled Robotiq 2F-85, ``settings`` to
     :class:`GraspPlannerSettings` ``()``. ``workers`` threads run the collision filter.
     ``progress(stage, fraction)`` is called as the stages in :data:`STAGES` finish.
+    ``termination`` (a :class:`dualasm.Termination`, default none) is checked as each stage
+    ends: when it fires, the set is empty with status ``TIMEOUT`` or ``CANCELLED`` and a
+    message naming the stage.
 
     Returns a :class:`GraspSet` whose poses ``T_part_tcp`` (N, 4, 4) are in the part frame
     (m), sorted best first. A part with no feasible grasp is not an error: the set is empty
@@ -353,11 +362,56 @@ def plan_grasps(
         clock[0] = now
         if progress is not None:
             progress(stage, (STAGES.index(stage) + 1) / len(STAGES))
+        if termination is not None and termination.should_stop():
+            raise _Stopped(stage, termination.reason)
 
     part = load_part(mesh, unit=unit, name=name)
     hand = Hand.robotiq_2f85() if hand is None else as_hand(hand)
-    done("load")
-    return _plan(part, hand, settings, workers, done, timings)
+    try:
+        done("load")
+        return _plan(part, hand, settings, workers, done, timings)
+    except _Stopped as stop:
+        return _stopped_set(part, hand, settings, stop, timings)
+
+
+class _Stopped(Exception):
+    """The termination fired as ``stage`` ended (``reason``: Status.timeout / cancelled)."""
+
+    def __init__(self, stage: str, reason):
+        super().__init__(stage)
+        self.stage, self.reason = stage, reason
+
+
+def _grasp_set(part, hand, s, status, message, stats, timings, g=None) -> GraspSet:
+    g = g if g is not None else _empty_arrays()
+    return GraspSet(
+        part_name=part.name,
+        mesh_sha256=part.mesh_sha256,
+        unit=part.unit,
+        hand_name=hand.name,
+        hand_sha256=hand.params_sha256,
+        settings=s,
+        status=status,
+        message=message,
+        part_bounds=part.bounds,
+        center_mass=part.center_mass,
+        volume=part.volume,
+        stats=stats,
+        timings=timings,
+        created_at=time.time(),
+        **g,
+    )
+
+
+def _stopped_set(part, hand, s, stop: _Stopped, timings) -> GraspSet:
+    timeout = str(stop.reason) == "timeout"
+    status = GraspStatus.TIMEOUT if timeout else GraspStatus.CANCELLED
+    why = "the time budget ran out" if timeout else "cancelled"
+    spent = sum(timings.values())
+    message = (
+        f"{part.name}: grasp planning stopped after stage '{stop.stage}' ({spent:.2f} s): {why}"
+    )
+    return _grasp_set(part, hand, s, status, message, {"stopped_after": stop.stage}, timings)
 
 
 def _plan(part: Part, hand: Hand, s: GraspPlannerSettings, workers: int, done, timings):
@@ -367,24 +421,7 @@ def _plan(part: Part, hand: Hand, s: GraspPlannerSettings, workers: int, done, t
     max_fit = hand.max_width - s.min_open_slack
 
     def result(status: GraspStatus, message: str, g: dict | None = None) -> GraspSet:
-        g = g if g is not None else _empty_arrays()
-        return GraspSet(
-            part_name=part.name,
-            mesh_sha256=part.mesh_sha256,
-            unit=part.unit,
-            hand_name=hand.name,
-            hand_sha256=hand.params_sha256,
-            settings=s,
-            status=status,
-            message=message,
-            part_bounds=part.bounds,
-            center_mass=part.center_mass,
-            volume=part.volume,
-            stats=stats,
-            timings=timings,
-            created_at=time.time(),
-            **g,
-        )
+        return _grasp_set(part, hand, s, status, message, stats, timings, g)
 
     facets = segment_facets(mesh, s.facet_cos, rng)
     stats["facets"] = len(facets)
@@ -522,6 +559,10 @@ def _plan(part: Part, hand: Hand, s: GraspPlannerSettings, workers: int, done, t
     w = np.array([s.w_area, s.w_com, s.w_margin])
     g["scores"] = g["score_terms"] @ w / w.sum()
     order = np.lexsort((np.arange(len(g["scores"])), -g["scores"]))
+    stats["grasps_over_max"] = 0
+    if 0 < s.max_grasps < len(order):
+        stats["grasps_over_max"] = int(len(order) - s.max_grasps)
+        order = order[: s.max_grasps]
     g = {k: np.ascontiguousarray(v[order]) for k, v in g.items()}
     done("score")
     n = len(g["scores"])

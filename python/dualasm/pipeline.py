@@ -21,7 +21,7 @@ from ._core import Termination
 from .plan import AssemblyPose, FunnelStage, Grasp, Part, Plan, Segment, SegmentName, Status
 from .plan import Trajectory as PlanTrajectory
 from .robot import ARMS, Robot
-from .task import Task, load_task
+from .task import Task, TaskError, load_task
 from .world import World
 
 if TYPE_CHECKING:
@@ -198,6 +198,36 @@ def plan(
         )
         return result_plan
 
+    choices = world.placement_choices()
+    failed: list[str] = []  # why each automatic placement tried before did not plan
+    for i, choice in enumerate(choices):
+        placed = world.placed(choice) if choice else world
+        result_plan = _base_plan(task, placed, list(funnel), timings)
+        result_plan.hand = _hand_record(task, hand)
+        if choice:
+            progress.start("placement", _placement_text(placed, choice, i, len(choices)))
+            try:
+                placed.check_placement(task.path)
+            except TaskError as e:
+                failed.append(f"{_placement_name(placed, choice)}: {_after_field(e)}")
+                progress.done("placement", f"skipped: {_after_field(e)}")
+                continue
+            progress.done("placement", "on the table")
+        _plan_placed(task, placed, grasp_sets, result_plan, progress, max_motion_attempts)
+        if not choice or result_plan.ok or result_plan.status in (Status.timeout, Status.cancelled):
+            break
+        failed.append(f"{_placement_name(placed, choice)}: {result_plan.message}")
+    if choices != [{}]:
+        _record_placements(result_plan, failed, len(choices))
+    return result_plan
+
+
+def _plan_placed(task, world, grasp_sets, result_plan, progress, max_motion_attempts) -> Plan:
+    """Search, motion and verify with the parts where ``world`` has them; fills in and
+    returns ``result_plan`` (its funnel and timings grow)."""
+    robot, hand = world.robot, world.hand
+    funnel, timings = result_plan.funnel, result_plan.timings
+
     progress.start("search", f"{task.search.method}, level {task.search.level} × "
                    f"{task.search.spins} spins")  # fmt: skip
     search_task, search = _search(task, world, grasp_sets)
@@ -205,7 +235,7 @@ def plan(
         rejected = int(s.tested - s.passed)
         reasons = {"rejected": rejected} if rejected > 0 else {}
         funnel.append(FunnelStage(f"{s.name} ({s.arm})", int(s.passed), reasons))
-    timings["search"] = progress.done(
+    timings["search"] = timings.get("search", 0.0) + progress.done(
         "search", f"{len(search.solutions)} solutions, {search.candidates_examined} "
         f"orientations examined, status {search.status.value}"
     )  # fmt: skip
@@ -226,7 +256,7 @@ def plan(
     failed = tried - (1 if motion.solved else 0)
     reasons = {"motion failed": failed} if failed else {}
     funnel.append(FunnelStage("motion planned", 1 if motion.solved else 0, reasons))
-    timings["motion"] = progress.done(
+    timings["motion"] = timings.get("motion", 0.0) + progress.done(
         "motion",
         f"{motion.status} after {tried} solution(s), trajectory {motion.duration:.2f} s"
         + ("" if motion.solved else f", failed at '{motion.failed_segment}'"),
@@ -242,10 +272,51 @@ def plan(
 
     progress.start("verify", "dense re-check of the trajectory")
     problems = verify(result_plan, robot, hand=hand, world=world)
-    timings["verify"] = progress.done("verify", "ok" if not problems else "; ".join(problems))
+    timings["verify"] = timings.get("verify", 0.0) + progress.done(
+        "verify", "ok" if not problems else "; ".join(problems)
+    )
     result_plan.status = Status.success if not problems else Status.infeasible
     result_plan.message = "" if not problems else "verification failed: " + "; ".join(problems)
     return result_plan
+
+
+def _placement_name(world: World, choice: dict) -> str:
+    return ", ".join(
+        f"{n} placement {k} (p = {world.placements[n][k].probability:.2f})"
+        for n, k in sorted(choice.items())
+    )
+
+
+def _placement_text(world: World, choice: dict, i: int, n: int) -> str:
+    return f"{i + 1} of {n}: {_placement_name(world, choice)}"
+
+
+def _after_field(e: Exception) -> str:
+    """A TaskError's message without its "file: field:" prefix."""
+    text = str(e)
+    return text.split(": ", 2)[-1] if text.count(": ") >= 2 else text
+
+
+def _record_placements(result_plan: Plan, failed: list[str], tried_of: int) -> None:
+    """The automatic placements in plan.json (per part: which, of how many) and the funnel:
+    how many combinations were tried and what the ones before died of."""
+    world = result_plan.world
+    for name, k in world.placement_index.items():
+        result_plan.parts[name].placement = {
+            "index": int(k),
+            "probability": float(world.placements[name][k].probability),
+            "of": len(world.placements[name]),
+        }
+    reasons: dict[str, int] = {}
+    for why in failed:
+        key = why if len(why) <= 160 else why[:157] + "..."
+        reasons[key] = reasons.get(key, 0) + 1
+    ok = 0 if not result_plan.ok else 1
+    result_plan.funnel.insert(
+        2, FunnelStage(f"placements ({len(failed) + ok} of {tried_of} tried)", ok, reasons)
+    )
+    if failed and not result_plan.ok and result_plan.status is Status.infeasible:
+        result_plan.message = "no placement planned: " + "; ".join(failed)
 
 
 # ---------------------------------------------------------------------------- stages
@@ -310,8 +381,8 @@ def _search(task: Task, world: World, grasp_sets: dict):
         a.T_base_other,
         direction=a.direction,
         retreat=a.retreat,
-        T_world_A_table=task.parts[a.base].T_world_part,
-        T_world_B_table=task.parts[a.other].T_world_part,
+        T_world_A_table=world.T_world_part[a.base],
+        T_world_B_table=world.T_world_part[a.other],
         table=world.table,
         arms=arms,
         candidates=CandidateSettings(**cand),
@@ -386,7 +457,8 @@ def _base_plan(task: Task, world: World, funnel, timings) -> Plan:
         robot=_robot_spec(task),
         joint_names=robot.joint_names("right") + robot.joint_names("left"),
         parts={
-            n: Part(n, str(p.mesh), p.T_world_part, scale=p.unit) for n, p in task.parts.items()
+            n: Part(n, str(p.mesh), world.T_world_part[n], scale=p.unit)
+            for n, p in task.parts.items()
         },
         table=world.table,
         funnel=funnel,

@@ -113,13 +113,16 @@ class Part:
 
     ``mesh``: path of the mesh file (absolute, or relative to the folder of the plan.json
     it was loaded from); ``scale``: metres per mesh unit (1.0 for a mesh in metres);
-    ``T_world_part``: (4, 4) initial pose on the table.
+    ``T_world_part``: (4, 4) initial pose on the table. ``placement``, for a part placed
+    automatically (``placement = "auto"``): ``{"index": k, "probability": p, "of": n}``, the
+    stable placement used (0 = most probable) among the ``n`` computed.
     """
 
     name: str
     mesh: str
     T_world_part: np.ndarray
     scale: float = 1.0
+    placement: dict | None = None
 
     def __post_init__(self):
         self.T_world_part = _pose(self.T_world_part, f"part {self.name!r} T_world_part")
@@ -401,7 +404,12 @@ class Plan:
             "robot": self.robot,
             "joint_names": list(self.joint_names),
             "parts": {
-                n: {"mesh": p.mesh, "scale": p.scale, "T_world_part": p.T_world_part}
+                n: {
+                    "mesh": p.mesh,
+                    "scale": p.scale,
+                    "T_world_part": p.T_world_part,
+                    **({} if p.placement is None else {"placement": dict(p.placement)}),
+                }
                 for n, p in self.parts.items()
             },
             "table": None
@@ -468,7 +476,11 @@ class Plan:
                 mesh = str(p["mesh"])
                 if base_dir is not None and not Path(mesh).is_absolute():
                     mesh = str(Path(base_dir) / mesh)
-                parts[n] = Part(n, mesh, np.array(p["T_world_part"]), float(p.get("scale", 1.0)))
+                placement = p.get("placement")
+                parts[n] = Part(
+                    n, mesh, np.array(p["T_world_part"]), float(p.get("scale", 1.0)),
+                    None if placement is None else dict(placement),
+                )  # fmt: skip
             field_name = "hand"
             hand = _hand_from_dict(d.get("hand"), base_dir)
             field_name = "table"

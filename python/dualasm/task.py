@@ -41,7 +41,14 @@ class PartSpec:
     name: str
     mesh: Path
     unit: float
-    T_world_part: np.ndarray  # (4, 4) initial pose on the table
+    T_world_part: np.ndarray  # (4, 4) initial pose on the table (placement "given")
+    placement: str = "given"  # "given": pose as written; "auto": stable placements, tried
+    resting: bool = True  # False: the part sits on a fixture, not the table top
+
+    @property
+    def spot(self) -> tuple[float, float]:
+        """(x, y) m: where an automatic placement puts the part's centre of mass."""
+        return float(self.T_world_part[0, 3]), float(self.T_world_part[1, 3])
 
 
 @dataclass
@@ -181,7 +188,7 @@ _SCHEMA: dict[str, dict[str, str]] = {
     },
     "hand": {"name": "str", "file": "path"},
     "table": {"height": "length", "size": "lvec2", "center": "lvec2", "thickness": "length"},
-    "part": {"mesh": "path", "unit": "unit", "pose": "pose"},
+    "part": {"mesh": "path", "unit": "unit", "pose": "pose", "placement": "str", "resting": "bool"},
     "assembly": {
         "base": "str",
         "other": "str",
@@ -306,6 +313,8 @@ class _Reader:
             return v
         if kind == "unit":
             return self.unit(v, where)
+        if kind == "bool":
+            return v if isinstance(v, bool) else self.fail(where, self._want("true or false", v))
         if kind == "pose":
             return self.pose(v, where)
         raise AssertionError(kind)
@@ -773,11 +782,30 @@ def _parts(r: _Reader, data: Any) -> dict[str, PartSpec]:
         fields = r.table(spec, f"parts.{name}", _SCHEMA["part"])
         if "mesh" not in fields:
             r.fail(f"parts.{name}.mesh", "missing: the part's mesh file")
+        placement = fields.get("placement", "given")
+        if placement not in ("given", "auto"):
+            r.fail(f"parts.{name}.placement", f"{_show(placement)} is not one of 'given', 'auto'")
+        pose = fields.get("pose")
+        if placement == "auto":
+            if pose is None:
+                r.fail(
+                    f"parts.{name}.pose",
+                    "missing: placement = 'auto' needs pose.xyz, the point of the table (x, y; "
+                    "z is ignored) the part's centre of mass goes to",
+                )
+            if not np.allclose(pose[:3, :3], np.eye(3), atol=1e-12):
+                r.fail(
+                    f"parts.{name}.pose",
+                    "with placement = 'auto' the rotation comes from the part's stable "
+                    "placements: give pose.xyz only",
+                )
         parts[name] = PartSpec(
             name=name,
             mesh=fields["mesh"],
             unit=fields.get("unit", 1.0),
-            T_world_part=fields.get("pose", np.eye(4)),
+            T_world_part=np.eye(4) if pose is None else pose,
+            placement=placement,
+            resting=fields.get("resting", True),
         )
     return parts
 

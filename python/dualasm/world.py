@@ -19,6 +19,7 @@ from . import _core
 if TYPE_CHECKING:
     from .grasps.part import Part
     from .hand import Hand
+    from .placement import Placement
     from .robot import Robot
     from .scene import Scene
     from .task import Task
@@ -78,6 +79,15 @@ class World:
     parts: dict[str, Part]
     T_world_part: dict[str, np.ndarray]
     table: Table
+    #: name → stable placements (most probable first) of the parts with placement = "auto";
+    #: ``T_world_part`` holds the one in use (:meth:`placed`).
+    placements: dict[str, list[Placement]] = dataclasses.field(default_factory=dict)
+    #: name → (x, y) m on the table top the centre of mass of an automatic placement goes to.
+    spots: dict[str, tuple[float, float]] = dataclasses.field(default_factory=dict)
+    #: Parts that sit on a fixture (resting = false): not checked against the table top.
+    fixtured: frozenset = frozenset()
+    #: name → index of the placement in use (parts with placement = "auto").
+    placement_index: dict[str, int] = dataclasses.field(default_factory=dict)
 
     @classmethod
     def from_task(
@@ -103,10 +113,47 @@ class World:
         for name, spec in task.parts.items():
             meshes[name], parts[name] = load_part_mesh(spec.mesh, spec.unit, name)
         poses = {n: np.array(p.T_world_part, dtype=float) for n, p in task.parts.items()}
-        world = cls(robot, hand, meshes, parts, poses, task.table)
-        if check:
-            world.check_placement(task.path, tolerance=tolerance)
-        return world
+        placements, spots = {}, {}
+        for name, spec in task.parts.items():
+            if spec.placement == "auto":
+                placements[name] = _placements(task, name, meshes[name], parts[name])
+                spots[name] = spec.spot
+        fixtured = frozenset(n for n, p in task.parts.items() if not p.resting)
+        world = cls(robot, hand, meshes, parts, poses, task.table, placements, spots, fixtured)
+        choices = world.placement_choices()
+        first_error = None
+        for choice in choices:  # the most probable automatic placement that passes the checks
+            placed = world.placed(choice) if choice else world
+            if not check:
+                return placed
+            try:
+                placed.check_placement(task.path, tolerance=tolerance)
+                return placed
+            except _task_error() as e:
+                first_error = first_error or e
+        raise first_error
+
+    def placed(self, choice: dict[str, int]) -> World:
+        """This world with the automatically placed parts in placements ``choice`` (name →
+        index into :attr:`placements`); meshes and models are shared, not reloaded."""
+        poses = dict(self.T_world_part)
+        for name, k in choice.items():
+            x, y = self.spots[name]
+            poses[name] = self.placements[name][k].at(x, y, self.table.height)
+        return dataclasses.replace(self, T_world_part=poses, placement_index=dict(choice))
+
+    def placement_choices(self, limit: int = 8) -> list[dict[str, int]]:
+        """The combinations of automatic placements to try, most probable (the product of
+        the parts' probabilities) first, at most ``limit``; [{}] without automatic parts."""
+        import itertools
+
+        names = sorted(self.placements)
+        combos = itertools.product(*(range(len(self.placements[n])) for n in names))
+        scored = [
+            (-math.prod(self.placements[n][k].probability for n, k in zip(names, c)), c)
+            for c in combos
+        ]
+        return [dict(zip(names, c)) for _, c in sorted(scored)[:limit]]
 
     def check_placement(self, path=None, *, tolerance: float = REST_TOLERANCE) -> None:
         """Raise a :class:`dualasm.TaskError` (naming the task file ``path`` and the field)
@@ -133,7 +180,13 @@ class World:
         t = self.table
         cx, cy = t.center
         hx, hy = t.size[0] / 2, t.size[1] / 2
+        fix = (
+            ' (or placement = "auto" for its stable placements, resting = false for a part on '
+            "a fixture)"
+        )
         for name in self.meshes:
+            if name in self.fixtured:
+                continue
             V = self._world_vertices(name)
             field = f"parts.{name}.pose"
             low = float(V[:, 2].min())
@@ -155,14 +208,21 @@ class World:
                     field,
                     f"part {name!r} floats {gap * 1e3:.1f} mm above the table (its lowest point is "
                     f"at z = {low:.4f} m, the table top at z = {t.height:.4f} m): a part must "
-                    "rest on the table",
+                    "rest on the table" + fix,
                 )
             if gap < -tolerance:
                 fail(
                     field,
                     f"part {name!r} sinks {-gap * 1e3:.1f} mm into the table (its lowest point is "
                     f"at z = {low:.4f} m, the table top at z = {t.height:.4f} m): a part must "
-                    "rest on the table",
+                    "rest on the table" + fix,
+                )
+            outside = _outside_support(self._world_com(name)[:2], foot[:, :2], tolerance)
+            if outside > tolerance:
+                fail(
+                    field,
+                    f"part {name!r} would tip over: its centre of mass lies {outside * 1e3:.1f} "
+                    "mm outside the footprint it stands on" + fix,
                 )
         names = list(self.meshes)
         for i, a in enumerate(names):
@@ -175,6 +235,10 @@ class World:
                         f"{depth * 1e3:.1f} mm: the shortest shift along x, y or z that parts "
                         "them)",
                     )
+
+    def _world_com(self, name: str) -> np.ndarray:
+        T = self.T_world_part[name]
+        return T[:3, :3] @ np.asarray(self.parts[name].center_mass, float) + T[:3, 3]
 
     def _world_vertices(self, name: str) -> np.ndarray:
         T = self.T_world_part[name]
@@ -266,6 +330,41 @@ class World:
         """(vertices (V, 3) m, faces (F, 3)) of part ``name``."""
         m = self.meshes[name]
         return np.asarray(m.vertices), np.asarray(m.faces)
+
+
+def _outside_support(com: np.ndarray, foot: np.ndarray, tolerance: float) -> float:
+    """How far (m) the point ``com`` (2,) lies outside the convex hull of ``foot`` (N, 2):
+    0 inside. A footprint thinner than ``tolerance`` (a cylinder on its side, a sphere) is
+    its segment or point."""
+    centre = foot.mean(axis=0)
+    _, sv, vt = np.linalg.svd(foot - centre, full_matrices=False)
+    spread = sv / max(np.sqrt(len(foot)), 1.0)
+    if len(foot) < 3 or spread[-1] * 4 < tolerance:  # a segment (or a point)
+        u = (foot - centre) @ vt[0]
+        along = float((com - centre) @ vt[0])
+        across = float(abs((com - centre) @ vt[1])) if vt.shape[0] > 1 else 0.0
+        beyond = max(along - float(u.max()), float(u.min()) - along, 0.0)
+        return float(np.hypot(beyond, across))
+    from scipy.spatial import ConvexHull
+
+    eq = ConvexHull(foot).equations  # rows (n, d): n . p + d <= 0 inside
+    return max(float((eq[:, :2] @ com + eq[:, 2]).max()), 0.0)
+
+
+def _task_error():
+    from .task import TaskError
+
+    return TaskError
+
+
+def _placements(task: Task, name: str, mesh, part: Part) -> list[Placement]:
+    from .placement import stable_placements
+    from .task import TaskError
+
+    try:
+        return stable_placements(mesh, center_mass=part.center_mass)
+    except _core.InputError as e:
+        raise TaskError(f"{task.path or '<task>'}: parts.{name}.placement: {e}") from None
 
 
 def load_part_mesh(path, unit: float, name: str) -> tuple[_core.TriangleMesh, Part]:

@@ -81,3 +81,31 @@ def test_meshes_that_aborted_assimp_are_mesh_errors(name):
                        timeout=60)  # fmt: skip
     assert r.returncode == 0, (r.returncode, r.stderr[-500:])
     assert name in r.stdout
+
+
+def test_a_ply_header_counting_beyond_its_file_is_a_mesh_error(tmp_path):
+    """`element vertex 99999999999` in a 200-byte file made assimp reserve gigabytes (out of
+    memory): run in a child capped at 1 GiB of address space, so a regression fails here."""
+    import resource
+    import subprocess
+    import sys
+
+    data = (
+        Path(__file__).resolve().parents[1] / "fuzz" / "findings" / "mesh-oom-ply-vertex-count"
+    ).read_bytes()
+    path = tmp_path / "count.ply"
+    path.write_bytes(data[1:])  # the harness's first byte picks the format ("p": PLY)
+    code = (
+        "import sys, dualasm\n"
+        "try:\n    dualasm.load_mesh(sys.argv[1])\n"
+        "except dualasm.MeshError as e:\n    print('MeshError:', e); sys.exit(0)\n"
+        "sys.exit(1)\n"
+    )
+
+    def cap():
+        resource.setrlimit(resource.RLIMIT_AS, (1 << 30, 1 << 30))
+
+    r = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True,
+                       timeout=60, preexec_fn=cap)  # fmt: skip
+    assert r.returncode == 0, (r.returncode, r.stderr[-500:])
+    assert "PLY header declares elements needing" in r.stdout

@@ -60,7 +60,10 @@ def test_a_flat_mesh_has_no_placement():
 
 
 def test_auto_needs_a_spot_and_no_rotation(tmp_path):
-    block = '[parts.block]\nmesh = "block.stl"\nunit = "m"\npose = { xyz = [0.40, -0.18, -0.19], quat_xyzw = [0.0, 0.0, 0.0, 1.0] }'
+    block = (
+        '[parts.block]\nmesh = "block.stl"\nunit = "m"\n'
+        "pose = { xyz = [0.40, -0.18, -0.19], quat_xyzw = [0.0, 0.0, 0.0, 1.0] }"
+    )
     rotated = block.replace("[0.0, 0.0, 0.0, 1.0]", "[0.0, 0.0, 0.3826834, 0.9238795]")
     with pytest.raises(TaskError, match=r"parts\.block\.pose: with placement = 'auto'"):
         copy_task(tmp_path, PEG_HOLE, {block: rotated + '\nplacement = "auto"'})

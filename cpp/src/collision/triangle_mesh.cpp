@@ -5,9 +5,12 @@
 #include <assimp/scene.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <array>
 #include <assimp/Importer.hpp>
+#include <cerrno>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -160,6 +163,69 @@ void check_xml_depth(const std::string& path) {
 }  // namespace
 
 namespace {
+/// Bytes one value of a PLY property type takes in a binary file ("char" .. "double").
+std::size_t ply_type_size(const std::string& type) {
+  if (type == "char" || type == "uchar" || type == "int8" || type == "uint8") return 1;
+  if (type == "short" || type == "ushort" || type == "int16" || type == "uint16") return 2;
+  if (type == "double" || type == "float64") return 8;
+  return 4;  // int, uint, float and their sized names; unknown names assimp rejects itself
+}
+
+/// A PLY header declaring more elements than the file's bytes can hold is rejected before
+/// assimp sees it: assimp reserves memory for every declared element up front, and
+/// `element vertex 99999999999` in a 200-byte file asks for gigabytes (out of memory). Each
+/// element takes at least 2 bytes in ASCII ("0 "), at least the sum of its fixed-size
+/// properties (and a list's count) in binary.
+void check_ply_counts(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  if (!std::getline(in, line) || (line.rfind("ply", 0) != 0 && line.rfind("PLY", 0) != 0)) return;
+  const auto file_size = std::filesystem::file_size(path);
+  bool binary = false;
+  std::string element;
+  unsigned long long count = 0, body_min = 0, per_element = 0;
+  const auto close_element = [&] {
+    const unsigned long long each = std::max<unsigned long long>(per_element, binary ? 1 : 2);
+    body_min += (count > (~0ULL - body_min) / each) ? ~0ULL - body_min : count * each;
+  };
+  for (int lines = 0; std::getline(in, line) && lines < 10000; ++lines) {
+    std::istringstream words(line);
+    std::string key;
+    words >> key;
+    if (key == "format") {
+      std::string format;
+      words >> format;
+      binary = format.rfind("binary", 0) == 0;
+    } else if (key == "element") {
+      if (!element.empty()) close_element();
+      std::string number;
+      words >> element >> number;
+      errno = 0;
+      char* end = nullptr;
+      count = std::strtoull(number.c_str(), &end, 10);
+      if (number.empty() || *end != '\0' || errno == ERANGE || number[0] == '-')
+        throw MeshError("mesh file \"" + path + "\": PLY header: element \"" + element +
+                        "\" has count \"" + number + "\", not a whole number");
+      per_element = 0;
+    } else if (key == "property") {
+      std::string type;
+      words >> type;
+      if (type == "list") words >> type;  // the count's type: a list holds at least that
+      per_element += binary ? ply_type_size(type) : 2;
+    } else if (key == "end_header") {
+      if (!element.empty()) close_element();
+      const auto header = static_cast<unsigned long long>(in.tellg());
+      if (body_min > file_size - std::min<unsigned long long>(header, file_size))
+        throw MeshError(
+            "mesh file \"" + path + "\": its PLY header declares elements needing " + "at least " +
+            std::to_string(body_min) + " bytes, but the file has " +
+            std::to_string(file_size - std::min<unsigned long long>(header, file_size)) +
+            " after the header (a truncated file or a wrong count)");
+      return;
+    }
+  }
+}
+
 /// Debian's assimp 5.2 misreads some valid binary PLY files (face indices out of range): say
 /// so, and what works instead.
 std::string binary_ply_hint(const std::string& path) {
@@ -183,6 +249,7 @@ TriangleMesh load_mesh(const std::string& path, double unit_scale) {
   if (!std::filesystem::is_regular_file(path, ec))
     throw MeshError("mesh file \"" + path + "\" does not exist");
   check_xml_depth(path);
+  check_ply_counts(path);
   Assimp::Importer importer;
   // Without this, a COLLADA (or BVH, MD5, ...) file with no geometry gets a made-up mesh of
   // pyramids along its node tree ("SkeletonMeshBuilder"), and would become a part.

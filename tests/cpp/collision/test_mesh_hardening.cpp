@@ -128,3 +128,33 @@ TEST(MeshHardening, ColladaWithOnlyLinesHasNoTriangles) {
   EXPECT_MENTIONS(msg, path);
   EXPECT_MENTIONS(msg, "has no triangles");
 }
+
+// A PLY header declaring 10^11 vertices made assimp reserve gigabytes (out of memory).
+TEST(MeshHardening, PlyCountsBeyondTheFileAreAMeshError) {
+  const std::string header =
+      "ply\nformat ascii 1.0\nelement vertex 99999999999\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n";
+  const std::string path = write(header + "0 0 0\n3 0 0 0\n", "huge_count.ply");
+  const std::string msg = mesh_error(path);
+  EXPECT_MENTIONS(msg, path);
+  EXPECT_MENTIONS(msg, "PLY header declares elements needing");
+  // Binary: 3 floats a vertex, so 1,000 vertices need 12,000 bytes the file does not have.
+  const std::string binary =
+      "ply\nformat binary_little_endian 1.0\nelement vertex 1000\nproperty float x\n"
+      "property float y\nproperty float z\nend_header\n" +
+      std::string(24, '\0');
+  EXPECT_MENTIONS(mesh_error(write(binary, "short_binary.ply")), "at least 12000 bytes");
+  EXPECT_MENTIONS(
+      mesh_error(write("ply\nformat ascii 1.0\nelement vertex -3\nend_header\n", "negative.ply")),
+      "not a whole number");
+}
+
+TEST(MeshHardening, AsciiPlyWithTrueCountsLoads) {
+  const std::string ply =
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n"
+      "0 0 0\n0.1 0 0\n0 0.1 0\n3 0 1 2\n";
+  const auto m = load_mesh(write(ply, "triangle.ply"));
+  EXPECT_EQ(m.faces.rows(), 1);
+  EXPECT_EQ(m.vertices.rows(), 3);
+}

@@ -7,6 +7,7 @@ from __future__ import annotations
 import sqlite3
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import dualasm
@@ -61,9 +62,20 @@ def test_a_grasp_db_whose_set_ids_are_null_is_a_grasp_db_error(tmp_path):
         db.list()
 
 
-@pytest.mark.parametrize(
-    "name", ["mesh-abort-binary-ply-cube.ply", "mesh-abort-off-short-vertex-list"]
-)
+def test_the_binary_ply_that_aborted_assimp_loads_as_trimesh_reads_it():
+    """A valid binary PLY (trimesh's export of a 40 mm cube) aborted the process in assimp,
+    then was refused; the loader reads binary PLY itself now."""
+    import trimesh
+
+    path = (
+        Path(__file__).resolve().parents[1] / "fuzz" / "findings" / "mesh-abort-binary-ply-cube.ply"
+    )
+    mine, ref = dualasm.load_mesh(path), trimesh.load(path, process=False)
+    assert len(mine.faces) == len(ref.faces) == 12
+    np.testing.assert_allclose(np.sort(np.asarray(mine.vertices), 0), np.sort(ref.vertices, 0))
+
+
+@pytest.mark.parametrize("name", ["mesh-abort-off-short-vertex-list"])
 def test_meshes_that_aborted_assimp_are_mesh_errors(name):
     """They aborted the process (SIGABRT in assimp's triangulation): run in a child so that an
     abort fails the test instead of ending the run."""

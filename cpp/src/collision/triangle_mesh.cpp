@@ -20,6 +20,7 @@
 
 #include "dualasm/core/errors.h"
 #include "dualasm/core/xml_depth.h"
+#include "ply.h"
 
 namespace dualasm {
 
@@ -163,79 +164,22 @@ void check_xml_depth(const std::string& path) {
 }  // namespace
 
 namespace {
-/// Bytes one value of a PLY property type takes in a binary file ("char" .. "double").
-std::size_t ply_type_size(const std::string& type) {
-  if (type == "char" || type == "uchar" || type == "int8" || type == "uint8") return 1;
-  if (type == "short" || type == "ushort" || type == "int16" || type == "uint16") return 2;
-  if (type == "double" || type == "float64") return 8;
-  return 4;  // int, uint, float and their sized names; unknown names assimp rejects itself
-}
-
-/// A PLY header declaring more elements than the file's bytes can hold is rejected before
-/// assimp sees it: assimp reserves memory for every declared element up front, and
-/// `element vertex 99999999999` in a 200-byte file asks for gigabytes (out of memory). Each
-/// element takes at least 2 bytes in ASCII ("0 "), at least the sum of its fixed-size
-/// properties (and a list's count) in binary.
-void check_ply_counts(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::string line;
-  if (!std::getline(in, line) || (line.rfind("ply", 0) != 0 && line.rfind("PLY", 0) != 0)) return;
-  const auto file_size = std::filesystem::file_size(path);
-  bool binary = false;
-  std::string element;
-  unsigned long long count = 0, body_min = 0, per_element = 0;
-  const auto close_element = [&] {
-    const unsigned long long each = std::max<unsigned long long>(per_element, binary ? 1 : 2);
-    body_min += (count > (~0ULL - body_min) / each) ? ~0ULL - body_min : count * each;
-  };
-  for (int lines = 0; std::getline(in, line) && lines < 10000; ++lines) {
-    std::istringstream words(line);
-    std::string key;
-    words >> key;
-    if (key == "format") {
-      std::string format;
-      words >> format;
-      binary = format.rfind("binary", 0) == 0;
-    } else if (key == "element") {
-      if (!element.empty()) close_element();
-      std::string number;
-      words >> element >> number;
-      errno = 0;
-      char* end = nullptr;
-      count = std::strtoull(number.c_str(), &end, 10);
-      if (number.empty() || *end != '\0' || errno == ERANGE || number[0] == '-')
-        throw MeshError("mesh file \"" + path + "\": PLY header: element \"" + element +
-                        "\" has count \"" + number + "\", not a whole number");
-      per_element = 0;
-    } else if (key == "property") {
-      std::string type;
-      words >> type;
-      if (type == "list") words >> type;  // the count's type: a list holds at least that
-      per_element += binary ? ply_type_size(type) : 2;
-    } else if (key == "end_header") {
-      if (!element.empty()) close_element();
-      const auto header = static_cast<unsigned long long>(in.tellg());
-      if (body_min > file_size - std::min<unsigned long long>(header, file_size))
-        throw MeshError(
-            "mesh file \"" + path + "\": its PLY header declares elements needing " + "at least " +
-            std::to_string(body_min) + " bytes, but the file has " +
-            std::to_string(file_size - std::min<unsigned long long>(header, file_size)) +
-            " after the header (a truncated file or a wrong count)");
-      return;
-    }
-  }
-}
-
-/// Debian's assimp 5.2 misreads some valid binary PLY files (face indices out of range): say
-/// so, and what works instead.
-std::string binary_ply_hint(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::string head(256, '\0');
-  in.read(head.data(), static_cast<std::streamsize>(head.size()));
-  head.resize(static_cast<std::size_t>(in.gcount()));
-  if (head.rfind("ply", 0) != 0 || head.find("format binary") == std::string::npos) return "";
-  return " (assimp, the mesh reader, fails on some valid binary PLY files: save the mesh as "
-         "ASCII PLY, STL or OBJ)";
+std::vector<std::array<double, 3>> read_with_assimp(const std::string& path) {
+  Assimp::Importer importer;
+  // Without this, a COLLADA (or BVH, MD5, ...) file with no geometry gets a made-up mesh of
+  // pyramids along its node tree ("SkeletonMeshBuilder"), and would become a part.
+  importer.SetPropertyBool(AI_CONFIG_IMPORT_NO_SKELETON_MESHES, true);
+  // Validation first: assimp asserts (aborts the process) in later steps on malformed input.
+  const aiScene* scene =
+      importer.ReadFile(path, aiProcess_ValidateDataStructure | aiProcess_Triangulate);
+  if (!scene || !scene->mRootNode)
+    throw MeshError("mesh file \"" + path + "\" cannot be read: " + importer.GetErrorString());
+  std::vector<std::array<double, 3>> corners;
+  collect(*scene, corners);
+  if (corners.empty())
+    throw MeshError("mesh file \"" + path + "\" has no triangles (" +
+                    std::to_string(scene->mNumMeshes) + " meshes, none with triangle faces)");
+  return corners;
 }
 }  // namespace
 
@@ -249,23 +193,15 @@ TriangleMesh load_mesh(const std::string& path, double unit_scale) {
   if (!std::filesystem::is_regular_file(path, ec))
     throw MeshError("mesh file \"" + path + "\" does not exist");
   check_xml_depth(path);
-  check_ply_counts(path);
-  Assimp::Importer importer;
-  // Without this, a COLLADA (or BVH, MD5, ...) file with no geometry gets a made-up mesh of
-  // pyramids along its node tree ("SkeletonMeshBuilder"), and would become a part.
-  importer.SetPropertyBool(AI_CONFIG_IMPORT_NO_SKELETON_MESHES, true);
-  // Validation first: assimp asserts (aborts the process) in later steps on malformed input.
-  const aiScene* scene =
-      importer.ReadFile(path, aiProcess_ValidateDataStructure | aiProcess_Triangulate);
-  if (!scene || !scene->mRootNode)
-    throw MeshError("mesh file \"" + path + "\" cannot be read: " + importer.GetErrorString() +
-                    binary_ply_hint(path));
-
   std::vector<std::array<double, 3>> corners;
-  collect(*scene, corners);
+  ply::Header ply_header;
+  if (ply::read_header(path, ply_header) && ply_header.format.rfind("binary", 0) == 0) {
+    corners = ply::read_binary_corners(path, ply_header);  // assimp 5.2 misreads these
+  } else {
+    corners = read_with_assimp(path);
+  }
   if (corners.empty())
-    throw MeshError("mesh file \"" + path + "\" has no triangles (" +
-                    std::to_string(scene->mNumMeshes) + " meshes, none with triangle faces)");
+    throw MeshError("mesh file \"" + path + "\" has no triangles (no triangle faces)");
 
   // Merge corners at bit-identical positions: an index buffer, not a geometric repair.
   std::unordered_map<std::array<double, 3>, std::int32_t, PositionHash> index;

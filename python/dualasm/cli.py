@@ -252,6 +252,20 @@ def _add_plan_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-pictures", action="store_true", help="skip the PNG pictures")
 
 
+def _cmd_export(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .export import export_plan
+    from .plan import Plan
+
+    plan = Plan.load(args.plan)
+    folder = Path(args.plan) if Path(args.plan).is_dir() else Path(args.plan).parent
+    out = Path(args.output) if args.output else folder / args.format
+    for name, path in export_plan(plan, out, args.format).items():
+        print(f"  {name:<16} {path}")
+    return EXIT_OK
+
+
 def _cmd_cmake_dir(args: argparse.Namespace) -> int:
     from ._paths import cmake_dir
 
@@ -283,6 +297,13 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--task", default="peg_hole", help="peg_hole (default) or bracket_block")
     _add_plan_options(demo)
     demo.set_defaults(func=_cmd_demo)
+    ex = sub.add_parser(
+        "export", help="write a plan's trajectories for a robot controller (ROS JointTrajectory)"
+    )
+    ex.add_argument("plan", help="plan.json, or the folder holding it")
+    ex.add_argument("--format", default="ros", choices=["ros"], help="ros (default): ROS 2 YAML")
+    ex.add_argument("-o", "--output", help="folder for the files (default: <plan folder>/ros)")
+    ex.set_defaults(func=_cmd_export)
     cm = sub.add_parser("cmake-dir", help="print the folder of dualasmConfig.cmake")
     cm.set_defaults(func=_cmd_cmake_dir)
     from .grasps.cli import add_grasps_commands

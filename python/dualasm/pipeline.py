@@ -42,9 +42,10 @@ class Progress:
     def start(self, stage: str, detail: str = "") -> None:
         self._t0[stage] = time.perf_counter()
         if self.mode == "human":
-            print(
-                f"[{STAGES.index(stage) + 1}/{len(STAGES)}] {stage:<7} {detail}", file=self.stream
-            )
+            # A stage outside STAGES (the placement tried, when the task has automatic ones)
+            # is a sub-step: no number of its own.
+            k = f"[{STAGES.index(stage) + 1}/{len(STAGES)}]" if stage in STAGES else "     "
+            print(f"{k} {stage:<7} {detail}", file=self.stream)
         elif self.mode == "json":
             self.record({"event": "start", "stage": stage, "detail": detail})
 

@@ -252,6 +252,25 @@ def _add_plan_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-pictures", action="store_true", help="skip the PNG pictures")
 
 
+def _cmd_batch(args: argparse.Namespace) -> int:
+    from .batch import collect_tasks, print_progress, run_batch, summary_text
+
+    _check_grasp_db_path(args.grasp_db)
+    tasks = collect_tasks(args.inputs)  # every task validated before any work starts
+    print(f"batch: {len(tasks)} tasks -> {args.output}/", file=sys.stderr)
+
+    def report(record: dict) -> None:
+        if args.json:
+            print(json.dumps(record, sort_keys=True), file=sys.stderr, flush=True)
+        else:
+            print_progress(record)
+
+    rows = run_batch(args.inputs, args.output, workers=args.workers, pictures=args.pictures,
+                     grasp_db=args.grasp_db, progress=report)  # fmt: skip
+    print(summary_text(rows))
+    return EXIT_OK if all(r["status"] == "success" for r in rows) else EXIT_INFEASIBLE
+
+
 def _cmd_export(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -297,6 +316,17 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--task", default="peg_hole", help="peg_hole (default) or bracket_block")
     _add_plan_options(demo)
     demo.set_defaults(func=_cmd_demo)
+    ba = sub.add_parser(
+        "batch", help="plan many tasks (files, folders, sweeps) on worker processes, resumable"
+    )
+    ba.add_argument("inputs", nargs="+", help="task files, folders of them, or sweep files")
+    ba.add_argument("-o", "--output", required=True, help="the batch's folder (results, plans)")
+    ba.add_argument("--workers", type=positive_int, default=None,
+                    help="worker processes (default: the core count)")  # fmt: skip
+    ba.add_argument("--pictures", action="store_true", help="draw each plan's PNGs too")
+    ba.add_argument("--grasp-db", help="the grasp database shared by the workers")
+    ba.add_argument("--json", action="store_true", help="progress as JSON lines")
+    ba.set_defaults(func=_cmd_batch)
     ex = sub.add_parser(
         "export", help="write a plan's trajectories for a robot controller (ROS JointTrajectory)"
     )

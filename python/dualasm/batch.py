@@ -1,0 +1,363 @@
+"""Batch planning: many tasks on a pool of worker processes, resumable, nothing lost.
+
+``dualasm batch INPUT... -o OUT`` plans every task it is given: task files, folders of them
+(every ``*.toml`` below, sorted), and sweep files. A **sweep file** is a TOML file with a base
+``task`` (path, relative to the sweep file) and a ``[sweep]`` table of dotted task fields, each
+with a list of values; the grid of all combinations is planned, each as its own task::
+
+    task = "../meshes/parts/peg_hole/task.toml"
+    [sweep]
+    seed = [0, 1, 2]
+    "search.level" = [1, 2]
+    "parts.block.pose.xyz" = [[0.40, -0.18, -0.19], [0.42, -0.20, -0.19]]
+
+Every task is validated before any work starts (a bad one is a :class:`dualasm.TaskError`
+naming it). ``OUT`` gets one folder per task (``plan.json``, with ``pictures`` the PNGs),
+``results.sqlite`` (one row per finished task, written in one transaction as it finishes),
+``results.csv`` and ``summary.png``. Running the same batch again skips the tasks already
+recorded; a task whose worker process dies is retried once, then recorded as failed with the
+reason. Each task is planned with its own seed, so the results do not depend on the number of
+workers.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import copy
+import csv
+import hashlib
+import itertools
+import json
+import os
+import sqlite3
+import statistics
+import sys
+import time
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from .task import TaskError, load_task, task_from_dict, tomllib
+
+RESULTS = "results.sqlite"
+#: How often a task whose worker process died is run again before it is recorded as failed.
+RETRIES = 1
+
+
+@dataclass(frozen=True)
+class BatchTask:
+    """One task of a batch: ``id`` (its output folder's name, unique in the batch), where it
+    came from, and the task as a dict (``data``, validated) with the folder its relative
+    paths are resolved against (``path``: the task file it stands for)."""
+
+    id: str
+    source: str
+    variant: dict
+    data: dict
+    path: str
+
+
+@dataclass(frozen=True)
+class TaskResult:
+    id: str
+    status: str  # success | infeasible | timeout | cancelled | failed
+    message: str
+    seconds: float
+    attempts: int = 1
+
+
+# ---------------------------------------------------------------------------- inputs
+def collect_tasks(inputs: list[str | os.PathLike]) -> list[BatchTask]:
+    """The tasks of ``inputs`` (files, folders, sweep files), validated, ids unique. Raises
+    :class:`dualasm.TaskError` for an input that is none of them or a task that is bad."""
+    if not inputs:
+        raise TaskError("batch: no input: give task files, folders of them or sweep files")
+    tasks: list[BatchTask] = []
+    for item in inputs:
+        p = Path(item)
+        if p.is_dir():
+            files = sorted(f for f in p.rglob("*.toml") if f.is_file())
+            if not files:
+                raise TaskError(f"{p}: a folder with no task files (*.toml) in it")
+            for f in files:
+                tasks += _from_file(f, root=p)
+        elif p.is_file():
+            tasks += _from_file(p, root=p.parent)
+        else:
+            raise TaskError(f"{p}: no such task file or folder")
+    seen: dict[str, str] = {}
+    for t in tasks:
+        if t.id in seen:
+            raise TaskError(f"batch: {t.source} and {seen[t.id]} both make task {t.id!r}")
+        seen[t.id] = t.source
+    return tasks
+
+
+def _from_file(path: Path, root: Path) -> list[BatchTask]:
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError, OSError) as e:
+        raise TaskError(f"{path}: not a readable TOML file ({e})") from None
+    rel = path.relative_to(root) if path.is_relative_to(root) else Path(path.name)
+    name = _slug(rel.parent.as_posix() if rel.name == "task.toml" and rel.parent.parts
+                 else rel.with_suffix("").as_posix()) or _slug(path.parent.name)  # fmt: skip
+    if "sweep" in data:
+        return _sweep(path, data, name)
+    load_task(path)  # validated now: a bad task stops the batch before any work
+    return [BatchTask(name, str(path), {}, data, str(path))]
+
+
+def _sweep(path: Path, data: dict, name: str) -> list[BatchTask]:
+    def fail(field: str, why: str):
+        raise TaskError(f"{path}: {field}: {why}")
+
+    extra = sorted(set(data) - {"task", "sweep"})
+    if extra:
+        fail(extra[0], "unknown key in a sweep file (it holds `task` and `[sweep]`)")
+    if not isinstance(data.get("task"), str):
+        fail("task", "missing: the path of the task file the sweep varies")
+    base_path = (path.parent / data["task"]).resolve()
+    if not base_path.is_file():
+        fail("task", f"{base_path} is not a file")
+    base = tomllib.loads(base_path.read_text(encoding="utf-8"))
+    sweep = data["sweep"]
+    if not isinstance(sweep, dict) or not sweep:
+        fail("sweep", "expected a table of task fields, each with a list of values")
+    for key, values in sweep.items():
+        if not isinstance(values, list) or not values:
+            fail(f"sweep.{key}", "expected a non-empty list of values")
+        _set(copy.deepcopy(base), key, values[0], lambda why, k=key: fail(f"sweep.{k}", why))
+    keys = list(sweep)
+    out = []
+    for combo in itertools.product(*(sweep[k] for k in keys)):
+        variant = dict(zip(keys, combo))
+        task = copy.deepcopy(base)
+        for k, v in variant.items():
+            _set(task, k, v, lambda why, k=k: fail(f"sweep.{k}", why))
+        digest = hashlib.sha256(json.dumps(variant, sort_keys=True).encode()).hexdigest()[:8]
+        tid = f"{name}-{digest}"
+        try:
+            task_from_dict(copy.deepcopy(task), base_path)
+        except TaskError as e:
+            raise TaskError(f"{path}: variant {variant}: {e}") from None
+        out.append(BatchTask(tid, str(path), variant, task, str(base_path)))
+    return out
+
+
+def _set(data: dict, dotted: str, value, fail: Callable[[str], None]) -> None:
+    """Set ``data[a][b][c] = value`` for ``dotted`` = "a.b.c"; the parents must exist
+    (a sweep varies fields of the task, it does not invent sections)."""
+    *parents, last = dotted.split(".")
+    node = data
+    for i, key in enumerate(parents):
+        if not isinstance(node, dict) or key not in node:
+            fail(f"the task has no {'.'.join(parents[: i + 1])!r} to vary")
+        node = node[key]
+    if not isinstance(node, dict):
+        fail(f"{'.'.join(parents)!r} is not a table")
+    node[last] = value
+
+
+def _slug(text: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_" else "_" for c in text.strip("/"))
+
+
+# ---------------------------------------------------------------------------- results
+class ResultsTable:
+    """``results.sqlite``: one row per finished task (its id the key, so never twice),
+    each written in its own transaction."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self._conn = sqlite3.connect(path, isolation_level=None, timeout=30)
+        self._conn.execute("PRAGMA journal_mode = WAL")
+        self._conn.execute(
+            "CREATE TABLE IF NOT EXISTS results (id TEXT PRIMARY KEY, source TEXT NOT NULL, "
+            "variant TEXT NOT NULL, status TEXT NOT NULL, message TEXT NOT NULL, "
+            "seconds REAL NOT NULL, attempts INTEGER NOT NULL, finished_at REAL NOT NULL)"
+        )
+
+    def done(self) -> set[str]:
+        return {r[0] for r in self._conn.execute("SELECT id FROM results")}
+
+    def record(self, task: BatchTask, result: TaskResult) -> None:
+        with self._conn:
+            self._conn.execute("BEGIN IMMEDIATE")
+            self._conn.execute(
+                "INSERT INTO results VALUES (?, ?, ?, ?, ?, ?, ?, ?) ON CONFLICT(id) DO NOTHING",
+                (task.id, task.source, json.dumps(task.variant, sort_keys=True), result.status,
+                 result.message, result.seconds, result.attempts, time.time()),
+            )  # fmt: skip
+
+    def rows(self) -> list[dict]:
+        cur = self._conn.execute("SELECT * FROM results ORDER BY id")
+        names = [d[0] for d in cur.description]
+        return [dict(zip(names, r)) for r in cur]
+
+    def check(self) -> None:
+        ok = self._conn.execute("PRAGMA integrity_check").fetchone()[0]
+        if ok != "ok":
+            raise RuntimeError(f"{self.path}: integrity check failed: {ok}")
+
+    def close(self) -> None:
+        self._conn.close()
+
+
+# ---------------------------------------------------------------------------- running
+def run_batch(
+    inputs: list,
+    out_dir: str | os.PathLike,
+    *,
+    workers: int | None = None,
+    pictures: bool = False,
+    grasp_db: str | None = None,
+    progress: Callable[[dict], None] | None = None,
+) -> list[dict]:
+    """Plan every task of ``inputs`` into ``out_dir`` on ``workers`` processes (default: the
+    core count); returns the results table's rows. Tasks recorded before are skipped."""
+    tasks = collect_tasks(inputs)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    table = ResultsTable(out / RESULTS)
+    try:
+        todo = [t for t in tasks if t.id not in table.done()]
+        _run(todo, out, table, workers or os.cpu_count() or 1, pictures, grasp_db,
+             progress or (lambda _: None), skipped=len(tasks) - len(todo))  # fmt: skip
+        rows = [r for r in table.rows() if r["id"] in {t.id for t in tasks}]
+        _write_csv(out / "results.csv", rows)
+        write_summary_png(out / "summary.png", rows)
+        return rows
+    finally:
+        table.close()
+
+
+def _run(todo, out, table, workers, pictures, grasp_db, progress, skipped: int) -> None:
+    attempts: Counter = Counter()
+    pending = list(todo)
+    counts = {"done": 0, "failed": 0, "skipped": skipped, "total": len(todo) + skipped}
+    t0, durations = time.monotonic(), []
+    while pending:
+        with cf.ProcessPoolExecutor(max_workers=min(workers, len(pending))) as pool:
+            futures = {pool.submit(plan_one, t, str(out), pictures, grasp_db): t for t in pending}
+            pending = []
+            try:
+                for fut in cf.as_completed(futures):
+                    task = futures[fut]
+                    attempts[task.id] += 1
+                    try:
+                        result = fut.result()
+                    except cf.process.BrokenProcessPool:
+                        if attempts[task.id] <= RETRIES:
+                            pending.append(task)  # the pool is gone: rerun in a new one
+                            continue
+                        result = TaskResult(task.id, "failed", "its worker process died "
+                                            f"({attempts[task.id]} attempts)", 0.0)  # fmt: skip
+                    except Exception as e:  # a bug in one task must not end the batch
+                        result = TaskResult(task.id, "failed", f"{type(e).__name__}: {e}", 0.0)
+                    result = TaskResult(result.id, result.status, result.message,
+                                        result.seconds, attempts[task.id])  # fmt: skip
+                    table.record(task, result)
+                    counts["done" if result.status != "failed" else "failed"] += 1
+                    durations.append(result.seconds)
+                    progress(_progress_record(counts, durations, workers, t0, result))
+            except KeyboardInterrupt:
+                pool.shutdown(wait=False, cancel_futures=True)
+                raise
+
+
+def _progress_record(counts, durations, workers, t0, result) -> dict:
+    finished = counts["done"] + counts["failed"] + counts["skipped"]
+    left = counts["total"] - finished
+    per_task = (time.monotonic() - t0) / max(counts["done"] + counts["failed"], 1)
+    return {"event": "task", "id": result.id, "status": result.status, "seconds": result.seconds,
+            **counts, "remaining": left, "eta_s": round(left * per_task, 1)}  # fmt: skip
+
+
+def plan_one(task: BatchTask, out_dir: str, pictures: bool, grasp_db) -> TaskResult:
+    """Plan one task in this (worker) process and save it into ``out_dir/<id>/``."""
+    from .pipeline import plan
+
+    t0 = time.perf_counter()
+    try:
+        parsed = task_from_dict(copy.deepcopy(task.data), Path(task.path))
+        result = plan(parsed, grasp_db=grasp_db)
+        result.save(Path(out_dir) / task.id, pictures=pictures)
+    except TaskError as e:  # e.g. a placement that only the plan's checks refuse
+        return TaskResult(task.id, "failed", str(e), time.perf_counter() - t0)
+    return TaskResult(task.id, result.status.label, result.message, time.perf_counter() - t0)
+
+
+# ---------------------------------------------------------------------------- summary
+def summary(rows: list[dict]) -> dict:
+    """Success rate, median plan time (s, of the tasks that finished) and the most common
+    reasons (the message up to its first ':' detail) of the others."""
+    n = len(rows)
+    ok = [r for r in rows if r["status"] == "success"]
+    reasons = Counter(_reason(r) for r in rows if r["status"] != "success")
+    times = [r["seconds"] for r in rows if r["status"] != "failed"]
+    return {
+        "tasks": n,
+        "success": len(ok),
+        "success_rate": len(ok) / n if n else 0.0,
+        "median_seconds": statistics.median(times) if times else 0.0,
+        "reasons": reasons.most_common(5),
+    }
+
+
+def _reason(row: dict) -> str:
+    text = f"{row['status']}: {row['message']}"
+    parts = text.split(": ")
+    return ": ".join(parts[:2])[:90]
+
+
+def summary_text(rows: list[dict]) -> str:
+    s = summary(rows)
+    lines = [f"{s['success']} of {s['tasks']} planned ({100 * s['success_rate']:.0f} %), "
+             f"median {s['median_seconds']:.2f} s a task"]  # fmt: skip
+    lines += [f"  {count:>4} x {why}" for why, count in s["reasons"]]
+    return "\n".join(lines)
+
+
+def write_summary_png(path: Path, rows: list[dict]) -> Path:
+    """summary.png: tasks per outcome as bars, with the success rate and median time."""
+    from ._canvas import Page
+
+    s = summary(rows)
+    by_status = Counter(r["status"] for r in rows)
+    order = [k for k in ("success", "infeasible", "timeout", "cancelled", "failed") if by_status[k]]
+    reasons = s["reasons"]
+    row_h, top = 30, 70
+    page = Page(900, top + row_h * (len(order) + len(reasons) + 1) + 40)
+    page.text(450, 14, f"Batch: {s['success']} of {s['tasks']} planned, median "
+              f"{s['median_seconds']:.2f} s a task", size=19)  # fmt: skip
+    hi = max(by_status.values(), default=1)
+    colors = {"success": (0.2, 0.6, 0.3), "failed": (0.5, 0.5, 0.5)}
+    for i, k in enumerate(order):
+        y = top + i * row_h
+        page.text(150, y + 10, k, size=14, anchor="rm")
+        w = max(3.0, 600 * by_status[k] / hi)
+        page.rectangle((160, y, 160 + w, y + 20), colors.get(k, (0.84, 0.15, 0.16)))
+        page.text(170 + w, y + 10, str(by_status[k]), size=13, anchor="lm")
+    y = top + row_h * (len(order) + 1)
+    for why, count in reasons:
+        page.text(40, y, f"{count} x {why}", size=12, anchor="lm", color=(0.25, 0.25, 0.25))
+        y += row_h
+    return page.save(path)
+
+
+def _write_csv(path: Path, rows: list[dict]) -> None:
+    tmp = path.with_suffix(".csv.tmp")
+    names = ["id", "status", "seconds", "attempts", "message", "source", "variant"]
+    with tmp.open("w", newline="", encoding="utf-8") as f:
+        w = csv.DictWriter(f, fieldnames=names, extrasaction="ignore")
+        w.writeheader()
+        w.writerows(rows)
+    os.replace(tmp, path)
+
+
+def print_progress(record: dict, stream=sys.stderr) -> None:
+    """One progress line: tasks done / failed / remaining and the time left."""
+    print(f"batch: {record['done']} done, {record['failed']} failed, {record['remaining']} "
+          f"left (~{record['eta_s']:.0f} s)  {record['id']}: {record['status']}",
+          file=stream, flush=True)  # fmt: skip

@@ -213,17 +213,23 @@ def run_batch(
     pictures: bool = False,
     grasp_db: str | None = None,
     progress: Callable[[dict], None] | None = None,
+    ray: str | None = None,
 ) -> list[dict]:
     """Plan every task of ``inputs`` into ``out_dir`` on ``workers`` processes (default: the
-    core count); returns the results table's rows. Tasks recorded before are skipped."""
+    core count), or, with ``ray`` (a Ray address ``host:port``, or ``"auto"`` for a local Ray
+    with ``workers`` CPUs), as Ray tasks on that cluster (``out_dir`` and the grasp DB must be
+    reachable by its nodes at the same paths). Returns the results table's rows. Tasks
+    recorded before are skipped."""
     tasks = collect_tasks(inputs)
-    out = Path(out_dir)
+    out = Path(out_dir).absolute()
     out.mkdir(parents=True, exist_ok=True)
+    engine = _RayEngine(ray, workers) if ray else None  # connects first: no work on a bad one
     table = ResultsTable(out / RESULTS)
     try:
         todo = [t for t in tasks if t.id not in table.done()]
-        _run(todo, out, table, workers or os.cpu_count() or 1, pictures, grasp_db,
-             progress or (lambda _: None), skipped=len(tasks) - len(todo))  # fmt: skip
+        run = engine.run if engine else _run
+        run(todo, out, table, workers or os.cpu_count() or 1, pictures, grasp_db,
+            progress or (lambda _: None), skipped=len(tasks) - len(todo))  # fmt: skip
         rows = [r for r in table.rows() if r["id"] in {t.id for t in tasks}]
         _write_csv(out / "results.csv", rows)
         write_summary_png(out / "summary.png", rows)
@@ -264,6 +270,52 @@ def _run(todo, out, table, workers, pictures, grasp_db, progress, skipped: int) 
             except KeyboardInterrupt:
                 pool.shutdown(wait=False, cancel_futures=True)
                 raise
+
+
+class _RayEngine:
+    """Each task a Ray task (retried once by Ray when its worker dies)."""
+
+    def __init__(self, address: str, workers: int | None):
+        try:
+            import ray
+        except ImportError:
+            raise TaskError("--ray: Ray is not installed (pip install ray)") from None
+        self.ray = ray
+        try:
+            if address == "auto":
+                ray.init(num_cpus=workers or os.cpu_count(), include_dashboard=False,
+                         log_to_driver=False)  # fmt: skip
+            else:
+                ray.init(address=address, log_to_driver=False)
+        except Exception as e:  # ConnectionError, ValueError, RuntimeError from ray.init
+            raise TaskError(f"--ray {address}: cannot connect to a Ray cluster ({e})") from None
+
+    def run(self, todo, out, table, workers, pictures, grasp_db, progress, skipped: int):
+        ray = self.ray
+        remote = ray.remote(max_retries=RETRIES, num_cpus=1)(plan_one)
+        refs = {remote.remote(t, str(out), pictures, grasp_db): t for t in todo}
+        counts = {"done": 0, "failed": 0, "skipped": skipped, "total": len(todo) + skipped}
+        t0, durations = time.monotonic(), []
+        try:
+            while refs:
+                ready, _ = ray.wait(list(refs), num_returns=1)
+                task = refs.pop(ready[0])
+                try:
+                    result = ray.get(ready[0])
+                except ray.exceptions.RayError as e:
+                    why = str(e).strip().splitlines()[0][:300]
+                    result = TaskResult(task.id, "failed", f"{type(e).__name__}: {why}", 0.0,
+                                        1 + RETRIES)  # fmt: skip
+                table.record(task, result)
+                counts["done" if result.status != "failed" else "failed"] += 1
+                durations.append(result.seconds)
+                progress(_progress_record(counts, durations, workers, t0, result))
+        except KeyboardInterrupt:
+            for ref in refs:
+                ray.cancel(ref, force=True)
+            raise
+        finally:
+            ray.shutdown()
 
 
 def _progress_record(counts, durations, workers, t0, result) -> dict:

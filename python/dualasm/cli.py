@@ -266,7 +266,7 @@ def _cmd_batch(args: argparse.Namespace) -> int:
             print_progress(record)
 
     rows = run_batch(args.inputs, args.output, workers=args.workers, pictures=args.pictures,
-                     grasp_db=args.grasp_db, progress=report)  # fmt: skip
+                     grasp_db=args.grasp_db, progress=report, ray=args.ray)  # fmt: skip
     print(summary_text(rows))
     return EXIT_OK if all(r["status"] == "success" for r in rows) else EXIT_INFEASIBLE
 
@@ -325,6 +325,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="worker processes (default: the core count)")  # fmt: skip
     ba.add_argument("--pictures", action="store_true", help="draw each plan's PNGs too")
     ba.add_argument("--grasp-db", help="the grasp database shared by the workers")
+    ba.add_argument(
+        "--ray", metavar="ADDRESS", help="run on a Ray cluster (host:port); 'auto': a local Ray"
+    )
     ba.add_argument("--json", action="store_true", help="progress as JSON lines")
     ba.set_defaults(func=_cmd_batch)
     ex = sub.add_parser(

@@ -148,3 +148,61 @@ def test_ctrl_c_keeps_what_finished_and_a_rerun_completes(tmp_path):
     assert again.returncode == 0, err[-2000:]
     rows = _rows(out)
     assert len(rows) == 4 and set(first) <= set(rows)  # no row lost, none twice
+
+
+# ------------------------------------------------------------------------ Ray
+@pytest.fixture(scope="module")
+def ray_head(tmp_path_factory):
+    """A real Ray head on 127.0.0.1 with 2 CPUs and its own token, stopped afterwards."""
+    import secrets
+    import socket
+
+    ray_bin = Path(sys.executable).with_name("ray")
+    if not ray_bin.exists():
+        pytest.skip("ray is not installed")
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    env = {**os.environ, "RAY_AUTH_TOKEN": secrets.token_hex(16), "RAY_USAGE_STATS_ENABLED": "0"}
+    tmp = tmp_path_factory.mktemp("ray")
+    start = [str(ray_bin), "start", "--head", "--node-ip-address=127.0.0.1", f"--port={port}",
+             "--num-cpus=2", "--include-dashboard=false", "--disable-usage-stats",
+             f"--temp-dir={tmp}"]  # fmt: skip
+    r = subprocess.run(start, env=env, capture_output=True, text=True, timeout=180)
+    assert r.returncode == 0, r.stderr[-2000:]
+    try:
+        yield f"127.0.0.1:{port}", env
+    finally:
+        subprocess.run([str(ray_bin), "stop", "--force"], env=env, capture_output=True,
+                       timeout=120)  # fmt: skip
+
+
+def test_ray_tasks_give_the_results_of_the_pool(tmp_path, ray_head):
+    address, env = ray_head
+    sweep = sweep_file(tmp_path, "[sweep]\nseed = [0, 1]")
+    env = {**env, "DUALASM_GRASP_DB": str(tmp_path / "g.sqlite")}
+    cmd = [sys.executable, "-m", "dualasm", "batch", str(sweep), "--json"]
+    r = subprocess.run([*cmd, "-o", str(tmp_path / "ray"), "--ray", address], env=env,
+                       capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert r.returncode == 0, r.stderr[-3000:]
+    r = subprocess.run([*cmd, "-o", str(tmp_path / "pool"), "--workers", "1"], env=env,
+                       capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert r.returncode == 0, r.stderr[-3000:]
+    ray_rows, pool_rows = _rows(tmp_path / "ray"), _rows(tmp_path / "pool")
+    assert [x[:2] for x in ray_rows] == [x[:2] for x in pool_rows]
+    for task_id, _, _ in ray_rows:
+        a = dualasm.Plan.load(tmp_path / "ray" / task_id).to_json(include_timings=False)
+        b = dualasm.Plan.load(tmp_path / "pool" / task_id).to_json(include_timings=False)
+        assert a == b
+
+
+def test_an_unreachable_ray_address_is_bad_input_before_any_work(tmp_path):
+    sweep = sweep_file(tmp_path, "[sweep]\nseed = [0]")
+    r = subprocess.run(
+        [sys.executable, "-m", "dualasm", "batch", str(sweep), "-o", str(tmp_path / "o"),
+         "--ray", "127.0.0.1:9"],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert r.returncode == 3, r.stderr[-2000:]
+    assert "--ray 127.0.0.1:9: cannot connect" in r.stderr
+    assert not (tmp_path / "o" / "results.sqlite").exists()

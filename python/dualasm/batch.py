@@ -100,8 +100,10 @@ def _from_file(path: Path, root: Path) -> list[BatchTask]:
     except (tomllib.TOMLDecodeError, UnicodeDecodeError, OSError) as e:
         raise TaskError(f"{path}: not a readable TOML file ({e})") from None
     rel = path.relative_to(root) if path.is_relative_to(root) else Path(path.name)
-    name = _slug(rel.parent.as_posix() if rel.name == "task.toml" and rel.parent.parts
-                 else rel.with_suffix("").as_posix()) or _slug(path.parent.name)  # fmt: skip
+    name = rel.with_suffix("").as_posix()
+    if rel.name == "task.toml":  # a task's folder names it
+        name = rel.parent.as_posix() if rel.parent.parts else path.parent.name
+    name = _slug(name)
     if "sweep" in data:
         return _sweep(path, data, name)
     load_task(path)  # validated now: a bad task stops the batch before any work

@@ -57,6 +57,11 @@ EXPECTED = {
         if has("fcl")
         else [r"python-fcl unavailable"]
     ),
+    "batch.py": [
+        rf"^pool, 1 worker\s+2 tasks\s+{NUM} s\s+{NUM} tasks/s",
+        rf"^pool, 2 workers\s+2 tasks\s+{NUM} s\s+{NUM} tasks/s",
+        rf"^2 workers / 1 worker: {NUM}x \(target >= 1.3x\); median task {NUM} s",
+    ],
     "e2e.py": [
         rf"^python -c pass \(baseline\)\s+{NUM}",
         rf"^import dualasm\s+{NUM}",

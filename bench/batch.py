@@ -1,0 +1,102 @@
+"""Batch throughput (issue 17): a sweep over the bundled tasks planned on 1 and 2 local
+worker processes and, when Ray is installed, as Ray tasks on a local head with 2 CPUs, all
+in one run from a warm grasp DB. Prints tasks/s per engine, 2 workers / 1 worker (this VM's
+two cores scale about 1.4x for work that shares nothing; target >= 1.3x) and Ray's overhead
+per task against the pool with the same number of CPUs (target <= 5 % of the median task).
+Usage: python bench/batch.py [--tasks 24] [--quick]
+(``--quick``: 2 tasks, no warm-up, pool engines only: a smoke test of the script.)
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import secrets
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from dualasm.batch import run_batch
+from dualasm.task import bundled_tasks
+
+
+def sweep(folder: Path, n: int) -> list[Path]:
+    """Sweep files giving ``n`` tasks: seeds over the bundled tasks, round robin."""
+    tasks = sorted(bundled_tasks().items())
+    files = []
+    for k, (name, path) in enumerate(tasks):
+        seeds = list(range(k, n, len(tasks)))
+        if not seeds:
+            continue
+        f = folder / f"{name}.sweep.toml"
+        f.write_text(f'task = "{path}"\n[sweep]\nseed = {seeds}\n')
+        files.append(f)
+    return files
+
+
+def timed(label: str, inputs, out: Path, db: Path, **kw) -> tuple[float, list[dict]]:
+    shutil.rmtree(out, ignore_errors=True)
+    t0 = time.perf_counter()
+    rows = run_batch(inputs, out, grasp_db=str(db), **kw)
+    dt = time.perf_counter() - t0
+    bad = [r for r in rows if r["status"] != "success"]
+    print(f"{label:<22} {len(rows):>3} tasks {dt:7.2f} s  {len(rows) / dt:6.3f} tasks/s"
+          + (f"  ({len(bad)} not success)" if bad else ""), flush=True)  # fmt: skip
+    return dt, rows
+
+
+def ray_head(tmp: Path):
+    ray = Path(sys.executable).with_name("ray")
+    if not ray.exists():
+        return None, None
+    env = {**os.environ, "RAY_AUTH_TOKEN": secrets.token_hex(16), "RAY_USAGE_STATS_ENABLED": "0"}
+    cmd = [str(ray), "start", "--head", "--node-ip-address=127.0.0.1", "--port=6391",
+           "--num-cpus=2", "--include-dashboard=false", f"--temp-dir={tmp / 'ray'}"]  # fmt: skip
+    r = subprocess.run(cmd, env=env, capture_output=True, text=True)
+    if r.returncode != 0:
+        print(f"ray head did not start: {r.stderr[-500:]}")
+        return None, None
+    os.environ["RAY_AUTH_TOKEN"] = env["RAY_AUTH_TOKEN"]
+    return "127.0.0.1:6391", (str(ray), env)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--tasks", type=int, default=24)
+    ap.add_argument("--quick", action="store_true")
+    a = ap.parse_args()
+    n = 2 if a.quick else a.tasks
+    tmp = Path(tempfile.mkdtemp(prefix="dualasm-bench-batch-"))
+    db = tmp / "g.sqlite"
+    try:
+        inputs = sweep(tmp, n)
+        if not a.quick:
+            timed("warm-up (grasp DB)", [bundled_tasks()[k] for k in sorted(bundled_tasks())],
+                  tmp / "warm", db, workers=2)  # fmt: skip
+        t1, rows = timed("pool, 1 worker", inputs, tmp / "p1", db, workers=1)
+        t2, _ = timed("pool, 2 workers", inputs, tmp / "p2", db, workers=2)
+        median = statistics.median(r["seconds"] for r in rows)
+        print(f"2 workers / 1 worker: {t1 / t2:.2f}x (target >= 1.3x); median task {median:.2f} s")
+        if a.quick:
+            return
+        address, stop = ray_head(tmp)
+        if address is None:
+            print("ray: not installed or no head: Ray figures skipped")
+            return
+        try:
+            tr, _ = timed("ray, 2 CPUs", inputs, tmp / "ray", db, ray=address)
+        finally:
+            subprocess.run([stop[0], "stop", "--force"], env=stop[1], capture_output=True)
+        overhead = (tr - t2) / n * 2  # s per task beyond the 2-worker pool, per CPU
+        print(f"ray overhead per task: {overhead:+.3f} s = {100 * overhead / median:+.1f} % of "
+              f"the median task (target <= 5 %)")  # fmt: skip
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -116,7 +116,7 @@ class PythonLoop:
     def solve(self, arm, T, q0, part, g, cand, pose):
         self.queries["ik"] += 1
         seed = _core.assembly_ik_seed(self.seed, ARMS.index(arm), "AB".index(part), g, cand, pose)
-        return self.ik[arm].solve(T, q_seed=q0, seed=seed, max_attempts=7, timeout=1.0)
+        return self.ik[arm].solve(T, q_seed=q0, seed=seed, max_attempts=7)
 
     # ------------------------------------------------------------------ one candidate
     def setup(self, k):
@@ -316,7 +316,7 @@ def machine_scaling(task, workers: int, n: int = 3000) -> str:
     for _ in range(5):
         for w in times:
             t0 = time.perf_counter()
-            solver.solve_batch(T, q_seed=q0, workers=w, timeout=1.0)
+            solver.solve_batch(T, q_seed=q0, workers=w)
             times[w].append(time.perf_counter() - t0)
     ratio = statistics.median(times[1]) / statistics.median(times[workers])
     return f"IK batch of {n} targets {ratio:.2f}x faster on {workers} workers than on 1"

@@ -6,7 +6,7 @@ target = their FK, seeds from the Nextage initial pose. Success = FK of the answ
 solver's own verdict). Prints median of `--repeats` runs; ratios are against KDL LMA in the
 same run. Then unreachable targets (beyond the reach, inside the body): time to give up.
 
-Usage: python bench/ik.py [--targets 1000] [--repeats 3] [--unreachable 200] [--timeout 0.005]
+Usage: python bench/ik.py [--targets 1000] [--repeats 3] [--unreachable 200] [--max-attempts 64]
                           [--quick]
 (``--quick``: 100 targets, 2 runs, 20 unreachable targets: a smoke test of the script.)
 """
@@ -74,7 +74,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--targets", type=int, default=1000)
     ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--timeout", type=float, default=0.005, help="IK budget per target, s")
+    ap.add_argument(
+        "--max-attempts", type=int, default=64, help="IK budget per target: starts tried"
+    )
     ap.add_argument("--unreachable", type=int, default=200, help="unreachable targets per kind")
     ap.add_argument("--quick", action="store_true", help=f"smoke test: {QUICK}")
     if ap.parse_known_args()[0].quick:
@@ -89,7 +91,7 @@ def main() -> None:
         solver = robot.ik_solver(arm)
         rows = {}
         for _ in range(args.repeats):
-            Q, ok, t, _ = solver.solve_batch(T, q_seed=q0, timeout=args.timeout, seed=0)
+            Q, ok, t, _ = solver.solve_batch(T, q_seed=q0, max_attempts=args.max_attempts, seed=0)
             rows.setdefault("dualasm IkSolver", []).append((verified(robot, arm, Q, ok, T), t))
             for method in ("nr_jl", "lma"):
                 Q, ok, t = _core.kdl_ik_batch(robot.model, arm, T, q0, method=method)
@@ -109,12 +111,12 @@ def main() -> None:
             ("inside the body", hard_unreachable(robot, arm, args.unreachable, 4)),
         ):
             t0 = time.perf_counter()
-            _, ok, t, _ = solver.solve_batch(U, q_seed=q0, timeout=args.timeout, seed=0)
+            _, ok, t, _ = solver.solve_batch(U, q_seed=q0, max_attempts=args.max_attempts, seed=0)
             wall = time.perf_counter() - t0
             print(
                 f"{arm:6s} unreachable ({label}): {ok.sum()} of {len(U)} 'solved', "
                 f"max {t.max() * 1e3:.2f} ms, median {np.median(t) * 1e3:.3f} ms per target "
-                f"(budget {args.timeout * 1e3:.1f} ms; {wall:.2f} s wall)"
+                f"(budget {args.max_attempts} attempts; {wall:.2f} s wall)"
             )
 
 

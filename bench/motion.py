@@ -169,7 +169,7 @@ def reference_goal(robot):
     Tr, Tl = np.eye(4), np.eye(4)
     Tr[:3, :3], Tr[:3, 3] = SIDE_R, [0.38, -0.06, 0.05]
     Tl[:3, :3], Tl[:3, 3] = SIDE_L, [0.38, 0.06, 0.05]
-    return np.r_[robot.ik("right", Tr, timeout=0.05), robot.ik("left", Tl, timeout=0.05)]
+    return np.r_[robot.ik("right", Tr), robot.ik("left", Tl)]
 
 
 def straight_line_collides(check, a, b, resolution=0.02) -> bool:

@@ -2,23 +2,24 @@
 
 #include <pybind11/stl.h>
 
+#include <optional>
+
 #include "convert.h"
 #include "dualasm/kinematics/ik_solver.h"
 #include "dualasm/kinematics/kdl_ik.h"
+#include "signal_termination.h"
 
 namespace dualasm::bindings {
 
 namespace {
 
-IkOptions make_options(double timeout, int max_attempts, std::uint64_t seed,
-                       double position_tolerance, double rotation_tolerance) {
-  if (!(timeout > 0)) throw InputError("timeout must be > 0 s, got " + std::to_string(timeout));
+IkOptions make_options(int max_attempts, std::uint64_t seed, double position_tolerance,
+                       double rotation_tolerance) {
   if (max_attempts < 1)
     throw InputError("max_attempts must be ≥ 1, got " + std::to_string(max_attempts));
   if (!(position_tolerance > 0) || !(rotation_tolerance > 0))
     throw InputError("tolerances must be > 0");
   IkOptions o;
-  o.timeout = timeout;
   o.max_attempts = max_attempts;
   o.seed = seed;
   o.position_tolerance = position_tolerance;
@@ -82,7 +83,8 @@ void bind_ik_solver(py::module_& m) {
       m, "IkSolver",
       "Inverse kinematics for one arm: damped least squares on KDL's FK and Jacobian, started\n"
       "from q_seed, then from the nearest entries of a seed table of random configurations,\n"
-      "then from random restarts inside the limits (KDL LMA as a fallback), within a time budget.")
+      "then from random restarts inside the limits (KDL LMA as a fallback): max_attempts starts\n"
+      "per target, so answers depend on the seed, not on the machine's load.")
       .def(py::init([](std::shared_ptr<RobotModel> model, const std::string& arm, int table_size,
                        std::uint64_t table_seed) {
              return new PyIkSolver(std::move(model), arm_from_string(arm), table_size, table_seed);
@@ -99,31 +101,37 @@ void bind_ik_solver(py::module_& m) {
           "Position (3,) in the world frame of the arm's first joint (m).")
       .def(
           "solve",
-          [](PyIkSolver& s, const py::handle& T, const py::handle& q_seed, double timeout,
-             int max_attempts, std::uint64_t seed, double position_tolerance,
-             double rotation_tolerance) -> py::object {
+          [](PyIkSolver& s, const py::handle& T, const py::handle& q_seed,
+             const std::optional<Termination>& termination, int max_attempts, std::uint64_t seed,
+             double position_tolerance, double rotation_tolerance) -> py::object {
             const IkOptions o =
-                make_options(timeout, max_attempts, seed, position_tolerance, rotation_tolerance);
+                make_options(max_attempts, seed, position_tolerance, rotation_tolerance);
             const Eigen::Isometry3d target = to_pose(T, "T_world_tcp");
             Vector6 q0;
             if (!q_seed.is_none()) q0 = to_q6(q_seed, *s.model, s.solver->arm(), "q_seed");
-            const IkResult r = s.solver->solve(target, q_seed.is_none() ? nullptr : &q0, o, *s.ws);
+            // The GIL stays held (s.ws is shared): a single solve is short, and Ctrl-C is
+            // still polled between attempts.
+            SignalTermination guard(termination);
+            const IkResult r =
+                s.solver->solve(target, q_seed.is_none() ? nullptr : &q0, o, *s.ws, guard.get());
+            guard.rethrow();
             if (!r.ok) return py::none();
             return py::cast(Eigen::VectorXd(r.q));
           },
           py::arg("T_world_tcp"), py::kw_only(), py::arg("q_seed") = py::none(),
-          py::arg("timeout") = d.timeout, py::arg("max_attempts") = d.max_attempts,
+          py::arg("termination") = py::none(), py::arg("max_attempts") = d.max_attempts,
           py::arg("seed") = d.seed, py::arg("position_tolerance") = d.position_tolerance,
           py::arg("rotation_tolerance") = d.rotation_tolerance,
-          "Joint values (6,) in rad reaching T_world_tcp (4,4), or None if none was found within\n"
-          "timeout (s). Deterministic for a seed.")
+          "Joint values (6,) in rad reaching T_world_tcp (4,4), or None if none was found in\n"
+          "max_attempts starts (or before `termination` fired: a cap on time, and cancel).\n"
+          "Deterministic for a seed whenever the termination does not fire.")
       .def(
           "solve_batch",
-          [](const PyIkSolver& s, const py::handle& T, const py::handle& q_seed, double timeout,
-             int max_attempts, std::uint64_t seed, double position_tolerance,
-             double rotation_tolerance, int workers) {
+          [](const PyIkSolver& s, const py::handle& T, const py::handle& q_seed,
+             const std::optional<Termination>& termination, int max_attempts, std::uint64_t seed,
+             double position_tolerance, double rotation_tolerance, int workers) {
             const IkOptions o =
-                make_options(timeout, max_attempts, seed, position_tolerance, rotation_tolerance);
+                make_options(max_attempts, seed, position_tolerance, rotation_tolerance);
             if (workers < 1)
               throw InputError("workers must be ≥ 1, got " + std::to_string(workers));
             const auto targets = to_poses(T, "T_world_tcp");
@@ -131,11 +139,13 @@ void bind_ik_solver(py::module_& m) {
             if (!q_seed.is_none()) q0 = to_q6(q_seed, *s.model, s.solver->arm(), "q_seed");
             std::vector<IkResult> results;
             std::vector<double> times;
+            SignalTermination guard(termination);
             {
               py::gil_scoped_release release;
               results = s.solver->solve_batch(targets, q_seed.is_none() ? nullptr : &q0, o, workers,
-                                              &times);
+                                              &times, guard.get());
             }
+            guard.rethrow();
             const auto n = static_cast<py::ssize_t>(results.size());
             py::array_t<double> Q({n, py::ssize_t(6)});
             py::array_t<bool> ok(n);
@@ -151,12 +161,13 @@ void bind_ik_solver(py::module_& m) {
             return py::make_tuple(Q, ok, t, attempts);
           },
           py::arg("T_world_tcp"), py::kw_only(), py::arg("q_seed") = py::none(),
-          py::arg("timeout") = d.timeout, py::arg("max_attempts") = d.max_attempts,
+          py::arg("termination") = py::none(), py::arg("max_attempts") = d.max_attempts,
           py::arg("seed") = d.seed, py::arg("position_tolerance") = d.position_tolerance,
           py::arg("rotation_tolerance") = d.rotation_tolerance, py::arg("workers") = 1,
-          "Solve (N,4,4) targets without the GIL. Returns (Q (N,6) rad, NaN where failed,\n"
-          "ok (N,), seconds per target (N,), attempts (N,)). Target i uses seed + i, so the\n"
-          "answer does not depend on workers.")
+          "Solve (N,4,4) targets without the GIL, max_attempts starts each. Returns (Q (N,6)\n"
+          "rad, NaN where failed, ok (N,), seconds per target (N,), attempts (N,)). Target i\n"
+          "uses seed + i, so the answer does not depend on workers or load. When `termination`\n"
+          "fires (time cap, cancel, Ctrl-C) the targets not yet solved come back failed.")
       .def(
           "solve_from",
           [](PyIkSolver& s, const py::handle& T, const py::handle& q_start) -> py::object {

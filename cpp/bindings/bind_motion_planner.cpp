@@ -448,7 +448,7 @@ void bind_motion_planner(py::module_& m) {
           "plan",
           [](const PyStraightLinePlanner& s, const std::shared_ptr<StateValidator>& validator,
              const py::handle& q_start, const py::handle& T_goal, double step, double rotation_step,
-             double max_joint_step, double resolution, double line_tolerance, double ik_timeout) {
+             double max_joint_step, double resolution, double line_tolerance) {
             if (!validator) throw InputError("validator must not be None");
             StraightLineOptions o;
             o.step = step;
@@ -456,7 +456,6 @@ void bind_motion_planner(py::module_& m) {
             o.max_joint_step = max_joint_step;
             o.resolution = resolution;
             o.line_tolerance = line_tolerance;
-            o.ik.timeout = ik_timeout;
             const Vector12 q0 = to_q12(q_start, *s.model, "q_start");
             const auto goal = to_goal_pair(T_goal);
             StraightLineResult r;
@@ -470,7 +469,7 @@ void bind_motion_planner(py::module_& m) {
           py::arg("validator"), py::arg("q_start"), py::arg("T_world_tcp_goal"), py::kw_only(),
           py::arg("step") = ld.step, py::arg("rotation_step") = ld.rotation_step,
           py::arg("max_joint_step") = ld.max_joint_step, py::arg("resolution") = ld.resolution,
-          py::arg("line_tolerance") = ld.line_tolerance, py::arg("ik_timeout") = ld.ik.timeout,
+          py::arg("line_tolerance") = ld.line_tolerance,
           "Move both TCPs from their poses at q_start (12,) rad to T_world_tcp_goal (2, 4, 4)\n"
           "(right, left; world frame) along straight lines (orientation by slerp). step (m),\n"
           "rotation_step (rad) between IK waypoints; max_joint_step (rad) rejects jumps;\n"

@@ -6,13 +6,128 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AssemblySearch', 'AssemblySolution', 'CallbackValidator', 'ClampedCubicSpline', 'Clearance', 'CollisionMesh', 'CollisionScene', 'FunnelStage', 'HandModel', 'HeldParts', 'IkSolver', 'InputError', 'MeshDiagnostics', 'MeshError', 'MotionPlanResult', 'MotionPlanner', 'PlanStatus', 'Rasterizer', 'RobotModel', 'SceneValidator', 'SearchResult', 'StateValidator', 'StraightLinePlanner', 'StraightLineResult', 'TimedPath', 'TriangleMesh', 'UrdfError', 'assembly_ik_seed', 'chord_length_parameters', 'densify_path', 'ik_seed_tables_built', 'kdl_ik_batch', 'load_mesh', 'mesh_cache_size', 'path_length', 'side_ok', 'symmetry_ok', 'time_optimal_trajectory']
+__all__: list[str] = ['AssemblySearch', 'AssemblySolution', 'CallbackValidator', 'ClampedCubicSpline', 'Clearance', 'CollisionMesh', 'CollisionScene', 'FunnelStage', 'HandModel', 'HeldParts', 'IkSolver', 'InputError', 'MeshDiagnostics', 'MeshError', 'MotionPlanResult', 'MotionPlanner', 'PlanStatus', 'Rasterizer', 'RobotModel', 'SceneValidator', 'SearchResult', 'StateValidator', 'Status', 'StraightLinePlanner', 'StraightLineResult', 'Termination', 'TimedPath', 'TriangleMesh', 'UrdfError', 'assembly_ik_seed', 'chord_length_parameters', 'densify_path', 'ik_seed_tables_built', 'kdl_ik_batch', 'load_mesh', 'mesh_cache_size', 'path_length', 'side_ok', 'symmetry_ok', 'time_optimal_trajectory']
 class InputError(ValueError):
     pass
 class UrdfError(InputError):
     pass
 class MeshError(InputError):
     pass
+class Status:
+    """
+    Outcome of every long call: a motion query, a straight line, the assembly
+    search and a whole plan (cf. OMPL's PlannerStatus). str() is the name
+    plan.json stores.
+    
+    Members:
+    
+      success : A solution (a valid path, a solved search, a plan).
+    
+      infeasible : No solution as posed; everything was examined.
+    
+      timeout : The termination's time budget ran out.
+    
+      cancelled : The termination's stop flag fired (Ctrl-C).
+    
+      invalid_start : A motion's start is invalid.
+    
+      invalid_goal : A motion's goal is invalid.
+    """
+    __members__: typing.ClassVar[dict[str, Status]]
+    cancelled: typing.ClassVar[Status]
+    infeasible: typing.ClassVar[Status]
+    invalid_goal: typing.ClassVar[Status]
+    invalid_start: typing.ClassVar[Status]
+    success: typing.ClassVar[Status]
+    timeout: typing.ClassVar[Status]
+    @staticmethod
+    def parse(label: str) -> Status:
+        """
+        The Status of a label ('success', ...); unknown labels raise InputError.
+        """
+    @typing.overload
+    def __eq__(self, other: Status) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: Status) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @typing.overload
+    def __str__(self) -> str:
+        ...
+    @typing.overload
+    def __str__(self) -> str:
+        ...
+    @property
+    def label(self) -> str:
+        """
+        The name stored in plan.json: 'success', 'timeout', ...
+        """
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class Termination:
+    """
+    When a long call must stop: a time budget (s) and a stop flag in one
+    object (cf. OMPL's PlannerTerminationCondition). Pass it as
+    termination= to any long call; copies share the flag, so cancel()
+    from another thread ends the call with Status.cancelled.
+    """
+    def __init__(self, time_budget: typing.SupportsFloat | typing.SupportsIndex = ...) -> None:
+        """
+        Fires time_budget s from now (inf = never by itself).
+        """
+    def __repr__(self) -> str:
+        ...
+    def cancel(self) -> None:
+        """
+        Set the stop flag (thread safe).
+        """
+    def should_stop(self) -> bool:
+        """
+        True once out of time or cancelled.
+        """
+    def within(self, time_budget: typing.SupportsFloat | typing.SupportsIndex) -> Termination:
+        """
+        A child that also fires time_budget s from now; cancelling it leaves this one.
+        """
+    @property
+    def cancelled(self) -> bool:
+        """
+        The stop flag is set.
+        """
+    @property
+    def reason(self) -> Status:
+        """
+        Status.success while running, else timeout or cancelled.
+        """
+    @property
+    def remaining(self) -> float:
+        """
+        s left of the budget (inf without one).
+        """
 class RobotModel:
     """
     Immutable robot model parsed from a URDF: links, joints, collision geometry and one
@@ -88,22 +203,25 @@ class IkSolver:
     """
     Inverse kinematics for one arm: damped least squares on KDL's FK and Jacobian, started
     from q_seed, then from the nearest entries of a seed table of random configurations,
-    then from random restarts inside the limits (KDL LMA as a fallback), within a time budget.
+    then from random restarts inside the limits (KDL LMA as a fallback): max_attempts starts
+    per target, so answers depend on the seed, not on the machine's load.
     """
     def __init__(self, model: RobotModel, arm: str, *, table_size: typing.SupportsInt | typing.SupportsIndex = 20000, table_seed: typing.SupportsInt | typing.SupportsIndex = 1) -> None:
         """
         Build the solver for 'right' or 'left' with a seed table of table_size entries.
         """
-    def solve(self, T_world_tcp: typing.Any, *, q_seed: typing.Any = None, timeout: typing.SupportsFloat | typing.SupportsIndex = 0.005, max_attempts: typing.SupportsInt | typing.SupportsIndex = 64, seed: typing.SupportsInt | typing.SupportsIndex = 0, position_tolerance: typing.SupportsFloat | typing.SupportsIndex = 1e-06, rotation_tolerance: typing.SupportsFloat | typing.SupportsIndex = 1e-05) -> typing.Any:
+    def solve(self, T_world_tcp: typing.Any, *, q_seed: typing.Any = None, termination: Termination | None = None, max_attempts: typing.SupportsInt | typing.SupportsIndex = 64, seed: typing.SupportsInt | typing.SupportsIndex = 0, position_tolerance: typing.SupportsFloat | typing.SupportsIndex = 1e-06, rotation_tolerance: typing.SupportsFloat | typing.SupportsIndex = 1e-05) -> typing.Any:
         """
-        Joint values (6,) in rad reaching T_world_tcp (4,4), or None if none was found within
-        timeout (s). Deterministic for a seed.
+        Joint values (6,) in rad reaching T_world_tcp (4,4), or None if none was found in
+        max_attempts starts (or before `termination` fired: a cap on time, and cancel).
+        Deterministic for a seed whenever the termination does not fire.
         """
-    def solve_batch(self, T_world_tcp: typing.Any, *, q_seed: typing.Any = None, timeout: typing.SupportsFloat | typing.SupportsIndex = 0.005, max_attempts: typing.SupportsInt | typing.SupportsIndex = 64, seed: typing.SupportsInt | typing.SupportsIndex = 0, position_tolerance: typing.SupportsFloat | typing.SupportsIndex = 1e-06, rotation_tolerance: typing.SupportsFloat | typing.SupportsIndex = 1e-05, workers: typing.SupportsInt | typing.SupportsIndex = 1) -> tuple[numpy.typing.NDArray[numpy.float64], numpy.typing.NDArray[numpy.bool], numpy.typing.NDArray[numpy.float64], numpy.typing.NDArray[numpy.int32]]:
+    def solve_batch(self, T_world_tcp: typing.Any, *, q_seed: typing.Any = None, termination: Termination | None = None, max_attempts: typing.SupportsInt | typing.SupportsIndex = 64, seed: typing.SupportsInt | typing.SupportsIndex = 0, position_tolerance: typing.SupportsFloat | typing.SupportsIndex = 1e-06, rotation_tolerance: typing.SupportsFloat | typing.SupportsIndex = 1e-05, workers: typing.SupportsInt | typing.SupportsIndex = 1) -> tuple[numpy.typing.NDArray[numpy.float64], numpy.typing.NDArray[numpy.bool], numpy.typing.NDArray[numpy.float64], numpy.typing.NDArray[numpy.int32]]:
         """
-        Solve (N,4,4) targets without the GIL. Returns (Q (N,6) rad, NaN where failed,
-        ok (N,), seconds per target (N,), attempts (N,)). Target i uses seed + i, so the
-        answer does not depend on workers.
+        Solve (N,4,4) targets without the GIL, max_attempts starts each. Returns (Q (N,6)
+        rad, NaN where failed, ok (N,), seconds per target (N,), attempts (N,)). Target i
+        uses seed + i, so the answer does not depend on workers or load. When `termination`
+        fires (time cap, cancel, Ctrl-C) the targets not yet solved come back failed.
         """
     def solve_from(self, T_world_tcp: typing.Any, q_start: typing.Any) -> typing.Any:
         """
@@ -332,6 +450,11 @@ class CollisionScene:
     def colliding_pairs(self, q12: typing.Any, held: HeldParts | None = None) -> list[tuple[str, str]]:
         """
         Every colliding body pair [(a, b)] of q12 (12,) rad; empty when valid.
+        """
+    def colliding_pairs_batch(self, Q: typing.Any, held: collections.abc.Sequence[HeldParts], *, workers: typing.SupportsInt | typing.SupportsIndex = 1) -> list[list[tuple[str, str]]]:
+        """
+        colliding_pairs for each row of Q (N, 12) rad, held[i] (HeldParts) its hands' state
+        (N entries, or one for all rows): [[(a, b)]] per row. GIL released.
         """
     def is_valid(self, q12: typing.Any, held: HeldParts | None = None) -> bool:
         """
@@ -660,7 +783,7 @@ class StraightLinePlanner:
         Shares the IkSolvers ik_right / ik_left of this model (no new seed tables), or builds
         one per arm with seed tables of table_size entries.
         """
-    def plan(self, validator: StateValidator, q_start: typing.Any, T_world_tcp_goal: typing.Any, *, step: typing.SupportsFloat | typing.SupportsIndex = 0.005, rotation_step: typing.SupportsFloat | typing.SupportsIndex = 0.05, max_joint_step: typing.SupportsFloat | typing.SupportsIndex = 0.15, resolution: typing.SupportsFloat | typing.SupportsIndex = 0.02, line_tolerance: typing.SupportsFloat | typing.SupportsIndex = 0.001, ik_timeout: typing.SupportsFloat | typing.SupportsIndex = 0.005) -> StraightLineResult:
+    def plan(self, validator: StateValidator, q_start: typing.Any, T_world_tcp_goal: typing.Any, *, step: typing.SupportsFloat | typing.SupportsIndex = 0.005, rotation_step: typing.SupportsFloat | typing.SupportsIndex = 0.05, max_joint_step: typing.SupportsFloat | typing.SupportsIndex = 0.15, resolution: typing.SupportsFloat | typing.SupportsIndex = 0.02, line_tolerance: typing.SupportsFloat | typing.SupportsIndex = 0.001) -> StraightLineResult:
         """
         Move both TCPs from their poses at q_start (12,) rad to T_world_tcp_goal (2, 4, 4)
         (right, left; world frame) along straight lines (orientation by slerp). step (m),

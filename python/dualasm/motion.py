@@ -160,7 +160,6 @@ def plan_straight_line(
     max_joint_step: float = 0.15,
     resolution: float = 0.02,
     line_tolerance: float = 1e-3,
-    ik_timeout: float = 0.005,
 ) -> StraightLineResult:
     """Move both TCPs along straight lines from their poses at ``q_start`` (12,) rad.
 
@@ -194,7 +193,6 @@ def plan_straight_line(
         max_joint_step=max_joint_step,
         resolution=resolution,
         line_tolerance=line_tolerance,
-        ik_timeout=ik_timeout,
     )
 
 

@@ -107,7 +107,6 @@ def dual_arm_reachability(
         q, good, _, _ = robot.ik_solver(arm).solve_batch(
             T.reshape(-1, 4, 4),
             q_seed=robot.arm_q(arm, robot.initial_pose),
-            timeout=10.0,
             max_attempts=max_attempts,
             seed=seed,
             workers=workers,

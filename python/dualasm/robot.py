@@ -174,15 +174,33 @@ class Robot:
             self._ik[arm] = _core.IkSolver(self.model, arm, table_size=self._ik_table_size)
         return self._ik[arm]
 
-    def ik(self, arm: str, T_world_tcp, q_seed=None, *, timeout: float = 0.005, seed: int = 0):
-        """Joint values (6,) rad reaching T_world_tcp (4, 4), or None within ``timeout`` s.
+    def ik(
+        self,
+        arm: str,
+        T_world_tcp,
+        q_seed=None,
+        *,
+        termination: _core.Termination | None = None,
+        max_attempts: int = 64,
+        seed: int = 0,
+    ):
+        """Joint values (6,) rad reaching T_world_tcp (4, 4), or None.
 
         ``q_seed`` (6,) is tried first (default: the arm's part of ``initial_pose``), so
-        nearby solutions are preferred. Deterministic for a ``seed``.
+        nearby solutions are preferred; then seed-table entries and random restarts, up to
+        ``max_attempts`` starts in all. The budget is work, not time, so the answer depends on
+        ``seed`` alone, on a busy machine too. ``termination`` (a time cap, a cancel flag)
+        ends the search early with None.
         """
         if q_seed is None:
             q_seed = self.arm_q(arm, self.initial_pose)
-        return self.ik_solver(arm).solve(T_world_tcp, q_seed=q_seed, timeout=timeout, seed=seed)
+        return self.ik_solver(arm).solve(
+            T_world_tcp,
+            q_seed=q_seed,
+            termination=termination,
+            max_attempts=max_attempts,
+            seed=seed,
+        )
 
     def ik_batch(
         self,
@@ -190,19 +208,27 @@ class Robot:
         T_world_tcp,
         q_seed=None,
         *,
-        timeout: float = 0.005,
+        termination: _core.Termination | None = None,
+        max_attempts: int = 64,
         seed: int = 0,
         workers: int = 1,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Solve (N, 4, 4) targets in one C++ call with the GIL released.
 
         Returns (Q (N, 6) rad with NaN rows where no solution was found, ok (N,) bool).
-        Target i uses ``seed + i``, so the answer does not depend on ``workers``.
+        Target i uses ``seed + i`` and at most ``max_attempts`` starts, so the answer depends
+        neither on ``workers`` nor on the machine's load; ``termination`` ends it early (the
+        targets not yet solved come back failed).
         """
         if q_seed is None:
             q_seed = self.arm_q(arm, self.initial_pose)
         Q, ok, _, _ = self.ik_solver(arm).solve_batch(
-            T_world_tcp, q_seed=q_seed, timeout=timeout, seed=seed, workers=workers
+            T_world_tcp,
+            q_seed=q_seed,
+            termination=termination,
+            max_attempts=max_attempts,
+            seed=seed,
+            workers=workers,
         )
         return Q, ok
 

@@ -115,7 +115,7 @@ def sample_plan(robot: dualasm.Robot | None = None, *, samples_per_segment: int 
     for name in ("pregrasp", "grasp", "lift", "preassembly", "assembly"):
         q = []
         for k, arm in enumerate(("right", "left")):
-            qa = robot.ik(arm, targets[name][k], robot.arm_q(arm, prev), timeout=0.05)
+            qa = robot.ik(arm, targets[name][k], robot.arm_q(arm, prev))
             assert qa is not None, f"sample plan: no IK for the {arm} arm at {name}"
             q.append(qa)
         keys[name] = np.concatenate(q)

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-import time
+import threading
 
 import numpy as np
 import pytest
 
 import dualasm
+from dualasm import _core
 
 
 def reachable_targets(robot, arm, n, seed):
@@ -46,21 +47,78 @@ def test_unreachable_returns_none_within_budget(robot):
     assert robot.ik("right", far) is None
     inside_body = np.eye(4)
     inside_body[:3, 3] = [-0.4, 0.0, -0.25]
-    t0 = time.perf_counter()
-    assert robot.ik("left", inside_body, timeout=0.01) is None
-    assert time.perf_counter() - t0 < 0.01 + 0.5  # budget plus slack for a loaded machine
+    assert robot.ik("left", inside_body, max_attempts=30) is None
+    # The budget is a count of starts, not seconds.
+    q0 = robot.arm_q("left", robot.initial_pose)
+    _, ok, _, attempts = robot.ik_solver("left").solve_batch(
+        inside_body[None], q_seed=q0, max_attempts=30
+    )
+    assert not ok[0] and attempts[0] == 30
 
 
 def test_same_seed_same_answer_and_workers_do_not_matter(robot):
     T = reachable_targets(robot, "left", 50, seed=11)
-    # A generous budget: answers depend on the seed alone unless the budget runs out.
-    a, ok_a = robot.ik_batch("left", T, seed=7, workers=1, timeout=1.0)
-    b, ok_b = robot.ik_batch("left", T, seed=7, workers=2, timeout=1.0)
+    a, ok_a = robot.ik_batch("left", T, seed=7, workers=1)
+    b, ok_b = robot.ik_batch("left", T, seed=7, workers=2)
     np.testing.assert_array_equal(ok_a, ok_b)
     np.testing.assert_array_equal(a, b)
     c = robot.ik("left", T[3], seed=7)
     d = robot.ik("left", T[3], seed=7)
     np.testing.assert_array_equal(c, d)
+
+
+def test_same_answer_beside_a_cpu_hog(robot):
+    """Issue 14: the answer depends on the seed, not on how busy the machine is."""
+    T = reachable_targets(robot, "right", 40, seed=12)
+    odd = np.eye(4)
+    odd[:3, 3] = [-0.4, 0.0, -0.25]  # inside the body: spends the whole attempt budget
+    T = np.concatenate([odd[None], T])
+    solver = robot.ik_solver("right")
+    q0 = robot.arm_q("right", robot.initial_pose)
+    idle = solver.solve_batch(T, q_seed=q0, seed=3)
+    stop = threading.Event()
+
+    def hog():
+        x = 0
+        while not stop.is_set():
+            x += 1
+
+    threads = [threading.Thread(target=hog) for _ in range(2)]
+    for t in threads:
+        t.start()
+    try:
+        busy = solver.solve_batch(T, q_seed=q0, seed=3, workers=2)
+    finally:
+        stop.set()
+        for t in threads:
+            t.join()
+    np.testing.assert_array_equal(idle[0], busy[0])  # Q
+    np.testing.assert_array_equal(idle[1], busy[1])  # ok
+    np.testing.assert_array_equal(idle[3], busy[3])  # attempts: the same work
+    assert not idle[1][0] and idle[3][0] == 64
+
+
+def test_termination_cancels_without_an_exception(robot):
+    odd = np.eye(4)
+    odd[:3, 3] = [-0.4, 0.0, -0.25]
+    cancelled = _core.Termination()
+    cancelled.cancel()
+    assert robot.ik("left", odd, termination=cancelled, max_attempts=10**9) is None
+    # Cancelled from another thread while a batch of hours of work runs.
+    t = _core.Termination()
+    timer = threading.Timer(0.05, t.cancel)
+    timer.start()
+    _, ok, _, attempts = robot.ik_solver("left").solve_batch(
+        np.stack([odd] * 4),
+        q_seed=robot.arm_q("left", robot.initial_pose),
+        termination=t,
+        max_attempts=10**9,
+    )
+    timer.join()
+    assert not ok.any()
+    assert 1 <= attempts[0] < 10**9 and (attempts[1:] == 0).all()
+    # A time cap is a termination too.
+    assert robot.ik("left", odd, termination=_core.Termination(0.01), max_attempts=10**9) is None
 
 
 def test_bad_targets(robot):
@@ -76,7 +134,7 @@ def test_bad_targets(robot):
         robot.ik_batch("right", np.zeros((3, 4, 3)))
     with pytest.raises(dualasm.InputError, match="q_seed"):
         robot.ik("right", np.eye(4), q_seed=np.zeros(7))
-    with pytest.raises(dualasm.InputError, match="timeout"):
-        robot.ik("right", np.eye(4), timeout=0)
+    with pytest.raises(dualasm.InputError, match="max_attempts"):
+        robot.ik("right", np.eye(4), max_attempts=0)
     with pytest.raises(dualasm.InputError, match='"right" or "left"'):
         robot.ik("up", np.eye(4))

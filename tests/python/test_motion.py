@@ -73,8 +73,8 @@ def reference_goal(robot):
     Tr, Tl = np.eye(4), np.eye(4)
     Tr[:3, :3], Tr[:3, 3] = SIDE_R, [0.38, -0.06, 0.05]
     Tl[:3, :3], Tl[:3, 3] = SIDE_L, [0.38, 0.06, 0.05]
-    qr = robot.ik("right", Tr, timeout=0.05)
-    ql = robot.ik("left", Tl, timeout=0.05)
+    qr = robot.ik("right", Tr)
+    ql = robot.ik("left", Tl)
     assert qr is not None and ql is not None
     return np.r_[qr, ql]
 
@@ -147,7 +147,7 @@ def test_invalid_start_names_the_pair(robot, problem):
     q_bad = reference_goal(robot)
     q_bad[[2, 8]] = -0.3  # elbows up into the plate region
     q_bad = robot.initial_pose.copy()
-    right_up = robot.ik("right", _pose([0.35, -0.1, -0.05]), timeout=0.05)
+    right_up = robot.ik("right", _pose([0.35, -0.1, -0.05]))
     assert right_up is not None
     q_bad[:6] = right_up
     assert not check(q_bad)
@@ -341,8 +341,8 @@ def synthetic_solution(robot):
         Tr, Tl = np.eye(4), np.eye(4)
         Tr[:3, :3], Tr[:3, 3] = Rr, pr
         Tl[:3, :3], Tl[:3, 3] = Rl, pl
-        qr = robot.ik("right", Tr, timeout=0.05)
-        ql = robot.ik("left", Tl, timeout=0.05)
+        qr = robot.ik("right", Tr)
+        ql = robot.ik("left", Tl)
         assert qr is not None and ql is not None
         return np.r_[qr, ql]
 
@@ -441,7 +441,7 @@ def test_scene_invalid_start_names_the_pair(robot, plate_scene):
     q = robot.initial_pose.copy()
     T = tcp_poses(robot, q)[0]
     T[:3, 3] = [0.35, -0.05, -0.02]  # right TCP inside the plate
-    q[:6] = robot.ik("right", T, q_seed=q[:6], timeout=0.05)
+    q[:6] = robot.ik("right", T, q_seed=q[:6])
     r = dualasm.plan_motion(robot, plate_scene, q, reference_goal(robot), held={})
     assert r.status == PlanStatus.invalid_start
     assert any("plate" in p for p in r.colliding_pairs), r.colliding_pairs
@@ -452,7 +452,7 @@ def test_scene_validator_allowed_pairs(robot, plate_scene):
     q = robot.initial_pose.copy()
     T = tcp_poses(robot, q)[0]
     T[:3, 3] = [0.35, -0.05, -0.02]
-    q[:6] = robot.ik("right", T, q_seed=q[:6], timeout=0.05)
+    q[:6] = robot.ik("right", T, q_seed=q[:6])
     pairs = plate_scene.colliding_pairs(q, {})
     v = dualasm.motion.as_validator(plate_scene, {}, allowed=pairs)
     assert not dualasm.motion.as_validator(plate_scene, {}).is_valid(q)

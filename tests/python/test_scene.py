@@ -292,7 +292,7 @@ def test_initial_pose_valid_with_overlaps_allowed(planner_scene, robot):
 
 def test_right_hand_into_the_chest(planner_scene, robot):
     R = np.column_stack([[0, 0, 1], [0, 1, 0], [-1, 0, 0]])  # approach -x: towards the robot
-    q = robot.ik("right", pose((0.08, -0.05, 0.30), R), timeout=0.2)
+    q = robot.ik("right", pose((0.08, -0.05, 0.30), R))
     assert q is not None
     q12 = robot.initial_pose.copy()
     q12[:6] = q

@@ -246,19 +246,24 @@ IkResult IkSolver::solve_from(const Eigen::Isometry3d& target, const Vector6& q_
 }
 
 IkResult IkSolver::solve(const Eigen::Isometry3d& target, const Vector6* q_seed, const IkOptions& o,
-                         IkWorkspace& ws) const {
-  const auto start = Clock::now();
-  const auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
+                         IkWorkspace& ws, const Termination& termination) const {
   ws.rng.seed(o.seed);
   IkResult best;
   int attempts = 0, iterations = 0;
+  bool stopped = false;
   const auto finish = [&](IkResult r) {
     r.attempts = attempts;
     r.iterations = iterations;
+    r.stopped = stopped;
     return r;
   };
-  // The budget is checked between attempts only, so answers depend on the seed alone unless
-  // the budget runs out; one attempt costs at most ~0.1 ms.
+  // Polled before each attempt only, so a termination that never fires leaves the answer to
+  // the seed and the attempt budget alone.
+  const auto may_start = [&] {
+    if (attempts >= o.max_attempts) return false;
+    stopped = termination.should_stop();
+    return !stopped;
+  };
   const auto try_from = [&](const Vector6& q0) {
     IkResult r = solve_from(target, q0, o, ws);
     ++attempts;
@@ -266,18 +271,18 @@ IkResult IkSolver::solve(const Eigen::Isometry3d& target, const Vector6* q_seed,
     if (!best.ok && (attempts == 1 || r.position_error < best.position_error)) best = r;
     return r;
   };
-  if (q_seed) {
+  if (q_seed && may_start()) {
     IkResult r = try_from(*q_seed);
     if (r.ok) return finish(r);
   }
   // Targets far beyond the reach radius fail at once instead of spending the budget.
   if ((target.translation() - shoulder_).norm() > reach_radius_) return finish(best);
   for (int i : nearest_seeds(target, o.table_seeds)) {
-    if (attempts >= o.max_attempts || elapsed() > o.timeout) return finish(best);
+    if (!may_start()) return finish(best);
     IkResult r = try_from(table_q_[i]);
     if (r.ok) return finish(r);
   }
-  while (attempts < o.max_attempts && elapsed() <= o.timeout) {
+  while (may_start()) {
     Vector6 q0 = random_q(ws.rng);
     if (attempts % 8 == 7) {
       // KDL's LMA ignores limits: wrap its answer into them and polish with our iteration.
@@ -294,7 +299,8 @@ IkResult IkSolver::solve(const Eigen::Isometry3d& target, const Vector6* q_seed,
 
 std::vector<IkResult> IkSolver::solve_batch(const std::vector<Eigen::Isometry3d>& targets,
                                             const Vector6* q_seed, const IkOptions& o, int workers,
-                                            std::vector<double>* times) const {
+                                            std::vector<double>* times,
+                                            const Termination& termination) const {
   const int n = static_cast<int>(targets.size());
   std::vector<IkResult> out(n);
   if (times) times->assign(n, 0.0);
@@ -303,9 +309,13 @@ std::vector<IkResult> IkSolver::solve_batch(const std::vector<Eigen::Isometry3d>
     auto ws = make_workspace();
     IkOptions oi = o;
     for (int i = w; i < n; i += workers) {
+      if (termination.should_stop()) {
+        out[i].stopped = true;  // not begun
+        continue;
+      }
       oi.seed = o.seed + static_cast<std::uint64_t>(i);
       const auto t0 = Clock::now();
-      out[i] = solve(targets[i], q_seed, oi, *ws);
+      out[i] = solve(targets[i], q_seed, oi, *ws, termination);
       if (times) (*times)[i] = std::chrono::duration<double>(Clock::now() - t0).count();
     }
   };

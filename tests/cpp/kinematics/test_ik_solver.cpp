@@ -1,8 +1,10 @@
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
 #include <filesystem>
 #include <random>
+#include <thread>
 
 #include "dualasm/kinematics/ik_solver.h"
 
@@ -40,9 +42,7 @@ TEST_F(IkSolverTest, RoundTripWithinToleranceAndLimits) {
     int solved = 0;
     for (int k = 0; k < 200; ++k) {
       const Eigen::Isometry3d T = model_->fk(arm, random_q(arm, rng));
-      IkOptions o;
-      o.timeout = 1.0;  // the attempt budget decides, not a loaded machine's clock
-      const IkResult r = ik.solve(T, nullptr, o, *ws);
+      const IkResult r = ik.solve(T, nullptr, IkOptions{}, *ws);
       if (!r.ok) continue;
       ++solved;
       EXPECT_TRUE(model_->within_limits(arm, r.q));
@@ -54,24 +54,95 @@ TEST_F(IkSolverTest, RoundTripWithinToleranceAndLimits) {
   }
 }
 
-TEST_F(IkSolverTest, UnreachableFailsWithinBudget) {
+namespace {
+
+// Behind and below the shoulders, inside the body: within the reach radius (so not rejected at
+// once) but unreachable, so the solver spends its whole attempt budget.
+Eigen::Isometry3d odd_pose() { return Eigen::Isometry3d(Eigen::Translation3d(-0.4, 0.0, -0.25)); }
+
+}  // namespace
+
+TEST_F(IkSolverTest, UnreachableSpendsTheAttemptBudget) {
   const IkSolver ik(*model_, Arm::Right, 2000);
   auto ws = ik.make_workspace();
-  Eigen::Isometry3d far = Eigen::Isometry3d::Identity();
-  far.translation() << 0.3, -0.2, 0.1;
-  far.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix();
-  // Near the arm but with the hand pointing back into the body: reachable position, odd pose.
-  for (const auto& T : {far, Eigen::Isometry3d(Eigen::Translation3d(2.0, 0, 0))}) {
-    IkOptions o;
-    o.timeout = 0.01;
-    o.max_attempts = 100000;
-    const auto t0 = std::chrono::steady_clock::now();
-    const IkResult r = ik.solve(T, nullptr, o, *ws);
-    const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    if (!r.ok) EXPECT_LT(dt, o.timeout + 0.005);
-  }
   IkOptions o;
-  EXPECT_FALSE(ik.solve(Eigen::Isometry3d(Eigen::Translation3d(2.0, 0, 0)), nullptr, o, *ws).ok);
+  o.max_attempts = 40;
+  const IkResult odd = ik.solve(odd_pose(), nullptr, o, *ws);
+  ASSERT_FALSE(odd.ok);
+  EXPECT_EQ(odd.attempts, o.max_attempts);
+  EXPECT_FALSE(odd.stopped);
+  // Beyond the reach radius: rejected before any restart, only the caller's seed is tried.
+  const Vector6 home = Vector6::Zero();
+  const IkResult far = ik.solve(Eigen::Isometry3d(Eigen::Translation3d(2.0, 0, 0)), &home, o, *ws);
+  EXPECT_FALSE(far.ok);
+  EXPECT_EQ(far.attempts, 1);
+}
+
+TEST_F(IkSolverTest, SameAnswerOnABusyMachine) {
+  // Issue 14: with a time budget a loaded machine failed targets an idle one solved. The budget
+  // is a count of attempts now, so busy-looping threads change nothing, attempts included.
+  const IkSolver ik(*model_, Arm::Left, 2000);
+  std::mt19937 rng(3);
+  std::vector<Eigen::Isometry3d> targets{odd_pose()};
+  for (int k = 0; k < 40; ++k) targets.push_back(model_->fk(Arm::Left, random_q(Arm::Left, rng)));
+  IkOptions o;
+  o.seed = 9;
+  const auto idle = ik.solve_batch(targets, nullptr, o, 1);
+  std::atomic<bool> done{false};
+  std::vector<std::thread> hogs;
+  const unsigned n_hogs = std::max(2u, std::thread::hardware_concurrency());
+  for (unsigned h = 0; h < n_hogs; ++h)
+    hogs.emplace_back([&done] {
+      volatile unsigned long spin = 0;
+      while (!done.load(std::memory_order_relaxed)) spin = spin + 1;
+    });
+  const auto busy = ik.solve_batch(targets, nullptr, o, 2);
+  done = true;
+  for (auto& t : hogs) t.join();
+  for (std::size_t i = 0; i < targets.size(); ++i) {
+    ASSERT_EQ(idle[i].ok, busy[i].ok) << "target " << i;
+    EXPECT_EQ(idle[i].q, busy[i].q) << "target " << i;
+    EXPECT_EQ(idle[i].attempts, busy[i].attempts) << "target " << i;
+    EXPECT_EQ(idle[i].iterations, busy[i].iterations) << "target " << i;
+  }
+  EXPECT_FALSE(idle[0].ok);  // the unreachable pose spent its whole budget on both runs
+  EXPECT_EQ(busy[0].attempts, o.max_attempts);
+}
+
+TEST_F(IkSolverTest, TerminationStopsBetweenAttempts) {
+  const IkSolver ik(*model_, Arm::Right, 2000);
+  auto ws = ik.make_workspace();
+  IkOptions o;
+  o.max_attempts = 1 << 30;  // hours of work: only the termination can end this
+  const Vector6 home = Vector6::Zero();
+  // Cancelled before the call: no attempt at all, even from the caller's seed.
+  Termination cancelled;
+  cancelled.cancel();
+  const IkResult r0 = ik.solve(odd_pose(), &home, o, *ws, cancelled);
+  EXPECT_FALSE(r0.ok);
+  EXPECT_TRUE(r0.stopped);
+  EXPECT_EQ(r0.attempts, 0);
+  // Cancelled from another thread while running.
+  Termination t;
+  std::thread canceller([t] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    t.cancel();
+  });
+  const IkResult r1 = ik.solve(odd_pose(), &home, o, *ws, t);
+  canceller.join();
+  EXPECT_FALSE(r1.ok);
+  EXPECT_TRUE(r1.stopped);
+  EXPECT_GE(r1.attempts, 1);
+  EXPECT_LT(r1.attempts, o.max_attempts);
+  // A time cap works the same way; a batch leaves the targets it did not begin as stopped.
+  const std::vector<Eigen::Isometry3d> targets(3, odd_pose());
+  const auto b = ik.solve_batch(targets, &home, o, 1, nullptr, Termination(0.01));
+  for (const auto& r : b) {
+    EXPECT_FALSE(r.ok);
+    EXPECT_TRUE(r.stopped);
+  }
+  EXPECT_EQ(b[1].attempts, 0);
+  EXPECT_EQ(b[2].attempts, 0);
 }
 
 TEST_F(IkSolverTest, SameSeedSameAnswerAndBatchIndependentOfWorkers) {
@@ -81,7 +152,6 @@ TEST_F(IkSolverTest, SameSeedSameAnswerAndBatchIndependentOfWorkers) {
   for (int k = 0; k < 64; ++k) targets.push_back(model_->fk(Arm::Left, random_q(Arm::Left, rng)));
   IkOptions o;
   o.seed = 42;
-  o.timeout = 1.0;  // answers depend on the seed alone unless the budget runs out
   const auto a = ik.solve_batch(targets, nullptr, o, 1);
   const auto b = ik.solve_batch(targets, nullptr, o, 2);
   for (std::size_t i = 0; i < targets.size(); ++i) {

@@ -198,7 +198,6 @@ TEST(UrdfLimits, HugeRevoluteSpansSeedWithinAFullTurnEachSide) {
       q[2] += centre;
       const Eigen::Isometry3d T = m.fk(Arm::Right, q);
       IkOptions o;
-      o.timeout = 0.05;
       o.max_attempts = 200;
       const IkResult r = ik.solve(T, nullptr, o, *ws);
       if (!r.ok) continue;

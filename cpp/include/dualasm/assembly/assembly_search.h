@@ -58,13 +58,11 @@ struct SearchOptions {
   /// return the best max_solutions of them; 0 = all. Method 1 / 2 return one solution.
   int max_solutions = 0;
   double time_budget = 0.0;  ///< s, 0 = none
-  /// IK per target. The search uses max_attempts as the budget and keeps `timeout` as a
-  /// safety net only (results must not depend on timing): leave it large. 7 attempts = the
-  /// seed and the 6 nearest seed-table entries: on the sample assemblies 64 attempts find no
-  /// more assembly-pose solutions, and failures (most targets) cost 3x less than with 24.
+  /// IK per target; max_attempts is the budget (results do not depend on timing). 7 attempts =
+  /// the seed and the 6 nearest seed-table entries: on the sample assemblies 64 attempts find
+  /// no more assembly-pose solutions, and failures (most targets) cost 3x less than with 24.
   IkOptions ik = [] {
     IkOptions o;
-    o.timeout = 1.0;
     o.max_attempts = 7;
     return o;
   }();

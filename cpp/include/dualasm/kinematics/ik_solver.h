@@ -1,7 +1,9 @@
 #pragma once
 // Inverse kinematics for one arm: damped least squares on KDL's FK and Jacobian, started from
 // the caller's seed and then from the nearest entries of a precomputed seed table, with random
-// restarts inside the joint limits, a time budget and KDL's LMA solver as a fallback.
+// restarts inside the joint limits and KDL's LMA solver as a fallback. The budget is a count of
+// attempts, so answers depend on the seed alone, never on the machine's load; a Termination
+// only caps the time and stops on cancel.
 #include <Eigen/Geometry>
 #include <cstdint>
 #include <kdl/chainfksolverpos_recursive.hpp>
@@ -11,13 +13,15 @@
 #include <random>
 #include <vector>
 
+#include "dualasm/core/termination.h"
 #include "dualasm/kinematics/robot_model.h"
 
 namespace dualasm {
 
 struct IkOptions {
-  double timeout = 0.005;            ///< s, per target; unreachable targets fail within this
-  int max_attempts = 64;             ///< starts tried per target (seed, table seeds, random)
+  /// Starts tried per target (the seed, table seeds, random restarts): the budget. Work, not
+  /// time, so a busy machine gives the same answers; unreachable targets stop after these.
+  int max_attempts = 64;
   int max_iterations = 40;           ///< damped least-squares steps per attempt
   double position_tolerance = 1e-6;  ///< m
   double rotation_tolerance = 1e-5;  ///< rad
@@ -32,6 +36,7 @@ struct IkResult {
   double rotation_error = 0.0;  ///< rad
   int attempts = 0;
   int iterations = 0;
+  bool stopped = false;  ///< the termination fired before the attempt budget was spent
 };
 
 /// Per-thread scratch: KDL solvers hold internal buffers and are not thread safe. The chain is
@@ -72,16 +77,21 @@ class IkSolver {
   const RobotModel& model() const { return *model_; }
   std::unique_ptr<IkWorkspace> make_workspace() const;
 
-  /// Joint values (rad) reaching T_base_tcp, or ok=false within options.timeout.
-  /// `q_seed` (may be null) is tried first: nearby solutions are preferred.
+  /// Joint values (rad) reaching T_base_tcp, or ok=false after options.max_attempts starts.
+  /// `q_seed` (may be null) is tried first: nearby solutions are preferred. `termination` is
+  /// polled between attempts (one costs ~0.1 ms): when it fires the best attempt so far is
+  /// returned with ok=false (and `stopped` set). Without it the answer depends on the seed only.
   IkResult solve(const Eigen::Isometry3d& T_base_tcp, const Vector6* q_seed,
-                 const IkOptions& options, IkWorkspace& ws) const;
+                 const IkOptions& options, IkWorkspace& ws,
+                 const Termination& termination = Termination()) const;
 
   /// Solve every target; target i uses seed options.seed + i, so results do not depend on
-  /// `workers` (threads). `times` (s, per target) is filled when non-null.
+  /// `workers` (threads). `times` (s, per target) is filled when non-null. Targets not begun
+  /// when `termination` fires are left ok=false with attempts = 0 and `stopped` set.
   std::vector<IkResult> solve_batch(const std::vector<Eigen::Isometry3d>& targets,
                                     const Vector6* q_seed, const IkOptions& options,
-                                    int workers = 1, std::vector<double>* times = nullptr) const;
+                                    int workers = 1, std::vector<double>* times = nullptr,
+                                    const Termination& termination = Termination()) const;
 
   /// One attempt of the damped least-squares iteration from q (rad), no restarts.
   IkResult solve_from(const Eigen::Isometry3d& T_base_tcp, const Vector6& q_start,

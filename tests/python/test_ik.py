@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 import threading
 
 import numpy as np
@@ -119,6 +120,30 @@ def test_termination_cancels_without_an_exception(robot):
     assert 1 <= attempts[0] < 10**9 and (attempts[1:] == 0).all()
     # A time cap is a termination too.
     assert robot.ik("left", odd, termination=_core.Termination(0.01), max_attempts=10**9) is None
+
+
+def test_ctrl_c_stops_a_long_solve(robot):
+    """A signal handler's KeyboardInterrupt (as Ctrl-C's) ends hours of IK work promptly, for a
+    single solve (GIL held) and a batch (GIL released). SIGALRM from an interval timer: no
+    other thread needs the GIL to send it."""
+    odd = np.eye(4)
+    odd[:3, 3] = [-0.4, 0.0, -0.25]
+
+    def alarm(*_):
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGALRM, alarm)
+    try:
+        for call in (
+            lambda: robot.ik("left", odd, max_attempts=10**9),
+            lambda: robot.ik_batch("left", odd[None], max_attempts=10**9),
+        ):
+            signal.setitimer(signal.ITIMER_REAL, 0.05)
+            with pytest.raises(KeyboardInterrupt):
+                call()
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
 
 
 def test_bad_targets(robot):

@@ -187,7 +187,14 @@ def stats(xs):
 def run_dualasm(robot, scene, q0, qg, planner, rng, seeds, time_limit):
     return [
         dualasm.plan_motion(
-            robot, scene, q0, qg, planner=planner, seed=seed, time_limit=time_limit, range=rng
+            robot,
+            scene,
+            q0,
+            qg,
+            planner=planner,
+            seed=seed,
+            termination=dualasm.motion.Termination(time_limit),
+            range=rng,
         )
         for seed in range(seeds)
     ]

@@ -15,12 +15,11 @@
 #include "dualasm/planning/scene_validator.h"
 #include "dualasm/planning/state_validator.h"
 #include "dualasm/planning/straight_line.h"
+#include "signal_termination.h"
 
 namespace dualasm::bindings {
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
 
 Vector12 to_v12(const py::handle& h, const std::string& what) {
   if (h.is_none()) throw InputError(what + " must be an array of 12 numbers, got None");
@@ -118,42 +117,26 @@ class CallbackValidator : public StateValidator {
   mutable std::string message_;
 };
 
-/// Polls Python's signal handlers (Ctrl-C) from the planning thread every 20 ms, taking the
-/// GIL briefly; keeps the KeyboardInterrupt to raise it once the plan has returned.
-class SignalPoll {
- public:
-  explicit SignalPoll(const StateValidator* v)
-      : callback_(dynamic_cast<const CallbackValidator*>(v)) {}
-  bool operator()() {
-    if (callback_ && callback_->failed()) return true;
-    const auto now = Clock::now();
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (error_) return true;
-    if (now - last_ < std::chrono::milliseconds(20)) return false;
-    last_ = now;
-    py::gil_scoped_acquire gil;
-    if (PyErr_CheckSignals() != 0) {
-      error_.emplace();  // fetches the pending KeyboardInterrupt
-      return true;
-    }
-    return false;
+/// Runs `call(termination)` with the GIL released. The termination is the caller's (None:
+/// `default_budget` s; 0: no budget) joined with Ctrl-C and, for a Python validator, with its
+/// failure: a callback that raises stops the call, and its exception is raised once the call
+/// has returned (before a KeyboardInterrupt the signal check caught).
+template <class Call>
+auto guarded(const StateValidator* validator, const std::optional<Termination>& termination,
+             double default_budget, Call&& call) {
+  SignalTermination guard(termination, termination ? 0.0 : default_budget);
+  const auto* callback = dynamic_cast<const CallbackValidator*>(validator);
+  const Termination t =
+      callback ? guard.get().with_stop([callback] { return callback->failed(); }) : guard.get();
+  std::optional<decltype(call(t))> out;
+  {
+    py::gil_scoped_release release;
+    out.emplace(call(t));
   }
-  /// With the GIL held.
-  void rethrow() {
-    if (callback_) callback_->rethrow();
-    if (error_) {
-      py::error_already_set e = std::move(*error_);
-      error_.reset();
-      throw e;
-    }
-  }
-
- private:
-  const CallbackValidator* callback_;
-  std::mutex mutex_;
-  Clock::time_point last_ = Clock::now();
-  std::optional<py::error_already_set> error_;
-};
+  if (callback) callback->rethrow();
+  guard.rethrow();
+  return std::move(*out);
+}
 
 /// Keeps the validator alive as long as the planner.
 struct PyMotionPlanner {
@@ -184,18 +167,6 @@ py::list pairs_list(const std::vector<CollisionPair>& pairs) {
 }  // namespace
 
 void bind_motion_planner(py::module_& m) {
-  py::enum_<PlanStatus>(m, "PlanStatus", "Outcome of a motion query (like OMPL's PlannerStatus).")
-      .value("solved", PlanStatus::Solved, "A valid path from start to goal.")
-      .value("timeout", PlanStatus::Timeout, "No solution within the time limit.")
-      .value("invalid_start", PlanStatus::InvalidStart,
-             "Start outside the limits or in collision (see colliding_pairs).")
-      .value("invalid_goal", PlanStatus::InvalidGoal,
-             "Goal outside the limits or in collision (see colliding_pairs).")
-      .value("infeasible", PlanStatus::Infeasible,
-             "No solution exists as posed (IK, joint jump or collision on a straight line).")
-      .value("interrupted", PlanStatus::Interrupted, "Stopped by the caller (Ctrl-C).")
-      .def("__str__", [](PlanStatus s) { return std::string(to_string(s)); });
-
   py::class_<StateValidator, std::shared_ptr<StateValidator>>(
       m, "StateValidator",
       "Validity of a configuration q12 = [RARM_JOINT0..5, LARM_JOINT0..5] (rad), e.g.\n"
@@ -275,8 +246,8 @@ void bind_motion_planner(py::module_& m) {
 
   py::class_<MotionPlanResult>(m, "MotionPlanResult",
                                "One 12-D motion query: status, paths (rad) and timings (s).")
-      .def_readonly("status", &MotionPlanResult::status, "PlanStatus.")
-      .def_readonly("message", &MotionPlanResult::message, "Why, for anything but solved.")
+      .def_readonly("status", &MotionPlanResult::status, "dualasm.Status.")
+      .def_readonly("message", &MotionPlanResult::message, "Why, for anything but success.")
       .def_property_readonly(
           "colliding_pairs",
           [](const MotionPlanResult& r) { return pairs_list(r.colliding_pairs); },
@@ -293,12 +264,12 @@ void bind_motion_planner(py::module_& m) {
       .def_readonly("simplification_time", &MotionPlanResult::simplification_time, "s.")
       .def_readonly("total_time", &MotionPlanResult::total_time, "s, everything.")
       .def_readonly("simplification_cut_short", &MotionPlanResult::simplification_cut_short,
-                    "Whether the time limit ended simplification early.")
+                    "Whether the termination ended simplification early.")
       .def_readonly("validity_checks", &MotionPlanResult::validity_checks,
                     "Calls to the validator.")
       .def_property_readonly(
-          "solved", [](const MotionPlanResult& r) { return r.status == PlanStatus::Solved; },
-          "status == solved.")
+          "solved", [](const MotionPlanResult& r) { return r.status == Status::Success; },
+          "status == Status.success.")
       .def("__repr__", [](const MotionPlanResult& r) {
         return "MotionPlanResult(" + std::string(to_string(r.status)) + ", " +
                std::to_string(r.path.size()) + " waypoints, length " + std::to_string(r.length) +
@@ -339,13 +310,12 @@ void bind_motion_planner(py::module_& m) {
       .def(
           "plan",
           [](const PyMotionPlanner& p, const py::handle& q_start, const py::handle& q_goal,
-             const std::string& planner, double time_limit, std::uint64_t seed, double range,
-             double goal_bias, double resolution, int shortcut_attempts,
-             double shortcut_range_ratio, bool reduce_vertices, bool smooth, int smooth_steps,
-             long max_iterations) {
+             const std::string& planner, const std::optional<Termination>& termination,
+             std::uint64_t seed, double range, double goal_bias, double resolution,
+             int shortcut_attempts, double shortcut_range_ratio, bool reduce_vertices, bool smooth,
+             int smooth_steps, long max_iterations) {
             MotionPlannerOptions o;
             o.planner = planner_from_string(planner);
-            o.time_limit = time_limit;
             o.seed = seed;
             o.range = range;
             o.goal_bias = goal_bias;
@@ -357,32 +327,28 @@ void bind_motion_planner(py::module_& m) {
             o.smooth_steps = smooth_steps;
             o.max_iterations = max_iterations;
             const Vector12 start = to_v12(q_start, "q_start"), goal = to_v12(q_goal, "q_goal");
-            SignalPoll poll(p.validator.get());
-            o.interrupt = [&poll] { return poll(); };
-            MotionPlanResult r;
-            {
-              py::gil_scoped_release release;
-              r = p.planner->plan(start, goal, o);
-            }
-            poll.rethrow();
-            return r;
+            return guarded(
+                p.validator.get(), termination, kDefaultMotionBudget,
+                [&](const Termination& t) { return p.planner->plan(start, goal, o, t); });
           },
           py::arg("q_start"), py::arg("q_goal"), py::kw_only(), py::arg("planner") = "rrt",
-          py::arg("time_limit") = d.time_limit, py::arg("seed") = d.seed,
-          py::arg("range") = d.range, py::arg("goal_bias") = d.goal_bias,
-          py::arg("resolution") = d.resolution, py::arg("shortcut_attempts") = d.shortcut_attempts,
+          py::arg("termination") = py::none(), py::arg("seed") = d.seed, py::arg("range") = d.range,
+          py::arg("goal_bias") = d.goal_bias, py::arg("resolution") = d.resolution,
+          py::arg("shortcut_attempts") = d.shortcut_attempts,
           py::arg("shortcut_range_ratio") = d.shortcut_range_ratio,
           py::arg("reduce_vertices") = d.reduce_vertices, py::arg("smooth") = d.smooth,
           py::arg("smooth_steps") = d.smooth_steps, py::arg("max_iterations") = d.max_iterations,
-          "Plan from q_start to q_goal (12,) rad within time_limit s (planning and\n"
-          "simplification), GIL released. range (rad, 0 = OMPL's choice, 20 % of the space's\n"
+          "Plan from q_start to q_goal (12,) rad before `termination` fires (planning,\n"
+          "simplification and the final check; None: Termination(5.0)), GIL released. range (rad, "
+          "0 = OMPL's choice, 20 % of the space's\n"
           "extent); resolution = largest joint step (rad) between checked states;\n"
           "same seed -> the same path. Ctrl-C raises KeyboardInterrupt promptly.")
       .def(
           "simplify",
-          [](const PyMotionPlanner& p, const py::handle& path, double time_limit,
-             std::uint64_t seed, double resolution, int shortcut_attempts,
-             double shortcut_range_ratio, bool reduce_vertices, bool smooth) {
+          [](const PyMotionPlanner& p, const py::handle& path,
+             const std::optional<Termination>& termination, std::uint64_t seed, double resolution,
+             int shortcut_attempts, double shortcut_range_ratio, bool reduce_vertices,
+             bool smooth) {
             MotionPlannerOptions o;
             o.seed = seed;
             o.resolution = resolution;
@@ -391,24 +357,22 @@ void bind_motion_planner(py::module_& m) {
             o.reduce_vertices = reduce_vertices;
             o.smooth = smooth;
             const JointPath in = to_path(path, "path");
-            JointPath out;
-            {
-              py::gil_scoped_release release;
-              out = p.planner->simplify(in, o, time_limit);
-            }
-            SignalPoll(p.validator.get()).rethrow();
-            return from_path(out);
+            return from_path(
+                guarded(p.validator.get(), termination, 1.0,
+                        [&](const Termination& t) { return p.planner->simplify(in, o, t); }));
           },
-          py::arg("path"), py::kw_only(), py::arg("time_limit") = 1.0, py::arg("seed") = d.seed,
-          py::arg("resolution") = d.resolution, py::arg("shortcut_attempts") = d.shortcut_attempts,
+          py::arg("path"), py::kw_only(), py::arg("termination") = py::none(),
+          py::arg("seed") = d.seed, py::arg("resolution") = d.resolution,
+          py::arg("shortcut_attempts") = d.shortcut_attempts,
           py::arg("shortcut_range_ratio") = d.shortcut_range_ratio,
           py::arg("reduce_vertices") = d.reduce_vertices, py::arg("smooth") = d.smooth,
-          "Shortcut (and optionally reduce / smooth) a valid path (N, 12) rad; never longer.");
+          "Shortcut (and optionally reduce / smooth) a valid path (N, 12) rad until `termination`\n"
+          "fires (None: Termination(1.0)); never longer.");
 
   py::class_<StraightLineResult>(m, "StraightLineResult",
                                  "Straight TCP lines of both arms: status, IK waypoints (rad).")
-      .def_readonly("status", &StraightLineResult::status, "PlanStatus.")
-      .def_readonly("message", &StraightLineResult::message, "Why, for anything but solved.")
+      .def_readonly("status", &StraightLineResult::status, "dualasm.Status.")
+      .def_readonly("message", &StraightLineResult::message, "Why, for anything but success.")
       .def_property_readonly(
           "colliding_pairs",
           [](const StraightLineResult& r) { return pairs_list(r.colliding_pairs); },
@@ -422,8 +386,8 @@ void bind_motion_planner(py::module_& m) {
       .def_readonly("validity_checks", &StraightLineResult::validity_checks,
                     "Calls to the validator.")
       .def_property_readonly(
-          "solved", [](const StraightLineResult& r) { return r.status == PlanStatus::Solved; },
-          "status == solved.")
+          "solved", [](const StraightLineResult& r) { return r.status == Status::Success; },
+          "status == Status.success.")
       .def("__repr__", [](const StraightLineResult& r) {
         return "StraightLineResult(" + std::string(to_string(r.status)) + ", " +
                std::to_string(r.path.size()) + " waypoints" +
@@ -448,7 +412,8 @@ void bind_motion_planner(py::module_& m) {
           "plan",
           [](const PyStraightLinePlanner& s, const std::shared_ptr<StateValidator>& validator,
              const py::handle& q_start, const py::handle& T_goal, double step, double rotation_step,
-             double max_joint_step, double resolution, double line_tolerance, double ik_timeout) {
+             double max_joint_step, double resolution, double line_tolerance,
+             const std::optional<Termination>& termination) {
             if (!validator) throw InputError("validator must not be None");
             StraightLineOptions o;
             o.step = step;
@@ -456,25 +421,21 @@ void bind_motion_planner(py::module_& m) {
             o.max_joint_step = max_joint_step;
             o.resolution = resolution;
             o.line_tolerance = line_tolerance;
-            o.ik.timeout = ik_timeout;
             const Vector12 q0 = to_q12(q_start, *s.model, "q_start");
             const auto goal = to_goal_pair(T_goal);
-            StraightLineResult r;
-            {
-              py::gil_scoped_release release;
-              r = plan_straight_line({s.ik[0].get(), s.ik[1].get()}, *validator, q0, goal, o);
-            }
-            SignalPoll(validator.get()).rethrow();
-            return r;
+            return guarded(validator.get(), termination, 0.0, [&](const Termination& t) {
+              return plan_straight_line({s.ik[0].get(), s.ik[1].get()}, *validator, q0, goal, o, t);
+            });
           },
           py::arg("validator"), py::arg("q_start"), py::arg("T_world_tcp_goal"), py::kw_only(),
           py::arg("step") = ld.step, py::arg("rotation_step") = ld.rotation_step,
           py::arg("max_joint_step") = ld.max_joint_step, py::arg("resolution") = ld.resolution,
-          py::arg("line_tolerance") = ld.line_tolerance, py::arg("ik_timeout") = ld.ik.timeout,
+          py::arg("line_tolerance") = ld.line_tolerance, py::arg("termination") = py::none(),
           "Move both TCPs from their poses at q_start (12,) rad to T_world_tcp_goal (2, 4, 4)\n"
           "(right, left; world frame) along straight lines (orientation by slerp). step (m),\n"
           "rotation_step (rad) between IK waypoints; max_joint_step (rad) rejects jumps;\n"
-          "resolution (rad) between collision checks; line_tolerance (m).");
+          "resolution (rad) between collision checks; line_tolerance (m). Stops with timeout /\n"
+          "cancelled once `termination` fires (None: no budget; Ctrl-C still stops it).");
 
   m.def(
       "path_length", [](const py::handle& path) { return path_length(to_path(path, "path")); },

@@ -58,7 +58,7 @@ void bind_time_parameterization(py::module_& m) {
 
   py::class_<TimedPath>(m, "TimedPath",
                         "A path timed from rest to rest, sampled every dt (times slowdown).")
-      .def_readonly("status", &TimedPath::status, "PlanStatus: solved or infeasible.")
+      .def_readonly("status", &TimedPath::status, "dualasm.Status: success or infeasible.")
       .def_readonly("message", &TimedPath::message, "Why, when infeasible.")
       .def_readonly("t", &TimedPath::t, "Sample times (M,) s, from 0.")
       .def_readonly("s", &TimedPath::s, "Spline parameter (M,) at the samples, 0..1.")
@@ -74,8 +74,8 @@ void bind_time_parameterization(py::module_& m) {
       .def_readonly("grid_points", &TimedPath::grid_points, "TOPP-RA grid size used.")
       .def_property_readonly("duration", &TimedPath::duration, "s, the last sample time.")
       .def_property_readonly(
-          "solved", [](const TimedPath& r) { return r.status == PlanStatus::Solved; },
-          "status == solved.")
+          "solved", [](const TimedPath& r) { return r.status == Status::Success; },
+          "status == Status.success.")
       .def("__repr__", [](const TimedPath& r) {
         return "TimedPath(" + std::string(to_string(r.status)) + ", " + std::to_string(r.t.size()) +
                " samples, " + std::to_string(r.duration()) + " s)";

@@ -107,7 +107,7 @@ int main() {
   std::printf("12-D plan: %s, %zu waypoints, %.2f -> %.2f rad after shortcutting, %.1f ms\n",
               to_string(plan.status), plan.path.size(), plan.raw_length, plan.length,
               1e3 * plan.total_time);
-  if (plan.status != PlanStatus::Solved) return 1;
+  if (plan.status != Status::Success) return 1;
 
   // Time the path for the controller: samples every 10 ms within the URDF velocity limits and
   // 2 rad/s² (the spline through the waypoints is re-checked against the scene here).
@@ -124,5 +124,5 @@ int main() {
   std::printf("timing: %s, %.2f s, %td samples every %.0f ms, %ld in collision\n",
               to_string(trajectory.status), trajectory.duration(), trajectory.t.size(),
               1e3 * timing.dt * trajectory.slowdown, invalid);
-  return trajectory.status == PlanStatus::Solved && invalid == 0 ? 0 : 1;
+  return trajectory.status == Status::Success && invalid == 0 ? 0 : 1;
 }

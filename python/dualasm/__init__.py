@@ -66,7 +66,7 @@ _LAZY = {
     "World": ("world", "World"),
     # The status of one motion query (solved, timeout, invalid start, ...); PlanStatus is the
     # status of a whole Plan.
-    "MotionStatus": ("motion", "PlanStatus"),
+    "MotionStatus": ("motion", "Status"),
 }
 
 __all__ = [

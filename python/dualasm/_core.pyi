@@ -6,13 +6,128 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AssemblySearch', 'AssemblySolution', 'CallbackValidator', 'ClampedCubicSpline', 'Clearance', 'CollisionMesh', 'CollisionScene', 'FunnelStage', 'HandModel', 'HeldParts', 'IkSolver', 'InputError', 'MeshDiagnostics', 'MeshError', 'MotionPlanResult', 'MotionPlanner', 'PlanStatus', 'Rasterizer', 'RobotModel', 'SceneValidator', 'SearchResult', 'StateValidator', 'StraightLinePlanner', 'StraightLineResult', 'TimedPath', 'TriangleMesh', 'UrdfError', 'assembly_ik_seed', 'chord_length_parameters', 'densify_path', 'ik_seed_tables_built', 'kdl_ik_batch', 'load_mesh', 'mesh_cache_size', 'path_length', 'side_ok', 'symmetry_ok', 'time_optimal_trajectory']
+__all__: list[str] = ['AssemblySearch', 'AssemblySolution', 'CallbackValidator', 'ClampedCubicSpline', 'Clearance', 'CollisionMesh', 'CollisionScene', 'FunnelStage', 'HandModel', 'HeldParts', 'IkSolver', 'InputError', 'MeshDiagnostics', 'MeshError', 'MotionPlanResult', 'MotionPlanner', 'Rasterizer', 'RobotModel', 'SceneValidator', 'SearchResult', 'StateValidator', 'Status', 'StraightLinePlanner', 'StraightLineResult', 'Termination', 'TimedPath', 'TriangleMesh', 'UrdfError', 'assembly_ik_seed', 'chord_length_parameters', 'densify_path', 'ik_seed_tables_built', 'kdl_ik_batch', 'load_mesh', 'mesh_cache_size', 'path_length', 'side_ok', 'symmetry_ok', 'time_optimal_trajectory']
 class InputError(ValueError):
     pass
 class UrdfError(InputError):
     pass
 class MeshError(InputError):
     pass
+class Status:
+    """
+    Outcome of every long call: a motion query, a straight line, the assembly
+    search and a whole plan (cf. OMPL's PlannerStatus). str() is the name
+    plan.json stores.
+    
+    Members:
+    
+      success : A solution (a valid path, a solved search, a plan).
+    
+      infeasible : No solution as posed; everything was examined.
+    
+      timeout : The termination's time budget ran out.
+    
+      cancelled : The termination's stop flag fired (Ctrl-C).
+    
+      invalid_start : A motion's start is invalid.
+    
+      invalid_goal : A motion's goal is invalid.
+    """
+    __members__: typing.ClassVar[dict[str, Status]]
+    cancelled: typing.ClassVar[Status]
+    infeasible: typing.ClassVar[Status]
+    invalid_goal: typing.ClassVar[Status]
+    invalid_start: typing.ClassVar[Status]
+    success: typing.ClassVar[Status]
+    timeout: typing.ClassVar[Status]
+    @staticmethod
+    def parse(label: str) -> Status:
+        """
+        The Status of a label ('success', ...); unknown labels raise InputError.
+        """
+    @typing.overload
+    def __eq__(self, other: Status) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: Status) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @typing.overload
+    def __str__(self) -> str:
+        ...
+    @typing.overload
+    def __str__(self) -> str:
+        ...
+    @property
+    def label(self) -> str:
+        """
+        The name stored in plan.json: 'success', 'timeout', ...
+        """
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class Termination:
+    """
+    When a long call must stop: a time budget (s) and a stop flag in one
+    object (cf. OMPL's PlannerTerminationCondition). Pass it as
+    termination= to any long call; copies share the flag, so cancel()
+    from another thread ends the call with Status.cancelled.
+    """
+    def __init__(self, time_budget: typing.SupportsFloat | typing.SupportsIndex = ...) -> None:
+        """
+        Fires time_budget s from now (inf = never by itself).
+        """
+    def __repr__(self) -> str:
+        ...
+    def cancel(self) -> None:
+        """
+        Set the stop flag (thread safe).
+        """
+    def should_stop(self) -> bool:
+        """
+        True once out of time or cancelled.
+        """
+    def within(self, time_budget: typing.SupportsFloat | typing.SupportsIndex) -> Termination:
+        """
+        A child that also fires time_budget s from now; cancelling it leaves this one.
+        """
+    @property
+    def cancelled(self) -> bool:
+        """
+        The stop flag is set.
+        """
+    @property
+    def reason(self) -> Status:
+        """
+        Status.success while running, else timeout or cancelled.
+        """
+    @property
+    def remaining(self) -> float:
+        """
+        s left of the budget (inf without one).
+        """
 class RobotModel:
     """
     Immutable robot model parsed from a URDF: links, joints, collision geometry and one
@@ -333,6 +448,11 @@ class CollisionScene:
         """
         Every colliding body pair [(a, b)] of q12 (12,) rad; empty when valid.
         """
+    def colliding_pairs_batch(self, Q: typing.Any, held: collections.abc.Sequence[HeldParts], *, workers: typing.SupportsInt | typing.SupportsIndex = 1) -> list[list[tuple[str, str]]]:
+        """
+        colliding_pairs for each row of Q (N, 12) rad, held[i] (HeldParts) its hands' state
+        (N entries, or one for all rows): [[(a, b)]] per row. GIL released.
+        """
     def is_valid(self, q12: typing.Any, held: HeldParts | None = None) -> bool:
         """
         Is q12 (12,) rad collision-free, with the hands and parts of `held` (HeldParts)?
@@ -381,69 +501,6 @@ class CollisionScene:
         """
     @containment.setter
     def containment(self, arg1: bool) -> None:
-        ...
-class PlanStatus:
-    """
-    Outcome of a motion query (like OMPL's PlannerStatus).
-    
-    Members:
-    
-      solved : A valid path from start to goal.
-    
-      timeout : No solution within the time limit.
-    
-      invalid_start : Start outside the limits or in collision (see colliding_pairs).
-    
-      invalid_goal : Goal outside the limits or in collision (see colliding_pairs).
-    
-      infeasible : No solution exists as posed (IK, joint jump or collision on a straight line).
-    
-      interrupted : Stopped by the caller (Ctrl-C).
-    """
-    __members__: typing.ClassVar[dict[str, PlanStatus]]
-    infeasible: typing.ClassVar[PlanStatus]
-    interrupted: typing.ClassVar[PlanStatus]
-    invalid_goal: typing.ClassVar[PlanStatus]
-    invalid_start: typing.ClassVar[PlanStatus]
-    solved: typing.ClassVar[PlanStatus]
-    timeout: typing.ClassVar[PlanStatus]
-    @typing.overload
-    def __eq__(self, other: PlanStatus) -> bool:
-        ...
-    @typing.overload
-    def __eq__(self, other: typing.Any) -> bool:
-        ...
-    def __getstate__(self) -> int:
-        ...
-    def __hash__(self) -> int:
-        ...
-    def __index__(self) -> int:
-        ...
-    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
-        ...
-    def __int__(self) -> int:
-        ...
-    @typing.overload
-    def __ne__(self, other: PlanStatus) -> bool:
-        ...
-    @typing.overload
-    def __ne__(self, other: typing.Any) -> bool:
-        ...
-    def __repr__(self) -> str:
-        ...
-    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
-        ...
-    @typing.overload
-    def __str__(self) -> str:
-        ...
-    @typing.overload
-    def __str__(self) -> str:
-        ...
-    @property
-    def name(self) -> str:
-        ...
-    @property
-    def value(self) -> int:
         ...
 class StateValidator:
     """
@@ -510,7 +567,7 @@ class MotionPlanResult:
     @property
     def message(self) -> str:
         """
-        Why, for anything but solved.
+        Why, for anything but success.
         """
     @property
     def path(self) -> numpy.typing.NDArray[numpy.float64]:
@@ -535,7 +592,7 @@ class MotionPlanResult:
     @property
     def simplification_cut_short(self) -> bool:
         """
-        Whether the time limit ended simplification early.
+        Whether the termination ended simplification early.
         """
     @property
     def simplification_time(self) -> float:
@@ -545,12 +602,12 @@ class MotionPlanResult:
     @property
     def solved(self) -> bool:
         """
-        status == solved.
+        status == Status.success.
         """
     @property
-    def status(self) -> PlanStatus:
+    def status(self) -> Status:
         """
-        PlanStatus.
+        dualasm.Status.
         """
     @property
     def total_time(self) -> float:
@@ -578,16 +635,17 @@ class MotionPlanner:
         """
         Planner with explicit bounds lower, upper (12,) rad.
         """
-    def plan(self, q_start: typing.Any, q_goal: typing.Any, *, planner: str = 'rrt', time_limit: typing.SupportsFloat | typing.SupportsIndex = 5.0, seed: typing.SupportsInt | typing.SupportsIndex = 0, range: typing.SupportsFloat | typing.SupportsIndex = 0.0, goal_bias: typing.SupportsFloat | typing.SupportsIndex = 0.3, resolution: typing.SupportsFloat | typing.SupportsIndex = 0.02, shortcut_attempts: typing.SupportsInt | typing.SupportsIndex = 500, shortcut_range_ratio: typing.SupportsFloat | typing.SupportsIndex = 0.33, reduce_vertices: bool = False, smooth: bool = False, smooth_steps: typing.SupportsInt | typing.SupportsIndex = 5, max_iterations: typing.SupportsInt | typing.SupportsIndex = 0) -> MotionPlanResult:
+    def plan(self, q_start: typing.Any, q_goal: typing.Any, *, planner: str = 'rrt', termination: Termination | None = None, seed: typing.SupportsInt | typing.SupportsIndex = 0, range: typing.SupportsFloat | typing.SupportsIndex = 0.0, goal_bias: typing.SupportsFloat | typing.SupportsIndex = 0.3, resolution: typing.SupportsFloat | typing.SupportsIndex = 0.02, shortcut_attempts: typing.SupportsInt | typing.SupportsIndex = 500, shortcut_range_ratio: typing.SupportsFloat | typing.SupportsIndex = 0.33, reduce_vertices: bool = False, smooth: bool = False, smooth_steps: typing.SupportsInt | typing.SupportsIndex = 5, max_iterations: typing.SupportsInt | typing.SupportsIndex = 0) -> MotionPlanResult:
         """
-        Plan from q_start to q_goal (12,) rad within time_limit s (planning and
-        simplification), GIL released. range (rad, 0 = OMPL's choice, 20 % of the space's
+        Plan from q_start to q_goal (12,) rad before `termination` fires (planning,
+        simplification and the final check; None: Termination(5.0)), GIL released. range (rad, 0 = OMPL's choice, 20 % of the space's
         extent); resolution = largest joint step (rad) between checked states;
         same seed -> the same path. Ctrl-C raises KeyboardInterrupt promptly.
         """
-    def simplify(self, path: typing.Any, *, time_limit: typing.SupportsFloat | typing.SupportsIndex = 1.0, seed: typing.SupportsInt | typing.SupportsIndex = 0, resolution: typing.SupportsFloat | typing.SupportsIndex = 0.02, shortcut_attempts: typing.SupportsInt | typing.SupportsIndex = 500, shortcut_range_ratio: typing.SupportsFloat | typing.SupportsIndex = 0.33, reduce_vertices: bool = False, smooth: bool = False) -> numpy.typing.NDArray[numpy.float64]:
+    def simplify(self, path: typing.Any, *, termination: Termination | None = None, seed: typing.SupportsInt | typing.SupportsIndex = 0, resolution: typing.SupportsFloat | typing.SupportsIndex = 0.02, shortcut_attempts: typing.SupportsInt | typing.SupportsIndex = 500, shortcut_range_ratio: typing.SupportsFloat | typing.SupportsIndex = 0.33, reduce_vertices: bool = False, smooth: bool = False) -> numpy.typing.NDArray[numpy.float64]:
         """
-        Shortcut (and optionally reduce / smooth) a valid path (N, 12) rad; never longer.
+        Shortcut (and optionally reduce / smooth) a valid path (N, 12) rad until `termination`
+        fires (None: Termination(1.0)); never longer.
         """
     @property
     def lower(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
@@ -623,7 +681,7 @@ class StraightLineResult:
     @property
     def message(self) -> str:
         """
-        Why, for anything but solved.
+        Why, for anything but success.
         """
     @property
     def path(self) -> numpy.typing.NDArray[numpy.float64]:
@@ -633,12 +691,12 @@ class StraightLineResult:
     @property
     def solved(self) -> bool:
         """
-        status == solved.
+        status == Status.success.
         """
     @property
-    def status(self) -> PlanStatus:
+    def status(self) -> Status:
         """
-        PlanStatus.
+        dualasm.Status.
         """
     @property
     def time(self) -> float:
@@ -660,12 +718,13 @@ class StraightLinePlanner:
         Shares the IkSolvers ik_right / ik_left of this model (no new seed tables), or builds
         one per arm with seed tables of table_size entries.
         """
-    def plan(self, validator: StateValidator, q_start: typing.Any, T_world_tcp_goal: typing.Any, *, step: typing.SupportsFloat | typing.SupportsIndex = 0.005, rotation_step: typing.SupportsFloat | typing.SupportsIndex = 0.05, max_joint_step: typing.SupportsFloat | typing.SupportsIndex = 0.15, resolution: typing.SupportsFloat | typing.SupportsIndex = 0.02, line_tolerance: typing.SupportsFloat | typing.SupportsIndex = 0.001, ik_timeout: typing.SupportsFloat | typing.SupportsIndex = 0.005) -> StraightLineResult:
+    def plan(self, validator: StateValidator, q_start: typing.Any, T_world_tcp_goal: typing.Any, *, step: typing.SupportsFloat | typing.SupportsIndex = 0.005, rotation_step: typing.SupportsFloat | typing.SupportsIndex = 0.05, max_joint_step: typing.SupportsFloat | typing.SupportsIndex = 0.15, resolution: typing.SupportsFloat | typing.SupportsIndex = 0.02, line_tolerance: typing.SupportsFloat | typing.SupportsIndex = 0.001, termination: Termination | None = None) -> StraightLineResult:
         """
         Move both TCPs from their poses at q_start (12,) rad to T_world_tcp_goal (2, 4, 4)
         (right, left; world frame) along straight lines (orientation by slerp). step (m),
         rotation_step (rad) between IK waypoints; max_joint_step (rad) rejects jumps;
-        resolution (rad) between collision checks; line_tolerance (m).
+        resolution (rad) between collision checks; line_tolerance (m). Stops with timeout /
+        cancelled once `termination` fires (None: no budget; Ctrl-C still stops it).
         """
 class ClampedCubicSpline:
     """
@@ -740,12 +799,12 @@ class TimedPath:
     @property
     def solved(self) -> bool:
         """
-        status == solved.
+        status == Status.success.
         """
     @property
-    def status(self) -> PlanStatus:
+    def status(self) -> Status:
         """
-        PlanStatus: solved or infeasible.
+        dualasm.Status: success or infeasible.
         """
     @property
     def t(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:

@@ -7,6 +7,10 @@ shortcuts by default). Straight approach / lift / insertion lines are IK-interpo
 :func:`_core.time_optimal_trajectory`) within the URDF joint velocity limits and a configurable
 acceleration limit; as one 12-D path, both arms start and stop each segment together.
 
+Long calls take ``termination``: a :class:`dualasm.Termination` (time budget and stop flag) or
+None for their default; they report ``Status.timeout`` / ``Status.cancelled`` when it fires, and
+Ctrl-C raises KeyboardInterrupt.
+
 Validity ("scene") arguments accept a :class:`dualasm.StateValidator` (C++, fast; e.g. a
 collision scene's validator) or any Python callable ``f(q12) -> bool`` (slow, for tests and
 foreign checkers).
@@ -26,7 +30,8 @@ import numpy as np
 from . import _core
 from .plan import SegmentName
 
-PlanStatus = _core.PlanStatus
+Status = _core.Status
+Termination = _core.Termination
 StateValidator = _core.StateValidator
 CallbackValidator = _core.CallbackValidator
 MotionPlanResult = _core.MotionPlanResult
@@ -70,6 +75,17 @@ def as_validator(scene: Any, held: Any = None, *, jaw_width=None, allowed=()) ->
     )
 
 
+def _termination(termination) -> Termination | None:
+    """``termination`` checked: a Termination or None (a number is refused, it says nothing of
+    what it is; ``Termination(5.0)`` does)."""
+    if termination is None or isinstance(termination, Termination):
+        return termination
+    raise _core.InputError(
+        f"termination must be a dualasm.Termination or None, got {type(termination).__name__} "
+        f"{termination!r} (a time budget of 5 s is Termination(5.0))"
+    )
+
+
 # --------------------------------------------------------------------------- 12-D planning
 _planner_cache: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
@@ -81,7 +97,7 @@ def plan_motion(
     q_goal,
     *,
     planner: str = "rrt",
-    time_limit: float = 5.0,
+    termination: Termination | None = None,
     seed: int = 0,
     held=None,
     jaw_width=None,
@@ -96,18 +112,19 @@ def plan_motion(
 ) -> MotionPlanResult:
     """Plan one collision-free 12-D motion from ``q_start`` to ``q_goal`` ((12,), rad).
 
-    ``planner``: one of ``PLANNERS`` (``"rrt"``: the paper's goal bias 0.3). ``time_limit``
-    (s) covers planning and simplification. ``range`` (rad, 12-D Euclidean; 0 = OMPL's choice,
-    20 % of the space's extent, 2.77 rad for Nextage; 0.2 rad makes RRT stall in local
-    minima, see bench/motion.py). ``resolution`` (rad): largest joint step between
-    checked states; the returned path is re-checked at it. ``shortcut_attempts`` random
-    shortcuts (the paper: 500), then optional vertex reduction and B-spline ``smooth``-ing.
+    ``planner``: one of ``PLANNERS`` (``"rrt"``: the paper's goal bias 0.3). ``termination``
+    (None: ``Termination(5.0)``) covers planning, simplification and the final check.
+    ``range`` (rad, 12-D Euclidean; 0 = OMPL's choice, 20 % of the space's extent, 2.77 rad
+    for Nextage; 0.2 rad makes RRT stall in local minima, see bench/motion.py).
+    ``resolution`` (rad): largest joint step between checked states; the returned path is
+    re-checked at it. ``shortcut_attempts`` random shortcuts (the paper: 500), then optional
+    vertex reduction and B-spline ``smooth``-ing.
     Same seed and inputs → the same path, bit for bit. Ctrl-C raises KeyboardInterrupt.
 
     ``held`` / ``jaw_width``: what the hands hold for a :class:`dualasm.Scene` (see
     :func:`as_validator`).
 
-    Returns a :class:`MotionPlanResult`: ``status`` (:class:`PlanStatus`), ``path`` (M, 12),
+    Returns a :class:`MotionPlanResult`: ``status`` (:class:`dualasm.Status`), ``path`` (M, 12),
     ``raw_path``, ``length`` ≤ ``raw_length`` (rad), timings (s) and, for an invalid start or
     goal, ``colliding_pairs``.
     """
@@ -121,7 +138,7 @@ def plan_motion(
         q_start,
         q_goal,
         planner=planner,
-        time_limit=float(time_limit),
+        termination=_termination(termination),
         seed=int(seed),
         range=float(range),
         goal_bias=float(goal_bias),
@@ -160,7 +177,7 @@ def plan_straight_line(
     max_joint_step: float = 0.15,
     resolution: float = 0.02,
     line_tolerance: float = 1e-3,
-    ik_timeout: float = 0.005,
+    termination: Termination | None = None,
 ) -> StraightLineResult:
     """Move both TCPs along straight lines from their poses at ``q_start`` (12,) rad.
 
@@ -171,7 +188,8 @@ def plan_straight_line(
     (infeasible); motions between waypoints are checked at ``resolution`` rad and the TCPs
     must stay within ``line_tolerance`` m of their lines. ``held`` / ``jaw_width`` /
     ``allowed`` (body pairs whose contact is intended on this line) for a Scene: see
-    :func:`as_validator`.
+    :func:`as_validator`. The line (its IK included) stops with ``Status.timeout`` /
+    ``Status.cancelled`` once ``termination`` fires (None: no budget).
     """
     q_start = robot._q12(q_start, "q_start")
     if (T_world_tcp_goal is None) == (displacement is None):
@@ -194,7 +212,7 @@ def plan_straight_line(
         max_joint_step=max_joint_step,
         resolution=resolution,
         line_tolerance=line_tolerance,
-        ik_timeout=ik_timeout,
+        termination=_termination(termination),
     )
 
 
@@ -394,7 +412,7 @@ class AssemblyMotionTask:
     validators: Mapping[str, Any] = field(default_factory=dict)
     planner: str = "rrt"
     seed: int = 0
-    time_limit: float = 5.0  # s, per 12-D segment
+    segment_time_budget: float = 5.0  # s, per 12-D segment (a child of the call's termination)
     resolution: float = 0.02  # rad
     acceleration_limit: float = 2.0  # rad/s²
     velocity_scale: float = 1.0
@@ -446,7 +464,7 @@ class MotionSegment:
 
     name: SegmentName
     kind: str
-    status: PlanStatus
+    status: Status
     message: str
     path: np.ndarray
     trajectory: Trajectory | None
@@ -462,13 +480,13 @@ class MotionSegment:
 class MotionPlan:
     """The whole assembly motion: segments in order and the concatenated trajectory.
 
-    ``status`` is solved when every segment is, else that of the first failed segment
+    ``status`` is success when every segment is, else that of the first failed segment
     (``failed_segment`` names it). ``trajectory`` (t, q, qd, qdd) and ``gripper`` (M, 2) jaw
     widths (m) per sample cover the solved segments. ``planning_time`` (s) is the total
     computation, ``duration`` (s) the trajectory's length.
     """
 
-    status: PlanStatus
+    status: Status
     segments: list[MotionSegment]
     trajectory: Trajectory | None
     gripper: np.ndarray
@@ -477,7 +495,7 @@ class MotionPlan:
 
     @property
     def solved(self) -> bool:
-        return self.status == PlanStatus.solved
+        return self.status == Status.success
 
     @property
     def duration(self) -> float:
@@ -528,7 +546,7 @@ def plan_assembly_motion(
     task: AssemblyMotionTask,
     solution: AssemblyKeyframes,
     *,
-    time_limit: float | None = None,
+    termination: Termination | None = None,
     seed: int | None = None,
 ) -> MotionPlan:
     """The whole motion for a search solution, segment by segment.
@@ -536,12 +554,15 @@ def plan_assembly_motion(
     home → pre-grasp (12-D plan, grippers open) → grasp (straight lines along the approach
     axes) → close both grippers (parts attached) → lift (straight lines) → pre-assembly (12-D
     plan with both parts held) → assembly (straight lines along the assembly direction) →
-    optionally release and retreat. Stops at the first failed segment. ``time_limit`` (s, per
-    12-D segment) and ``seed`` override the task's.
+    optionally release and retreat. Stops at the first failed segment. ``termination`` bounds
+    the whole motion (None: no budget; each 12-D segment also has the task's
+    ``segment_time_budget``); ``seed`` overrides the task's.
     """
     t_start = time.perf_counter()
     robot = task.robot
-    tl = task.time_limit if time_limit is None else float(time_limit)
+    termination = _termination(termination)
+    if termination is None:
+        termination = Termination()
     seed = task.seed if seed is None else int(seed)
     q_home = robot.initial_pose if task.q_home is None else robot._q12(task.q_home, "q_home")
     sol = {
@@ -604,7 +625,7 @@ def plan_assembly_motion(
 
     def add(seg: MotionSegment) -> bool:
         segments.append(seg)
-        if seg.status != PlanStatus.solved:
+        if seg.status != Status.success:
             return False
         if seg.trajectory is not None:
             trajs.append(seg.trajectory)
@@ -617,7 +638,7 @@ def plan_assembly_motion(
             q_a,
             q_b,
             planner=task.planner,
-            time_limit=tl,
+            termination=termination.within(task.segment_time_budget),
             seed=seed + k,
             resolution=task.resolution,
         )
@@ -642,7 +663,7 @@ def plan_assembly_motion(
     def line(name, q_a, T_goal, held, width, held_names) -> MotionSegment:
         v = validator(name, held)
         r = _line_planner(robot).plan(
-            v, q_a, T_goal, step=task.line_step, resolution=task.resolution
+            v, q_a, T_goal, step=task.line_step, resolution=task.resolution, termination=termination
         )
         traj = timing(r.path, v) if r.solved else None
         length = float(_core.path_length(r.path)) if len(r.path) > 1 else 0.0
@@ -670,16 +691,16 @@ def plan_assembly_motion(
         traj = Trajectory(t, np.tile(q, (n, 1)), z, z.copy())
         segments.append(
             MotionSegment(
-                name, "gripper", PlanStatus.solved, "", q[None].copy(), traj, w_to, held_names
+                name, "gripper", Status.success, "", q[None].copy(), traj, w_to, held_names
             )
         )
         trajs.append(traj)
         widths.append(w_from + (w_to - w_from) * (t / task.gripper_time)[:, None])
 
     def end() -> MotionPlan:
-        failed = next((s for s in segments if s.status != PlanStatus.solved), None)
+        failed = next((s for s in segments if s.status != Status.success), None)
         return MotionPlan(
-            status=PlanStatus.solved if failed is None else failed.status,
+            status=Status.success if failed is None else failed.status,
             segments=segments,
             trajectory=_concat(trajs) if trajs else None,
             gripper=np.concatenate([w if k == 0 else w[1:] for k, w in enumerate(widths)])
@@ -699,7 +720,7 @@ def plan_assembly_motion(
         g_open,
         nothing,
     )
-    if s.status != PlanStatus.solved:
+    if s.status != Status.success:
         return end()
     q = s.path[-1]
     held_names = tuple(solution.parts)
@@ -710,7 +731,7 @@ def plan_assembly_motion(
     else:
         T_lift = tcp_poses(robot, robot._q12(solution.q_lift, "solution.q_lift"))
     s = line(SegmentName.LIFT, q, T_lift, held_closed, g_closed, held_names)
-    if s.status != PlanStatus.solved:
+    if s.status != Status.success:
         return end()
     if not plan12(
         SegmentName.TRANSFER, s.path[-1], sol["q_preassembly"], held_closed, g_closed, held_names, 1
@@ -724,7 +745,7 @@ def plan_assembly_motion(
         g_closed,
         held_names,
     )
-    if s.status != PlanStatus.solved or not task.release:
+    if s.status != Status.success or not task.release:
         return end()
     q = s.path[-1]
     gripper(SegmentName.RELEASE, q, g_closed, g_open, nothing)

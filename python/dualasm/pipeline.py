@@ -344,7 +344,7 @@ def _motion(task: Task, world: World, search, attempts: int):
         scene=world.scene(),
         planner=task.planner.name,
         seed=task.seed,
-        time_limit=task.planner.time_limit,
+        segment_time_budget=task.planner.time_limit,
         # 0.005 rad per joint between checked states moves the hand at most ~3 mm at full
         # reach: the 2 cm default can step over a finger grazing a part.
         resolution=0.005,

@@ -201,7 +201,7 @@ print("OK")
 
 MOTION = """
 import time, numpy as np, dualasm
-from dualasm.motion import plan_motion
+from dualasm.motion import Termination, plan_motion
 robot = dualasm.Robot.nextage()
 scene = dualasm.Scene(robot)
 q0 = np.asarray(robot.initial_pose, dtype=float)
@@ -221,7 +221,7 @@ def test_plan_motion_rejects_an_absurd_resolution_at_once(resolution):
 t0 = time.monotonic()
 @expect(dualasm.InputError, "resolution must be in [1e-05, 1] rad")
 def _():
-    plan_motion(robot, scene, q0, q1, resolution={resolution!r}, time_limit=1)
+    plan_motion(robot, scene, q0, q1, resolution={resolution!r}, termination=Termination(1))
 assert time.monotonic() - t0 < 0.5
 print("OK")
 """,
@@ -236,10 +236,10 @@ def test_plan_motion_at_the_finest_resolution_honours_the_time_limit():
         + """
 for limit in (0.3, 1.0):
     t0 = time.monotonic()
-    r = plan_motion(robot, scene, q0, q1, resolution=1e-5, time_limit=limit)
+    r = plan_motion(robot, scene, q0, q1, resolution=1e-5, termination=Termination(limit))
     wall = time.monotonic() - t0
     print(r.status, round(wall, 3))
-    assert r.status.name in ("solved", "timeout"), r.message
+    assert r.status.name in ("success", "timeout"), r.message
     assert wall < limit + 0.5, wall
 print("OK")
 """,
@@ -258,7 +258,10 @@ import signal, sys
 signal.signal(signal.SIGINT, signal.default_int_handler)
 print("planning", flush=True)
 try:
-    plan_motion(robot, scene, q0, q1, resolution=1e-5, time_limit=120, shortcut_attempts=10**6)
+    plan_motion(
+        robot, scene, q0, q1, resolution=1e-5, termination=Termination(120),
+        shortcut_attempts=10**6,
+    )
 except KeyboardInterrupt:
     print("OK", flush=True)
     sys.exit(0)

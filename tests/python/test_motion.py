@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import dualasm
-from dualasm import MotionStatus as PlanStatus
+from dualasm._core import Status, Termination
 from dualasm.motion import tcp_poses
 
 RESOLUTION = 0.02
@@ -116,8 +116,10 @@ def test_reference_straight_line_collides(problem):
 @pytest.mark.parametrize("planner", ["rrtconnect", "bitrrt"])
 def test_path_is_valid_and_simplified_not_longer(robot, problem, planner):
     check, q0, qg = problem
-    r = dualasm.plan_motion(robot, check, q0, qg, planner=planner, seed=1, time_limit=10.0)
-    assert r.status == PlanStatus.solved, r.message
+    r = dualasm.plan_motion(
+        robot, check, q0, qg, planner=planner, seed=1, termination=Termination(10.0)
+    )
+    assert r.status == Status.success, r.message
     assert r.solved
     np.testing.assert_array_equal(r.path[0], q0)
     np.testing.assert_array_equal(r.path[-1], qg)
@@ -134,8 +136,12 @@ def test_same_seed_same_path(robot, problem):
     check, q0, qg = problem
     # A generous cap: the same seed gives the same path whenever the work fits the budget
     # (a loaded machine may otherwise cut the shortcutting short at the default 5 s).
-    a = dualasm.plan_motion(robot, check, q0, qg, planner="rrtconnect", seed=7, time_limit=120)
-    b = dualasm.plan_motion(robot, check, q0, qg, planner="rrtconnect", seed=7, time_limit=120)
+    a = dualasm.plan_motion(
+        robot, check, q0, qg, planner="rrtconnect", seed=7, termination=Termination(120)
+    )
+    b = dualasm.plan_motion(
+        robot, check, q0, qg, planner="rrtconnect", seed=7, termination=Termination(120)
+    )
     assert a.solved and b.solved
     assert not a.simplification_cut_short and not b.simplification_cut_short
     np.testing.assert_array_equal(a.raw_path, b.raw_path)
@@ -152,7 +158,7 @@ def test_invalid_start_names_the_pair(robot, problem):
     q_bad[:6] = right_up
     assert not check(q_bad)
     r = dualasm.plan_motion(robot, check, q_bad, qg)
-    assert r.status == PlanStatus.invalid_start
+    assert r.status == Status.invalid_start
     assert ("RARM_TCP", "plate") in r.colliding_pairs or any(
         b == "plate" and a.startswith("R") for a, b in r.colliding_pairs
     )
@@ -171,14 +177,16 @@ def test_out_of_limits_goal_and_bad_input(robot, problem):
     q = qg.copy()
     q[9] = 10.0
     r = dualasm.plan_motion(robot, check, q0, q)
-    assert r.status == PlanStatus.invalid_goal
+    assert r.status == Status.invalid_goal
     assert "LARM_JOINT3" in r.message
     with pytest.raises(dualasm.InputError, match="expected one of"):
         dualasm.plan_motion(robot, check, q0, qg, planner="rrt_connect")
     with pytest.raises(dualasm.InputError, match=r"\(12,\)"):
         dualasm.plan_motion(robot, check, q0[:6], qg)
-    with pytest.raises(ValueError, match="time_limit"):
-        dualasm.plan_motion(robot, check, q0, qg, time_limit=-1)
+    with pytest.raises(ValueError, match="time_budget"):
+        dualasm.plan_motion(robot, check, q0, qg, termination=Termination(-1))
+    with pytest.raises(dualasm.InputError, match="termination must be"):
+        dualasm.plan_motion(robot, check, q0, qg, termination=5.0)
     with pytest.raises(dualasm.InputError, match="scene must be"):
         dualasm.plan_motion(robot, 42, q0, qg)
 
@@ -198,9 +206,11 @@ def test_enclosed_goal_times_out_within_the_limit(robot):
     qg = q0.copy()
     qg[1] -= 0.8
     t0 = time.perf_counter()
-    r = dualasm.plan_motion(robot, dualasm.CallbackValidator(enclosed(qg)), q0, qg, time_limit=0.5)
+    r = dualasm.plan_motion(
+        robot, dualasm.CallbackValidator(enclosed(qg)), q0, qg, termination=Termination(0.5)
+    )
     wall = time.perf_counter() - t0
-    assert r.status == PlanStatus.timeout
+    assert r.status == Status.timeout
     assert len(r.path) == 0
     assert 0.5 <= wall <= 0.5 + 0.15
     assert "0.5" in r.message
@@ -227,7 +237,7 @@ def test_ctrl_c_stops_a_long_plan(robot):
     try:
         t0 = time.perf_counter()
         with pytest.raises(KeyboardInterrupt):
-            dualasm.plan_motion(robot, check, q0, qg, time_limit=30.0)
+            dualasm.plan_motion(robot, check, q0, qg, termination=Termination(30.0))
         assert time.perf_counter() - t0 < 5.0  # far below the 30 s limit, with slack for load
     finally:
         signal.signal(signal.SIGINT, previous)
@@ -278,7 +288,7 @@ def test_straight_line_into_an_obstacle_is_infeasible(robot):
     box = LinkPoints(robot, {"lid": (p - [0.1, 0.1, 0.08], p - [-0.1, -0.1, 0.06])}, radius=0.01)
     assert box(q0)
     r = dualasm.plan_straight_line(robot, box, q0, displacement=[[0, 0, 0], [0, 0, -0.1]])
-    assert r.status == PlanStatus.infeasible
+    assert r.status == Status.infeasible
     assert any(b == "lid" for _, b in r.colliding_pairs)
     with pytest.raises(dualasm.InputError, match="exactly one"):
         dualasm.plan_straight_line(robot, box, q0)
@@ -381,7 +391,7 @@ def test_assembly_motion(robot):
     np.testing.assert_allclose(plan.gripper[-1], sol.gripper_closed)
     assert plan.duration == pytest.approx(traj.t[-1])
     d = plan.to_dict()
-    assert d["status"] == "solved" and len(d["segments"]) == 6
+    assert d["status"] == "success" and len(d["segments"]) == 6
     # The insertion ends where the solution says (TCP poses of q_assembly).
     np.testing.assert_allclose(
         tcp_poses(robot, traj.q[-1]), tcp_poses(robot, sol.q_assembly), atol=1e-5
@@ -396,7 +406,7 @@ def test_assembly_motion_reports_the_failed_segment(robot):
     plan = dualasm.plan_assembly_motion(task, sol)
     assert not plan.solved
     assert plan.failed_segment == "insert"
-    assert plan.status == PlanStatus.infeasible
+    assert plan.status == Status.infeasible
     assert any(b == "wall" for _, b in plan.segments[-1].colliding_pairs)
 
 
@@ -443,7 +453,7 @@ def test_scene_invalid_start_names_the_pair(robot, plate_scene):
     T[:3, 3] = [0.35, -0.05, -0.02]  # right TCP inside the plate
     q[:6] = robot.ik("right", T, q_seed=q[:6], timeout=0.05)
     r = dualasm.plan_motion(robot, plate_scene, q, reference_goal(robot), held={})
-    assert r.status == PlanStatus.invalid_start
+    assert r.status == Status.invalid_start
     assert any("plate" in p for p in r.colliding_pairs), r.colliding_pairs
     assert "plate" in r.message
 
@@ -473,3 +483,24 @@ def test_scene_rrt_default_range_does_not_stall(robot, plate_scene):
         assert r.validity_checks < 150_000, f"seed {seed}: {r.validity_checks} checks"
         dense = dualasm._core.densify_path(r.path, RESOLUTION)
         assert np.all(plate_scene.is_valid_batch(dense, {}))
+
+
+def test_cancel_from_another_thread_gives_cancelled(robot):
+    """termination.cancel() from another thread ends the plan with Status.cancelled, no
+    exception (Ctrl-C raises KeyboardInterrupt, see above)."""
+    import threading
+
+    q0 = robot.initial_pose
+    qg = q0.copy()
+    qg[1] -= 0.8
+    termination = Termination()  # no budget: only the cancel ends this unreachable goal
+    timer = threading.Timer(0.2, termination.cancel)
+    timer.start()
+    try:
+        r = dualasm.plan_motion(
+            robot, dualasm.CallbackValidator(enclosed(qg)), q0, qg, termination=termination
+        )
+    finally:
+        timer.cancel()
+    assert r.status == Status.cancelled, r.message
+    assert len(r.path) == 0

@@ -19,6 +19,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <iomanip>
 #include <mutex>
 #include <random>
 #include <sstream>
@@ -59,7 +60,7 @@ void to_state(const Vector12& q, ob::State* s) {
 }
 
 /// Counts calls to the user's validator (thread safe). With a stop condition (the plan's
-/// deadline and interrupt, polled every kStopPoll calls), every state is invalid once it has
+/// termination, polled every kStopPoll calls), every state is invalid once it has
 /// fired: a long motion check, a shortcut or a path re-check at a fine resolution then ends at
 /// once, and nothing that was not checked passes as valid.
 class CountedValidator {
@@ -255,9 +256,6 @@ struct Setup {
 };
 
 void check_options(const MotionPlannerOptions& o) {
-  if (!(o.time_limit > 0) || !std::isfinite(o.time_limit))
-    throw InputError("time_limit must be a finite number > 0 s, got " +
-                     std::to_string(o.time_limit));
   check_resolution(o.resolution, "resolution");
   if (!(o.goal_bias >= 0 && o.goal_bias <= 1))
     throw InputError("goal_bias must be in [0, 1], got " + std::to_string(o.goal_bias));
@@ -433,24 +431,6 @@ const char* to_string(PlannerType type) {
   return "?";
 }
 
-const char* to_string(PlanStatus status) {
-  switch (status) {
-    case PlanStatus::Solved:
-      return "solved";
-    case PlanStatus::Timeout:
-      return "timeout";
-    case PlanStatus::InvalidStart:
-      return "invalid_start";
-    case PlanStatus::InvalidGoal:
-      return "invalid_goal";
-    case PlanStatus::Infeasible:
-      return "infeasible";
-    case PlanStatus::Interrupted:
-      return "interrupted";
-  }
-  return "?";
-}
-
 MotionPlanner::MotionPlanner(const RobotModel& model, const StateValidator& validator)
     : validator_(&validator) {
   for (Arm arm : {Arm::Right, Arm::Left}) {
@@ -472,13 +452,15 @@ MotionPlanner::MotionPlanner(const Vector12& lower, const Vector12& upper,
 }
 
 MotionPlanResult MotionPlanner::plan(const Vector12& start, const Vector12& goal,
-                                     const MotionPlannerOptions& o) const {
+                                     const MotionPlannerOptions& o,
+                                     const Termination& termination) const {
   const auto t0 = Clock::now();
   check_options(o);
   require_finite(start, "q_start");
   require_finite(goal, "q_goal");
+  const double budget = termination.remaining();  // s, for messages and the check's grace
   MotionPlanResult r;
-  const auto finish = [&](PlanStatus status, std::string message) {
+  const auto finish = [&](Status status, std::string message) {
     r.status = status;
     r.message = std::move(message);
     r.total_time = seconds_since(t0);
@@ -487,45 +469,42 @@ MotionPlanResult MotionPlanner::plan(const Vector12& start, const Vector12& goal
 
   // Start and goal: limits first, then validity (with the colliding pairs).
   if (auto v = limit_violation(start, lower_, upper_); !v.empty())
-    return finish(PlanStatus::InvalidStart, "start: " + v);
+    return finish(Status::InvalidStart, "start: " + v);
   if (auto v = limit_violation(goal, lower_, upper_); !v.empty())
-    return finish(PlanStatus::InvalidGoal, "goal: " + v);
+    return finish(Status::InvalidGoal, "goal: " + v);
   r.validity_checks += 2;
   if (!validator_->is_valid(start)) {
     r.colliding_pairs = validator_->describe_collision(start);
-    return finish(PlanStatus::InvalidStart,
+    return finish(Status::InvalidStart,
                   "start is in collision" +
                       (r.colliding_pairs.empty() ? "" : ": " + pairs_text(r.colliding_pairs)));
   }
   if (!validator_->is_valid(goal)) {
     r.colliding_pairs = validator_->describe_collision(goal);
-    return finish(PlanStatus::InvalidGoal,
+    return finish(Status::InvalidGoal,
                   "goal is in collision" +
                       (r.colliding_pairs.empty() ? "" : ": " + pairs_text(r.colliding_pairs)));
   }
 
+  if (termination.should_stop()) {
+    const Status why = termination.reason();
+    return finish(why, why == Status::Cancelled ? "cancelled before planning"
+                                                : "the time budget ran out before planning");
+  }
   Setup setup(lower_, upper_, *validator_, o);
-  const auto deadline =
-      t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(o.time_limit));
-  std::atomic<bool> interrupted{false}, out_of_iterations{false};
+  std::atomic<bool> out_of_iterations{false};
   std::atomic<long> iterations{0};
+  // OMPL's termination condition: the caller's termination and max_iterations.
   const std::function<bool()> stop = [&] {
     if (o.max_iterations > 0 && ++iterations > o.max_iterations) out_of_iterations = true;
-    if (out_of_iterations || interrupted) return true;
-    if (Clock::now() >= deadline) return true;
-    if (o.interrupt && o.interrupt()) interrupted = true;
-    return interrupted.load();
+    return out_of_iterations || termination.should_stop();
   };
-  // Simplification: the same budget, but not the planner's iteration count.
-  const std::function<bool()> stop_simplifying = [&] {
-    if (interrupted || Clock::now() >= deadline) return true;
-    if (o.interrupt && o.interrupt()) interrupted = true;
-    return interrupted.load();
-  };
-
-  // Every validity check polls the budget too: one motion at a fine resolution is many
-  // thousand checks, longer than the planner's own polling between iterations.
+  // Simplification: the same termination, but not the planner's iteration count. Every
+  // validity check polls it too: one motion at a fine resolution is many thousand checks,
+  // longer than the planner's own polling between iterations.
+  const std::function<bool()> stop_simplifying = [&] { return termination.should_stop(); };
   setup.counted.set_stop(stop_simplifying);
+  const auto cancelled = [&] { return termination.reason() == Status::Cancelled; };
 
   auto pdef = std::make_shared<ob::ProblemDefinition>(setup.si);
   {
@@ -542,33 +521,36 @@ MotionPlanResult MotionPlanner::plan(const Vector12& start, const Vector12& goal
   r.planning_time = seconds_since(t_plan);
   const auto collect_checks = [&] { r.validity_checks += setup.counted.checks(); };
 
-  if (interrupted) {
+  if (cancelled()) {
     collect_checks();
-    return finish(PlanStatus::Interrupted,
-                  "interrupted after " + std::to_string(r.planning_time) + " s of planning");
+    return finish(Status::Cancelled,
+                  "cancelled after " + std::to_string(r.planning_time) + " s of planning");
   }
-  if (status == ob::PlannerStatus::INVALID_START) {
+  // A stopped validator answers "invalid": OMPL may then reject the start it was handed.
+  const bool stopped = setup.counted.stopped() && !pdef->hasExactSolution();
+  if (status == ob::PlannerStatus::INVALID_START && !stopped) {
     collect_checks();
-    return finish(PlanStatus::InvalidStart, "OMPL rejected the start state");
+    return finish(Status::InvalidStart, "OMPL rejected the start state");
   }
-  if (status == ob::PlannerStatus::INVALID_GOAL ||
-      status == ob::PlannerStatus::UNRECOGNIZED_GOAL_TYPE) {
+  if (!stopped && (status == ob::PlannerStatus::INVALID_GOAL ||
+                   status == ob::PlannerStatus::UNRECOGNIZED_GOAL_TYPE)) {
     collect_checks();
-    return finish(PlanStatus::InvalidGoal, "OMPL rejected the goal state");
+    return finish(Status::InvalidGoal, "OMPL rejected the goal state");
   }
-  if (status == ob::PlannerStatus::CRASH || status == ob::PlannerStatus::ABORT) {
+  if (!stopped && (status == ob::PlannerStatus::CRASH || status == ob::PlannerStatus::ABORT)) {
     collect_checks();
-    return finish(PlanStatus::Infeasible,
-                  std::string("OMPL's planner stopped: ") + status.asString());
+    return finish(Status::Infeasible, std::string("OMPL's planner stopped: ") + status.asString());
   }
   if (!pdef->hasExactSolution()) {
     collect_checks();
     std::ostringstream s;
-    s << "no path within "
-      << (out_of_iterations ? std::to_string(o.max_iterations) + " iterations"
-                            : std::to_string(o.time_limit) + " s")
-      << " (" << to_string(o.planner) << ", " << setup.counted.checks() << " validity checks)";
-    return finish(PlanStatus::Timeout, s.str());
+    s << "no path within ";
+    if (out_of_iterations)
+      s << o.max_iterations << " iterations";
+    else
+      s << "the time budget (" << std::setprecision(3) << budget << " s)";
+    s << " (" << to_string(o.planner) << ", " << setup.counted.checks() << " validity checks)";
+    return finish(Status::Timeout, s.str());
   }
 
   const auto& solution = static_cast<const og::PathGeometric&>(*pdef->getSolutionPath());
@@ -586,15 +568,15 @@ MotionPlanResult MotionPlanner::plan(const Vector12& start, const Vector12& goal
   // Independent dense re-check of what is returned, once: the simplified path, or the raw one
   // when that is shorter or the simplified path fails. Never return a path longer than the raw.
   // The check gets a short grace past the deadline (it is normally milliseconds); when that
-  // runs out too, no path is returned: it is not known to be valid.
-  const auto grace = std::chrono::duration_cast<Clock::duration>(
-      std::chrono::duration<double>(std::min(0.25, 0.1 + 0.05 * o.time_limit)));
-  const auto check_deadline = std::max(deadline, Clock::now()) + grace;
-  setup.counted.set_stop([&] {
-    if (interrupted || Clock::now() >= check_deadline) return true;
-    if (o.interrupt && o.interrupt()) interrupted = true;
-    return interrupted.load();
-  });
+  // runs out too, or the termination is cancelled, no path is returned: it is not known to be
+  // valid.
+  auto check_deadline = Clock::time_point::max();
+  if (termination.deadline() != Clock::time_point::max()) {
+    const auto grace = std::chrono::duration_cast<Clock::duration>(
+        std::chrono::duration<double>(std::min(0.25, 0.1 + 0.05 * budget)));
+    check_deadline = std::max(termination.deadline(), Clock::now()) + grace;
+  }
+  setup.counted.set_stop([&] { return cancelled() || Clock::now() >= check_deadline; });
   const CountedValidator& counted = setup.counted;
   FunctionValidator recheck([&counted](const Vector12& q) { return counted(q); });
   const auto densely_valid = [&](const JointPath& p) {
@@ -609,35 +591,31 @@ MotionPlanResult MotionPlanner::plan(const Vector12& start, const Vector12& goal
   if (counted.stopped()) {
     collect_checks();
     r.path.clear();
-    if (interrupted) return finish(PlanStatus::Interrupted, "interrupted in the final path check");
+    if (cancelled()) return finish(Status::Cancelled, "cancelled in the final path check");
     std::ostringstream s;
-    s << "the time limit (" << o.time_limit << " s) ran out in the final check of the path at "
-      << "resolution " << o.resolution << " rad";
-    return finish(PlanStatus::Timeout, s.str());
+    s << "the time budget (" << std::setprecision(3) << budget
+      << " s) ran out in the final check of the path at resolution " << o.resolution << " rad";
+    return finish(Status::Timeout, s.str());
   }
   if (!checked_valid) {
     collect_checks();
     r.path.clear();
-    return finish(PlanStatus::Infeasible,
+    return finish(Status::Infeasible,
                   "the planner's path failed the dense re-check: is the validator deterministic?");
   }
   collect_checks();
-  if (interrupted) return finish(PlanStatus::Interrupted, "interrupted while simplifying");
-  return finish(PlanStatus::Solved,
-                r.simplification_cut_short ? "simplification cut short by the time limit" : "");
+  if (cancelled()) return finish(Status::Cancelled, "cancelled while simplifying");
+  return finish(Status::Success,
+                r.simplification_cut_short ? "simplification cut short by the time budget" : "");
 }
 
 JointPath MotionPlanner::simplify(const JointPath& input, const MotionPlannerOptions& o,
-                                  double time_limit) const {
+                                  const Termination& termination) const {
   check_options(o);
   if (input.size() < 3) return input;
   Setup setup(lower_, upper_, *validator_, o);
-  const auto deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                                           std::chrono::duration<double>(time_limit));
   JointPath out = input;
-  const std::function<bool()> stop = [&] {
-    return Clock::now() >= deadline || (o.interrupt && o.interrupt());
-  };
+  const std::function<bool()> stop = [&] { return termination.should_stop(); };
   setup.counted.set_stop(stop);  // a stopped check is a failed one: `input` is returned
   simplify_path(setup.si, setup.counted, out, o, stop);
   const CountedValidator& counted = setup.counted;

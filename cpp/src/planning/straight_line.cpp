@@ -46,7 +46,8 @@ void check_options(const StraightLineOptions& o) {
 StraightLineResult plan_straight_line(const std::array<const IkSolver*, 2>& ik,
                                       const StateValidator& validator, const Vector12& q_start,
                                       const std::array<Eigen::Isometry3d, 2>& T_goal,
-                                      const StraightLineOptions& o) {
+                                      const StraightLineOptions& o,
+                                      const Termination& termination) {
   const auto t0 = Clock::now();
   check_options(o);
   require_finite(q_start, "q_start");
@@ -55,7 +56,7 @@ StraightLineResult plan_straight_line(const std::array<const IkSolver*, 2>& ik,
   const RobotModel& model = ik[0]->model();
 
   StraightLineResult r;
-  const auto finish = [&](PlanStatus status, std::string message) {
+  const auto finish = [&](Status status, std::string message) {
     r.status = status;
     r.message = std::move(message);
     r.time = std::chrono::duration<double>(Clock::now() - t0).count();
@@ -79,7 +80,7 @@ StraightLineResult plan_straight_line(const std::array<const IkSolver*, 2>& ik,
   ++r.validity_checks;
   if (!validator.is_valid(q_start)) {
     r.colliding_pairs = validator.describe_collision(q_start);
-    return finish(PlanStatus::InvalidStart,
+    return finish(Status::InvalidStart,
                   "straight line starts in collision" +
                       (r.colliding_pairs.empty() ? "" : ": " + pairs_text(r.colliding_pairs)));
   }
@@ -88,7 +89,15 @@ StraightLineResult plan_straight_line(const std::array<const IkSolver*, 2>& ik,
                                                     ik[1]->make_workspace()};
   r.path.push_back(q_start);
   Vector12 q_prev = q_start;
+  const auto stopped = [&](double s) {
+    const Status why = termination.reason();
+    std::ostringstream m;
+    m << (why == Status::Cancelled ? "cancelled" : "out of time") << " at " << 100.0 * s
+      << " % of the straight line";
+    return finish(why, m.str());
+  };
   for (int k = 1; k <= steps; ++k) {
+    if (termination.should_stop()) return stopped(static_cast<double>(k - 1) / steps);
     const double s = static_cast<double>(k) / steps;
     Vector12 q = q_prev;
     for (Arm arm : {Arm::Right, Arm::Left}) {
@@ -99,20 +108,24 @@ StraightLineResult plan_straight_line(const std::array<const IkSolver*, 2>& ik,
       T.translation() = (1 - s) * T_start[a].translation() + s * T_goal[a].translation();
       T.linear() = rot_start[a].slerp(s, rot_goal[a]).toRotationMatrix();
       const Vector6 seed = q_prev.segment<kArmDof>(off);
-      IkResult sol = ik[a]->solve_from(T, seed, o.ik, *ws[a]);
-      if (!sol.ok) sol = ik[a]->solve(T, &seed, o.ik, *ws[a]);
+      // The waypoint's IK gets at most what is left of the termination.
+      IkOptions ik_options = o.ik;
+      ik_options.timeout = std::min(o.ik.timeout, termination.remaining());
+      IkResult sol = ik[a]->solve_from(T, seed, ik_options, *ws[a]);
+      if (!sol.ok) sol = ik[a]->solve(T, &seed, ik_options, *ws[a]);
+      if (!sol.ok && termination.should_stop()) return stopped(s);
       std::ostringstream where;
       where << to_string(arm) << " arm at " << 100.0 * s << " % of the line";
       if (!sol.ok)
-        return finish(PlanStatus::Infeasible, "no IK solution for the " + where.str() + " (" +
-                                                  std::to_string(sol.position_error) + " m off)");
+        return finish(Status::Infeasible, "no IK solution for the " + where.str() + " (" +
+                                              std::to_string(sol.position_error) + " m off)");
       const Vector6 jump = (sol.q - seed).cwiseAbs();
       Eigen::Index j;
       if (jump.maxCoeff(&j) > o.max_joint_step) {
         std::ostringstream m;
         m << "joint jump of " << jump[j] << " rad at " << model.joint_names(arm)[j] << " on the "
           << where.str() << " (max_joint_step " << o.max_joint_step << " rad)";
-        return finish(PlanStatus::Infeasible, m.str());
+        return finish(Status::Infeasible, m.str());
       }
       q.segment<kArmDof>(off) = sol.q;
     }
@@ -134,25 +147,26 @@ StraightLineResult plan_straight_line(const std::array<const IkSolver*, 2>& ik,
         std::ostringstream m;
         m << "collision at " << 100.0 * (k - 1 + t) / steps << " % of the straight line"
           << (r.colliding_pairs.empty() ? "" : ": " + pairs_text(r.colliding_pairs));
-        return finish(PlanStatus::Infeasible, m.str());
+        return finish(Status::Infeasible, m.str());
       }
     }
     if (r.max_line_error > o.line_tolerance) {
       std::ostringstream m;
       m << "the TCP leaves the straight line by " << r.max_line_error << " m (line_tolerance "
         << o.line_tolerance << " m) at " << 100.0 * s << " % of the line";
-      return finish(PlanStatus::Infeasible, m.str());
+      return finish(Status::Infeasible, m.str());
     }
     r.path.push_back(q);
     q_prev = q;
   }
-  return finish(PlanStatus::Solved, "");
+  return finish(Status::Success, "");
 }
 
 StraightLineResult plan_straight_line(const std::array<const IkSolver*, 2>& ik,
                                       const StateValidator& validator, const Vector12& q_start,
                                       const std::array<Eigen::Vector3d, 2>& displacement,
-                                      const StraightLineOptions& options) {
+                                      const StraightLineOptions& options,
+                                      const Termination& termination) {
   require_finite(q_start, "q_start");
   if (!ik[0] || !ik[1]) throw InputError("plan_straight_line needs two IK solvers");
   std::array<Eigen::Isometry3d, 2> goal;
@@ -162,7 +176,7 @@ StraightLineResult plan_straight_line(const std::array<const IkSolver*, 2>& ik,
     goal[a] = ik[a]->model().fk(arm, q_start.segment<kArmDof>(arm_offset(arm)));
     goal[a].translation() += displacement[a];
   }
-  return plan_straight_line(ik, validator, q_start, goal, options);
+  return plan_straight_line(ik, validator, q_start, goal, options, termination);
 }
 
 }  // namespace dualasm

@@ -374,7 +374,7 @@ void enforce_limits(const TimeParameterizationOptions& o, TimedPath& out) {
 
 TimedPath at_rest(const Eigen::MatrixXd& waypoints) {
   TimedPath out;
-  out.status = PlanStatus::Solved;
+  out.status = Status::Success;
   out.t = Eigen::VectorXd::Zero(1);
   out.s = Eigen::VectorXd::Zero(1);
   out.q = waypoints.topRows(1);
@@ -412,7 +412,7 @@ TimedPath time_optimal_trajectory(const Eigen::MatrixXd& waypoints,
   out.qd.row(0).setZero();
   out.qd.row(out.qd.rows() - 1).setZero();
   enforce_limits(options, out);
-  out.status = PlanStatus::Solved;
+  out.status = Status::Success;
   return out;
 }
 

@@ -71,13 +71,14 @@ TEST(MotionBudget, AbsurdResolutionIsAnInputErrorNamingIt) {
   for (const double res : {1e-9, 1e-7, 9.9e-6, 0.0, -0.02, 1.5, double(INFINITY), double(NAN)}) {
     MotionPlannerOptions o;
     o.resolution = res;
-    o.time_limit = 1;
     const auto t0 = Clock::now();
-    const std::string msg = input_error([&] { planner.plan(unit(0, -1), unit(0, 1), o); });
+    const std::string msg =
+        input_error([&] { planner.plan(unit(0, -1), unit(0, 1), o, Termination(1.0)); });
     EXPECT_NE(msg.find("resolution"), std::string::npos) << msg;
     EXPECT_NE(msg.find("[1e-05, 1]"), std::string::npos) << msg;
     EXPECT_LT(seconds_since(t0), 0.05) << res;  // at once, before any planning
-    EXPECT_THROW(planner.simplify({unit(0, -1), unit(1, 1), unit(0, 1)}, o, 1.0), InputError);
+    EXPECT_THROW(planner.simplify({unit(0, -1), unit(1, 1), unit(0, 1)}, o, Termination(1.0)),
+                 InputError);
   }
   EXPECT_EQ(v.checks.load(), 0);
   EXPECT_THROW(check_resolution(1e-9), InputError);
@@ -102,13 +103,13 @@ TEST(MotionBudget, TimeLimitHoldsAtTheFinestResolution) {
     MotionPlannerOptions o;
     o.planner = type;
     o.resolution = kMinResolution;
-    o.time_limit = 0.5;
+    const double budget = 0.5;
     const auto t0 = Clock::now();
-    const MotionPlanResult r = planner.plan(unit(0, -0.8), goal, o);
+    const MotionPlanResult r = planner.plan(unit(0, -0.8), goal, o, Termination(budget));
     const double wall = seconds_since(t0);
-    EXPECT_EQ(r.status, PlanStatus::Timeout) << to_string(type) << ": " << r.message;
+    EXPECT_EQ(r.status, Status::Timeout) << to_string(type) << ": " << r.message;
     EXPECT_TRUE(r.path.empty());
-    EXPECT_LT(wall, o.time_limit + 0.3) << to_string(type);
+    EXPECT_LT(wall, budget + 0.3) << to_string(type);
   }
 }
 
@@ -118,14 +119,14 @@ TEST(MotionBudget, SolvableProblemAtTheFinestResolutionEndsWithinTheLimit) {
   const MotionPlanner planner(kLower, kUpper, v);
   MotionPlannerOptions o;
   o.resolution = kMinResolution;
-  o.time_limit = 0.5;
+  const double budget = 0.5;
   const auto t0 = Clock::now();
-  const MotionPlanResult r = planner.plan(unit(0, -1), unit(0, 1), o);
+  const MotionPlanResult r = planner.plan(unit(0, -1), unit(0, 1), o, Termination(budget));
   const double wall = seconds_since(t0);
-  EXPECT_LT(wall, o.time_limit + 0.3);
-  EXPECT_TRUE(r.status == PlanStatus::Solved || r.status == PlanStatus::Timeout)
+  EXPECT_LT(wall, budget + 0.3);
+  EXPECT_TRUE(r.status == Status::Success || r.status == Status::Timeout)
       << to_string(r.status) << ": " << r.message;
-  if (r.status == PlanStatus::Solved) {
+  if (r.status == Status::Success) {
     const SlowBall fresh(Vector12::Zero(), 0.6);
     EXPECT_TRUE(check_path(fresh, r.path, kMinResolution).valid);
   } else {
@@ -133,21 +134,20 @@ TEST(MotionBudget, SolvableProblemAtTheFinestResolutionEndsWithinTheLimit) {
   }
 }
 
-TEST(MotionBudget, InterruptStopsALongMotionCheck) {
+TEST(MotionBudget, StopFunctionStopsALongMotionCheck) {
   const Vector12 goal = unit(0, 0.8);
   SlowBall v(goal, 0.35, 0.2);
   const MotionPlanner planner(kLower, kUpper, v);
   MotionPlannerOptions o;
   o.resolution = kMinResolution;
-  o.time_limit = 30.0;
   const auto t0 = Clock::now();
-  o.interrupt = [&] { return Clock::now() - t0 > std::chrono::milliseconds(100); };
-  const MotionPlanResult r = planner.plan(unit(0, -0.8), goal, o);
-  EXPECT_EQ(r.status, PlanStatus::Interrupted) << r.message;
+  const Termination stop(30.0, [&] { return Clock::now() - t0 > std::chrono::milliseconds(100); });
+  const MotionPlanResult r = planner.plan(unit(0, -0.8), goal, o, stop);
+  EXPECT_EQ(r.status, Status::Cancelled) << r.message;
   EXPECT_LT(seconds_since(t0), 0.4);
 }
 
-TEST(MotionBudget, SimplifyHonoursItsTimeLimitAtTheFinestResolution) {
+TEST(MotionBudget, SimplifyHonoursItsTerminationAtTheFinestResolution) {
   SlowBall v(unit(5, 1.4), 0.01);  // out of the way: every shortcut is valid but long to check
   const MotionPlanner planner(kLower, kUpper, v);
   JointPath path;
@@ -155,7 +155,7 @@ TEST(MotionBudget, SimplifyHonoursItsTimeLimitAtTheFinestResolution) {
   MotionPlannerOptions o;
   o.resolution = kMinResolution;
   const auto t0 = Clock::now();
-  const JointPath out = planner.simplify(path, o, 0.3);
+  const JointPath out = planner.simplify(path, o, Termination(0.3));
   EXPECT_LT(seconds_since(t0), 0.3 + 0.3);
   EXPECT_LE(path_length(out), path_length(path) + 1e-9);
 }

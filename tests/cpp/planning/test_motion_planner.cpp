@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <mutex>
+#include <thread>
 
 #include "dualasm/core/errors.h"
 #include "dualasm/planning/joint_path.h"
@@ -105,10 +106,10 @@ TEST(MotionPlanner, EveryPlannerReturnsAValidShorterPath) {
                     PlannerType::RrtStar, PlannerType::Prm}) {
     MotionPlannerOptions o;
     o.planner = type;
-    o.time_limit = type == PlannerType::RrtStar ? 0.5 : 5.0;
+    const double budget = type == PlannerType::RrtStar ? 0.5 : 5.0;
     o.seed = 3;
-    const MotionPlanResult r = planner.plan(p.start, p.goal, o);
-    ASSERT_EQ(r.status, PlanStatus::Solved) << to_string(type) << ": " << r.message;
+    const MotionPlanResult r = planner.plan(p.start, p.goal, o, Termination(budget));
+    ASSERT_EQ(r.status, Status::Success) << to_string(type) << ": " << r.message;
     EXPECT_EQ(r.path.front(), p.start);
     EXPECT_EQ(r.path.back(), p.goal);
     EXPECT_EQ(r.raw_path.front(), p.start);
@@ -118,7 +119,7 @@ TEST(MotionPlanner, EveryPlannerReturnsAValidShorterPath) {
     EXPECT_LE(r.length, r.raw_length + 1e-12) << to_string(type);
     EXPECT_NEAR(r.length, path_length(r.path), 1e-12);
     EXPECT_GT(r.validity_checks, 0);
-    EXPECT_LE(r.total_time, o.time_limit + 0.2);
+    EXPECT_LE(r.total_time, budget + 0.2);
   }
 }
 
@@ -131,9 +132,8 @@ TEST(MotionPlanner, RrtWithThePaperSettingsSolvesNearlyAlways) {
   for (std::uint64_t seed = 0; seed < 20; ++seed) {
     MotionPlannerOptions o;
     o.seed = seed;
-    o.time_limit = 5.0;
-    const MotionPlanResult r = planner.plan(p.start, p.goal, o);
-    if (r.status != PlanStatus::Solved) continue;
+    const MotionPlanResult r = planner.plan(p.start, p.goal, o, Termination(5.0));
+    if (r.status != Status::Success) continue;
     ++solved;
     shorter += r.length / r.raw_length;
   }
@@ -150,11 +150,11 @@ TEST(MotionPlanner, SameSeedGivesTheSamePathBitForBit) {
     o.planner = type;
     o.seed = 42;
     // Wall time only as a cap the work fits in, even on a loaded machine.
-    o.time_limit = 120.0;
+    const double budget = 120.0;
     if (type == PlannerType::RrtStar) o.max_iterations = 2000;  // anytime: bound by iterations
-    const MotionPlanResult a = planner.plan(p.start, p.goal, o);
-    const MotionPlanResult b = planner.plan(p.start, p.goal, o);
-    ASSERT_EQ(a.status, PlanStatus::Solved) << to_string(type) << ": " << a.message;
+    const MotionPlanResult a = planner.plan(p.start, p.goal, o, Termination(budget));
+    const MotionPlanResult b = planner.plan(p.start, p.goal, o, Termination(budget));
+    ASSERT_EQ(a.status, Status::Success) << to_string(type) << ": " << a.message;
     ASSERT_FALSE(a.simplification_cut_short || b.simplification_cut_short) << to_string(type);
     ASSERT_EQ(a.raw_path.size(), b.raw_path.size()) << to_string(type);
     ASSERT_EQ(a.path.size(), b.path.size()) << to_string(type);
@@ -163,8 +163,8 @@ TEST(MotionPlanner, SameSeedGivesTheSamePathBitForBit) {
     for (std::size_t i = 0; i < a.path.size(); ++i)
       EXPECT_EQ(a.path[i], b.path[i]) << to_string(type);
     o.seed = 43;
-    const MotionPlanResult c = planner.plan(p.start, p.goal, o);
-    ASSERT_EQ(c.status, PlanStatus::Solved);
+    const MotionPlanResult c = planner.plan(p.start, p.goal, o, Termination(budget));
+    ASSERT_EQ(c.status, Status::Success);
     EXPECT_NE(a.raw_path, c.raw_path) << to_string(type) << ": the seed has no effect";
   }
 }
@@ -173,12 +173,12 @@ TEST(MotionPlanner, StartInCollisionNamesThePair) {
   Problem p;
   const MotionPlanner planner(kLower, kUpper, p.validator);
   const MotionPlanResult r = planner.plan(Vector12::Zero(), p.goal);
-  EXPECT_EQ(r.status, PlanStatus::InvalidStart);
+  EXPECT_EQ(r.status, Status::InvalidStart);
   ASSERT_EQ(r.colliding_pairs.size(), 1u);
   EXPECT_EQ(r.colliding_pairs[0], CollisionPair("robot", "ball0"));
   EXPECT_NE(r.message.find("robot – ball0"), std::string::npos) << r.message;
   const MotionPlanResult g = planner.plan(p.start, Vector12::Zero());
-  EXPECT_EQ(g.status, PlanStatus::InvalidGoal);
+  EXPECT_EQ(g.status, Status::InvalidGoal);
   EXPECT_FALSE(g.colliding_pairs.empty());
 }
 
@@ -186,9 +186,9 @@ TEST(MotionPlanner, OutOfLimitsNamesTheJoint) {
   Problem p;
   const MotionPlanner planner(kLower, kUpper, p.validator);
   const MotionPlanResult r = planner.plan(unit(7, 2.0), p.goal);
-  EXPECT_EQ(r.status, PlanStatus::InvalidStart);
+  EXPECT_EQ(r.status, Status::InvalidStart);
   EXPECT_NE(r.message.find("LARM_JOINT1"), std::string::npos) << r.message;
-  EXPECT_EQ(planner.plan(p.start, unit(0, -3.0)).status, PlanStatus::InvalidGoal);
+  EXPECT_EQ(planner.plan(p.start, unit(0, -3.0)).status, Status::InvalidGoal);
 }
 
 TEST(MotionPlanner, EnclosedGoalTimesOutWithinTheLimit) {
@@ -199,31 +199,44 @@ TEST(MotionPlanner, EnclosedGoalTimesOutWithinTheLimit) {
   for (auto type : {PlannerType::Rrt, PlannerType::RrtConnect}) {
     MotionPlannerOptions o;
     o.planner = type;
-    o.time_limit = 0.5;
+    const double budget = 0.5;
     const auto t0 = std::chrono::steady_clock::now();
-    const MotionPlanResult r = planner.plan(unit(0, -0.8), goal, o);
+    const MotionPlanResult r = planner.plan(unit(0, -0.8), goal, o, Termination(budget));
     const double wall =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    EXPECT_EQ(r.status, PlanStatus::Timeout) << to_string(type);
+    EXPECT_EQ(r.status, Status::Timeout) << to_string(type);
     EXPECT_TRUE(r.path.empty());
-    EXPECT_LE(wall, o.time_limit + 0.1) << to_string(type);
-    EXPECT_GE(wall, o.time_limit - 0.01);
+    EXPECT_LE(wall, budget + 0.1) << to_string(type);
+    EXPECT_GE(wall, budget - 0.01);
   }
 }
 
-TEST(MotionPlanner, InterruptStopsPromptly) {
+TEST(MotionPlanner, StopFunctionCancelsPromptly) {
   const Vector12 goal = unit(0, 0.8);
   BallValidator validator({{goal, 0.35}}, 0.2);
   const MotionPlanner planner(kLower, kUpper, validator);
-  MotionPlannerOptions o;
-  o.time_limit = 10.0;
   const auto t0 = std::chrono::steady_clock::now();
-  o.interrupt = [&] {
-    return std::chrono::steady_clock::now() - t0 > std::chrono::milliseconds(100);
-  };
-  const MotionPlanResult r = planner.plan(unit(0, -0.8), goal, o);
-  EXPECT_EQ(r.status, PlanStatus::Interrupted);
+  const Termination stop(
+      10.0, [&] { return std::chrono::steady_clock::now() - t0 > std::chrono::milliseconds(100); });
+  const MotionPlanResult r = planner.plan(unit(0, -0.8), goal, {}, stop);
+  EXPECT_EQ(r.status, Status::Cancelled);
   EXPECT_LT(r.total_time, 0.3);
+}
+
+TEST(MotionPlanner, CancelFromAnotherThreadEndsThePlan) {
+  const Vector12 goal = unit(0, 0.8);
+  BallValidator validator({{goal, 0.35}}, 0.2);
+  const MotionPlanner planner(kLower, kUpper, validator);
+  const Termination termination;  // no budget: only cancel() ends this unreachable goal
+  std::thread canceller([termination] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    termination.cancel();
+  });
+  const MotionPlanResult r = planner.plan(unit(0, -0.8), goal, {}, termination);
+  canceller.join();
+  EXPECT_EQ(r.status, Status::Cancelled) << r.message;
+  EXPECT_TRUE(r.path.empty());
+  EXPECT_EQ(termination.reason(), Status::Cancelled);
 }
 
 TEST(MotionPlanner, IterationLimitEndsTheSearch) {
@@ -232,8 +245,8 @@ TEST(MotionPlanner, IterationLimitEndsTheSearch) {
   const MotionPlanner planner(kLower, kUpper, validator);
   MotionPlannerOptions o;
   o.max_iterations = 200;
-  const MotionPlanResult r = planner.plan(unit(0, -0.8), goal, o);
-  EXPECT_EQ(r.status, PlanStatus::Timeout);
+  const MotionPlanResult r = planner.plan(unit(0, -0.8), goal, o, Termination());
+  EXPECT_EQ(r.status, Status::Timeout);
   EXPECT_NE(r.message.find("200 iterations"), std::string::npos) << r.message;
 }
 
@@ -241,9 +254,8 @@ TEST(MotionPlanner, BadOptionsAreInputErrors) {
   Problem p;
   const MotionPlanner planner(kLower, kUpper, p.validator);
   MotionPlannerOptions o;
-  o.time_limit = 0;
-  EXPECT_THROW(planner.plan(p.start, p.goal, o), InputError);
-  o = {};
+  // A spent budget is no input error: the query times out at once.
+  EXPECT_EQ(planner.plan(p.start, p.goal, o, Termination(0.0)).status, Status::Timeout);
   o.resolution = -1;
   EXPECT_THROW(planner.plan(p.start, p.goal, o), InputError);
   o = {};
@@ -263,7 +275,7 @@ TEST(MotionPlanner, SimplifyNeverLengthensAndKeepsValidity) {
   JointPath detour = {p.start, p.start + unit(2, 1.0), p.goal + unit(2, 1.0), p.goal};
   ASSERT_TRUE(check_path(p.validator, detour, 0.02).valid);
   MotionPlannerOptions o;
-  const JointPath s = planner.simplify(detour, o, 1.0);
+  const JointPath s = planner.simplify(detour, o, Termination(1.0));
   EXPECT_LE(path_length(s), path_length(detour));
   EXPECT_TRUE(sweep_valid(p.validator, s, o.resolution));
   EXPECT_EQ(s.front(), p.start);
@@ -290,7 +302,7 @@ TEST(MotionPlanner, ReturnedPathIsDenselyCheckedExactlyOnce) {
   MotionPlannerOptions o;
   o.seed = 7;
   const MotionPlanResult r = planner.plan(p.start, p.goal, o);
-  ASSERT_EQ(r.status, PlanStatus::Solved) << r.message;
+  ASSERT_EQ(r.status, Status::Success) << r.message;
   // The states a dense check of the returned path visits, in its order.
   const RecordingValidator dense(p.validator);
   ASSERT_TRUE(check_path(dense, r.path, o.resolution).valid);

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <limits>
 
 #include "dualasm/core/errors.h"
 #include "dualasm/planning/straight_line.h"
@@ -66,7 +67,7 @@ TEST_F(StraightLineTest, BothTcpsStayOnTheirLines) {
                                             Eigen::Vector3d(0, 0, 0.1)};
   StraightLineOptions o;
   const StraightLineResult r = plan_straight_line(ik(), free_space, q0, d, o);
-  ASSERT_EQ(r.status, PlanStatus::Solved) << r.message;
+  ASSERT_EQ(r.status, Status::Success) << r.message;
   EXPECT_EQ(r.path.front(), q0);
   EXPECT_LE(r.max_line_error, o.line_tolerance);
   for (Arm arm : {Arm::Right, Arm::Left}) {
@@ -97,7 +98,7 @@ TEST_F(StraightLineTest, HoldingArmDoesNotMove) {
   const Vector12 q0 = initial_pose();
   const StraightLineResult r = plan_straight_line(
       ik(), free_space, q0, {Eigen::Vector3d::Zero(), Eigen::Vector3d(0.0, 0.0, 0.05)});
-  ASSERT_EQ(r.status, PlanStatus::Solved) << r.message;
+  ASSERT_EQ(r.status, Status::Success) << r.message;
   for (const auto& q : r.path) EXPECT_EQ(q.head<6>(), q0.head<6>());
 }
 
@@ -110,7 +111,7 @@ TEST_F(StraightLineTest, CollisionOnTheLineIsInfeasibleAndNamed) {
   ASSERT_TRUE(box.is_valid(q0));
   const StraightLineResult r =
       plan_straight_line(ik(), box, q0, {Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, 0.1)});
-  EXPECT_EQ(r.status, PlanStatus::Infeasible);
+  EXPECT_EQ(r.status, Status::Infeasible);
   ASSERT_FALSE(r.colliding_pairs.empty());
   EXPECT_EQ(r.colliding_pairs[0].second, "box");
   EXPECT_NE(r.message.find("LARM_TCP"), std::string::npos) << r.message;
@@ -121,7 +122,7 @@ TEST_F(StraightLineTest, UnreachableLineIsInfeasible) {
                                     0.01);
   const StraightLineResult r = plan_straight_line(
       ik(), free_space, initial_pose(), {Eigen::Vector3d(2.0, 0, 0), Eigen::Vector3d::Zero()});
-  EXPECT_EQ(r.status, PlanStatus::Infeasible);
+  EXPECT_EQ(r.status, Status::Infeasible);
   EXPECT_NE(r.message.find("right arm"), std::string::npos) << r.message;
 }
 
@@ -136,4 +137,28 @@ TEST_F(StraightLineTest, BadOptionsAreInputErrors) {
   EXPECT_THROW(plan_straight_line({left_.get(), right_.get()}, free_space, initial_pose(),
                                   {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()}),
                InputError);
+}
+
+TEST_F(StraightLineTest, TerminationStopsTheLine) {
+  const LinkSpheresVsBox free_space(*model_, Eigen::Vector3d(5, 5, 5), Eigen::Vector3d(6, 6, 6),
+                                    0.01);
+  const std::array<Eigen::Vector3d, 2> d = {Eigen::Vector3d(0, 0, 0.1), Eigen::Vector3d::Zero()};
+  const Termination cancelled;
+  cancelled.cancel();
+  const StraightLineResult c =
+      plan_straight_line(ik(), free_space, initial_pose(), d, {}, cancelled);
+  EXPECT_EQ(c.status, Status::Cancelled) << c.message;
+  EXPECT_EQ(c.path.size(), 1u);  // the start only: no waypoint was solved
+  const StraightLineResult t =
+      plan_straight_line(ik(), free_space, initial_pose(), d, {}, Termination(0.0));
+  EXPECT_EQ(t.status, Status::Timeout) << t.message;
+  // A line stopped half way by a stop function: fewer waypoints than the whole line.
+  const StraightLineResult whole = plan_straight_line(ik(), free_space, initial_pose(), d);
+  ASSERT_EQ(whole.status, Status::Success) << whole.message;
+  int polls = 0;
+  const Termination half(std::numeric_limits<double>::infinity(),
+                         [&] { return ++polls > static_cast<int>(whole.path.size()) / 2; });
+  const StraightLineResult h = plan_straight_line(ik(), free_space, initial_pose(), d, {}, half);
+  EXPECT_EQ(h.status, Status::Cancelled) << h.message;
+  EXPECT_LT(h.path.size(), whole.path.size());
 }

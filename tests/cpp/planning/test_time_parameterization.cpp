@@ -37,7 +37,7 @@ Eigen::MatrixXd line(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
 /// Every sample within the full limits (up to round-off), at rest at both ends, times rising.
 void expect_valid(const TimedPath& r, const Eigen::MatrixXd& w,
                   const TimeParameterizationOptions& o) {
-  ASSERT_EQ(r.status, PlanStatus::Solved) << r.message;
+  ASSERT_EQ(r.status, Status::Success) << r.message;
   const Eigen::Index M = r.t.size();
   ASSERT_GE(M, 2);
   EXPECT_EQ(r.q.rows(), M);
@@ -203,7 +203,7 @@ TEST(TimeParameterization, SingleWaypointIsOneSampleAtRest) {
   w << 0.1, 0.2, 0.3;
   const TimedPath r =
       time_optimal_trajectory(w, limits(Eigen::VectorXd::Ones(3), Eigen::VectorXd::Ones(3)));
-  ASSERT_EQ(r.status, PlanStatus::Solved);
+  ASSERT_EQ(r.status, Status::Success);
   ASSERT_EQ(r.t.size(), 1);
   EXPECT_EQ(r.q, w);
   EXPECT_EQ(r.qd.norm(), 0.0);

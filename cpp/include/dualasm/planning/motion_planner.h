@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "dualasm/core/status.h"
+#include "dualasm/core/termination.h"
 #include "dualasm/core/types.h"
 #include "dualasm/planning/joint_path.h"
 #include "dualasm/planning/state_validator.h"
@@ -24,21 +26,8 @@ enum class PlannerType { Rrt, RrtConnect, BiTrrt, RrtStar, Prm };
 PlannerType planner_from_string(const std::string& name);
 const char* to_string(PlannerType type);
 
-/// Outcome of a motion query, like OMPL's PlannerStatus.
-enum class PlanStatus {
-  Solved,        ///< a valid path from start to goal
-  Timeout,       ///< no solution within the time limit (or max_iterations)
-  InvalidStart,  ///< start outside the limits or invalid (colliding_pairs names why)
-  InvalidGoal,   ///< goal outside the limits or invalid
-  Infeasible,    ///< no solution exists as posed (e.g. a straight line that cannot be followed)
-  Interrupted,   ///< stopped by the caller's interrupt callback (Ctrl-C)
-};
-const char* to_string(PlanStatus status);
-
 struct MotionPlannerOptions {
   PlannerType planner = PlannerType::Rrt;
-  /// s; covers planning, simplification and the final check.
-  double time_limit = 5.0;
   /// Same seed, same inputs → the same path, bit for bit (for rrt, rrtconnect, bitrrt; for
   /// rrtstar and prm only with max_iterations, since they otherwise use the whole time).
   std::uint64_t seed = 0;
@@ -62,22 +51,25 @@ struct MotionPlannerOptions {
   int smooth_steps = 5;
   /// Planner iterations (termination-condition evaluations) before giving up; 0 = unlimited.
   long max_iterations = 0;
-  /// Polled while planning; returning true stops the plan with status Interrupted.
-  std::function<bool()> interrupt;
 };
 
+/// s, the budget of a motion query when the caller gives no termination.
+inline constexpr double kDefaultMotionBudget = 5.0;
+
 struct MotionPlanResult {
-  PlanStatus status = PlanStatus::Timeout;
-  std::string message;                         ///< why, for anything but Solved
+  /// Success, Timeout (budget or max_iterations), Cancelled, InvalidStart, InvalidGoal or
+  /// Infeasible (OMPL gave up, or the path failed the dense re-check).
+  Status status = Status::Timeout;
+  std::string message;                         ///< why, for anything but Success
   std::vector<CollisionPair> colliding_pairs;  ///< for InvalidStart / InvalidGoal
   JointPath raw_path;                          ///< the planner's path (rad)
-  JointPath path;                              ///< after simplification (rad); empty unless Solved
+  JointPath path;                              ///< after simplification (rad); empty unless Success
   double raw_length = 0.0;                     ///< rad, 12-D
   double length = 0.0;                         ///< rad, 12-D
   double planning_time = 0.0;                  ///< s, to the first solution
   double simplification_time = 0.0;            ///< s
   double total_time = 0.0;                     ///< s, everything including set-up and checks
-  bool simplification_cut_short = false;       ///< the time limit ended simplification early
+  bool simplification_cut_short = false;       ///< the termination ended simplification early
   long validity_checks = 0;                    ///< calls to the validator
 };
 
@@ -95,15 +87,20 @@ class MotionPlanner {
   const Vector12& upper() const { return upper_; }
   const StateValidator& validator() const { return *validator_; }
 
-  /// A path from start to goal (q12, rad). Bad options (non-finite values, time_limit ≤ 0,
-  /// resolution ≤ 0, goal_bias outside [0, 1]) throw InputError; everything else is a status.
+  /// A path from start to goal (q12, rad) before `termination` fires (it covers planning,
+  /// simplification and the final check; OMPL's own termination condition is built from it
+  /// and max_iterations). Bad options (non-finite values, resolution ≤ 0, goal_bias outside
+  /// [0, 1]) throw InputError; everything else is a status (Timeout / Cancelled when the
+  /// termination fires before a checked path exists).
   MotionPlanResult plan(const Vector12& start, const Vector12& goal,
-                        const MotionPlannerOptions& options = {}) const;
+                        const MotionPlannerOptions& options = {},
+                        const Termination& termination = Termination(kDefaultMotionBudget)) const;
 
-  /// Shortcut / reduce / smooth an existing valid path within `time_limit` (s), with the
-  /// options' seed, resolution and simplification settings.
+  /// Shortcut / reduce / smooth an existing valid path until `termination` fires, with the
+  /// options' seed, resolution and simplification settings; never longer than `path`, and
+  /// `path` itself when the result cannot be checked in time.
   JointPath simplify(const JointPath& path, const MotionPlannerOptions& options,
-                     double time_limit) const;
+                     const Termination& termination) const;
 
  private:
   Vector12 lower_, upper_;

@@ -7,10 +7,11 @@
 #include <string>
 #include <vector>
 
+#include "dualasm/core/status.h"
+#include "dualasm/core/termination.h"
 #include "dualasm/core/types.h"
 #include "dualasm/kinematics/ik_solver.h"
 #include "dualasm/planning/joint_path.h"
-#include "dualasm/planning/motion_planner.h"
 #include "dualasm/planning/state_validator.h"
 
 namespace dualasm {
@@ -21,11 +22,12 @@ struct StraightLineOptions {
   double max_joint_step = 0.15;  ///< rad, a larger change of any joint between waypoints is a jump
   double resolution = 0.02;      ///< rad, collision-check resolution between waypoints
   double line_tolerance = 1e-3;  ///< m, largest TCP distance from the line at checked states
-  IkOptions ik;                  ///< per waypoint
+  IkOptions ik;  ///< per waypoint (its timeout is cut to what is left of the termination)
 };
 
 struct StraightLineResult {
-  PlanStatus status = PlanStatus::Infeasible;  ///< Solved, InvalidStart or Infeasible
+  /// Success, InvalidStart, Infeasible, or Timeout / Cancelled when the termination fired.
+  Status status = Status::Infeasible;
   std::string message;
   std::vector<CollisionPair> colliding_pairs;  ///< at the first invalid state, if any
   JointPath path;               ///< IK waypoints q12 (rad), from q_start to the last pose
@@ -38,16 +40,19 @@ struct StraightLineResult {
 /// the straight line between them (world frame; an arm whose goal equals its start pose holds
 /// still). `ik` = {right solver, left solver}, both on the same model. Failures (IK, jump,
 /// collision, leaving the line) return Infeasible with a message naming the arm and the
-/// fraction of the line where it happened; a start in collision returns InvalidStart.
+/// fraction of the line where it happened; a start in collision returns InvalidStart. The line
+/// (its IK included) stops with Timeout / Cancelled once `termination` fires.
 StraightLineResult plan_straight_line(const std::array<const IkSolver*, 2>& ik,
                                       const StateValidator& validator, const Vector12& q_start,
                                       const std::array<Eigen::Isometry3d, 2>& T_world_tcp_goal,
-                                      const StraightLineOptions& options = {});
+                                      const StraightLineOptions& options = {},
+                                      const Termination& termination = Termination());
 
 /// The same with a displacement (m, world frame) of each TCP at fixed orientation.
 StraightLineResult plan_straight_line(const std::array<const IkSolver*, 2>& ik,
                                       const StateValidator& validator, const Vector12& q_start,
                                       const std::array<Eigen::Vector3d, 2>& displacement,
-                                      const StraightLineOptions& options = {});
+                                      const StraightLineOptions& options = {},
+                                      const Termination& termination = Termination());
 
 }  // namespace dualasm

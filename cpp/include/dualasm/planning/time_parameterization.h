@@ -3,10 +3,17 @@
 // clamped cubic spline through the waypoints (chord-length parameter s in [0, 1]) timed by
 // TOPP-RA (Pham & Pham 2018, reachability analysis) on a uniform grid in s, then sampled every
 // dt. Starts and ends at rest. Works for any number of joints (12 for both arms).
+//
+// time_parameterize() is what a planned path gets: the spline's timing when the spline stays
+// valid (and near the waypoints), else the exact timing of the polyline, stopping at every
+// waypoint (rest_to_rest per segment).
 #include <Eigen/Core>
+#include <limits>
 #include <string>
+#include <vector>
 
-#include "dualasm/planning/motion_planner.h"
+#include "dualasm/core/status.h"
+#include "dualasm/planning/state_validator.h"
 
 namespace dualasm {
 
@@ -55,10 +62,11 @@ struct TimeParameterizationOptions {
 };
 
 /// A timed path sampled every dt (times slowdown) from rest to rest: t (M,) s, path parameter
-/// s (M,), q (M, n) rad, qd (M, n) rad/s, qdd (M, n) rad/s².
+/// s (M,) (the spline's, 0..1; for an exact timing the waypoint segment's index plus the
+/// fraction along it), q (M, n) rad, qd (M, n) rad/s, qdd (M, n) rad/s².
 struct TimedPath {
-  PlanStatus status = PlanStatus::Infeasible;  ///< Solved or Infeasible
-  std::string message;                         ///< why, when Infeasible
+  Status status = Status::Infeasible;  ///< Success or Infeasible
+  std::string message;                 ///< why, when Infeasible
   Eigen::VectorXd t;
   Eigen::VectorXd s;
   Eigen::MatrixXd q, qd, qdd;
@@ -66,6 +74,7 @@ struct TimedPath {
   /// limit (1 almost always); the sample spacing is slowdown · dt.
   double slowdown = 1.0;
   int grid_points = 0;  ///< TOPP-RA grid size used
+  bool exact = false;   ///< timed along the waypoint polyline, stopping at each waypoint
   double duration() const { return t.size() ? t[t.size() - 1] : 0.0; }
 };
 
@@ -76,5 +85,33 @@ struct TimedPath {
 /// waypoints throw InputError; a timing that numerics cannot find returns Infeasible.
 TimedPath time_optimal_trajectory(const Eigen::MatrixXd& waypoints,
                                   const TimeParameterizationOptions& options);
+
+/// The exact straight motion a → b (n,), rad, trapezoidal in time (triangular when short), all
+/// joints synchronised, at rest at both ends, within the options' full limits (no margins),
+/// sampled every ≤ dt. a = b gives one sample at rest.
+TimedPath rest_to_rest(const Eigen::VectorXd& a, const Eigen::VectorXd& b,
+                       const TimeParameterizationOptions& options);
+
+/// Timings at rest at their junctions, one after the other: each after the first loses its
+/// first sample (the previous one's last), times and s run on (s by the part's index).
+TimedPath concatenate(const std::vector<TimedPath>& parts);
+
+/// What the spline's timing must pass to be used instead of the exact one.
+struct SplineCheck {
+  /// Every sample, and the states between them at `resolution`, valid (nullptr: no check).
+  const StateValidator* validator = nullptr;
+  double resolution = 0.02;  ///< rad
+  /// rad, largest 12-D distance of a sample from the waypoint polyline.
+  double max_deviation = std::numeric_limits<double>::infinity();
+};
+
+/// The timing of a planned path (N, n) rad, at rest at both ends, every sample within the full
+/// limits: consecutive duplicate waypoints are dropped; one waypoint gives one sample at rest,
+/// two the exact rest_to_rest; more the time-optimal spline timing when it passes `check`, else
+/// (or when TOPP-RA fails) the exact timing of each segment, concatenated (`exact`). Bad
+/// input throws InputError as time_optimal_trajectory does.
+TimedPath time_parameterize(const Eigen::MatrixXd& waypoints,
+                            const TimeParameterizationOptions& options,
+                            const SplineCheck& check = {});
 
 }  // namespace dualasm

@@ -8,6 +8,7 @@
 #include <optional>
 
 #include "bind_ik_solver.h"
+#include "bind_planning.h"
 #include "convert.h"
 #include "dualasm/kinematics/ik_solver.h"
 #include "dualasm/planning/joint_path.h"
@@ -15,128 +16,10 @@
 #include "dualasm/planning/scene_validator.h"
 #include "dualasm/planning/state_validator.h"
 #include "dualasm/planning/straight_line.h"
-#include "signal_termination.h"
 
 namespace dualasm::bindings {
 
 namespace {
-
-Vector12 to_v12(const py::handle& h, const std::string& what) {
-  if (h.is_none()) throw InputError(what + " must be an array of 12 numbers, got None");
-  Array a = Array::ensure(h);
-  if (!a) throw InputError(what + " must be an array of numbers");
-  if (a.ndim() != 1 || a.shape(0) != kDualDof)
-    throw InputError(what + " has shape " + shape_of(a) +
-                     ", expected (12,): [RARM_JOINT0..5, LARM_JOINT0..5] in rad");
-  Vector12 v = Eigen::Map<const Vector12>(a.data());
-  require_finite(v, what);
-  return v;
-}
-
-JointPath to_path(const py::handle& h, const std::string& what) {
-  const auto M = to_matrix(h, kDualDof, what);
-  JointPath out(static_cast<std::size_t>(M.rows()));
-  for (Eigen::Index i = 0; i < M.rows(); ++i) out[i] = M.row(i).transpose();
-  return out;
-}
-
-py::array_t<double> from_path(const JointPath& path) {
-  py::array_t<double> out({static_cast<py::ssize_t>(path.size()), py::ssize_t(kDualDof)});
-  for (std::size_t i = 0; i < path.size(); ++i)
-    Eigen::Map<Vector12>(out.mutable_data() + kDualDof * i) = path[i];
-  return out;
-}
-
-/// A validator calling Python: takes the GIL per call. An exception in the callable is kept
-/// and re-raised when the C++ call returns; the state counts as invalid meanwhile.
-class CallbackValidator : public StateValidator {
- public:
-  CallbackValidator(py::function is_valid, py::object describe)
-      : is_valid_(std::move(is_valid)), describe_(std::move(describe)) {}
-  ~CallbackValidator() override {
-    py::gil_scoped_acquire gil;
-    is_valid_ = py::function();
-    describe_ = py::object();
-    error_.reset();
-  }
-  bool is_valid(const Vector12& q) const override {
-    py::gil_scoped_acquire gil;
-    if (failed()) return false;
-    try {
-      return py::cast<bool>(is_valid_(py::array_t<double>(kDualDof, q.data())));
-    } catch (py::error_already_set& e) {
-      keep(std::move(e));
-    } catch (const py::cast_error&) {
-      keep_message("the validity callable must return a bool");
-    }
-    return false;
-  }
-  std::vector<CollisionPair> describe_collision(const Vector12& q) const override {
-    py::gil_scoped_acquire gil;
-    if (describe_.is_none() || failed()) return {};
-    try {
-      return py::cast<std::vector<CollisionPair>>(
-          describe_(py::array_t<double>(kDualDof, q.data())));
-    } catch (py::error_already_set& e) {
-      keep(std::move(e));
-    }
-    return {};
-  }
-  /// With the GIL held: raise a kept exception, if any.
-  void rethrow() const {
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (error_) {
-      py::error_already_set e = std::move(*error_);
-      error_.reset();
-      throw e;
-    }
-    if (!message_.empty()) {
-      const std::string m = message_;
-      message_.clear();
-      throw InputError(m);
-    }
-  }
-  bool failed() const {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return error_.has_value() || !message_.empty();
-  }
-
- private:
-  void keep(py::error_already_set&& e) const {
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (!error_) error_.emplace(std::move(e));
-  }
-  void keep_message(const std::string& m) const {
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (message_.empty()) message_ = m;
-  }
-  py::function is_valid_;
-  py::object describe_;
-  mutable std::mutex mutex_;
-  mutable std::optional<py::error_already_set> error_;
-  mutable std::string message_;
-};
-
-/// Runs `call(termination)` with the GIL released. The termination is the caller's (None:
-/// `default_budget` s; 0: no budget) joined with Ctrl-C and, for a Python validator, with its
-/// failure: a callback that raises stops the call, and its exception is raised once the call
-/// has returned (before a KeyboardInterrupt the signal check caught).
-template <class Call>
-auto guarded(const StateValidator* validator, const std::optional<Termination>& termination,
-             double default_budget, Call&& call) {
-  SignalTermination guard(termination, termination ? 0.0 : default_budget);
-  const auto* callback = dynamic_cast<const CallbackValidator*>(validator);
-  const Termination t =
-      callback ? guard.get().with_stop([callback] { return callback->failed(); }) : guard.get();
-  std::optional<decltype(call(t))> out;
-  {
-    py::gil_scoped_release release;
-    out.emplace(call(t));
-  }
-  if (callback) callback->rethrow();
-  guard.rethrow();
-  return std::move(*out);
-}
 
 /// Keeps the validator alive as long as the planner.
 struct PyMotionPlanner {
@@ -156,12 +39,6 @@ std::array<Eigen::Isometry3d, 2> to_goal_pair(const py::handle& T) {
     throw InputError("T_world_tcp_goal must hold 2 poses (right, left) with shape (2, 4, 4), got " +
                      std::to_string(poses.size()));
   return {poses[0], poses[1]};
-}
-
-py::list pairs_list(const std::vector<CollisionPair>& pairs) {
-  py::list out;
-  for (const auto& p : pairs) out.append(py::make_tuple(p.first, p.second));
-  return out;
 }
 
 }  // namespace
@@ -328,7 +205,7 @@ void bind_motion_planner(py::module_& m) {
             o.max_iterations = max_iterations;
             const Vector12 start = to_v12(q_start, "q_start"), goal = to_v12(q_goal, "q_goal");
             return guarded(
-                p.validator.get(), termination, kDefaultMotionBudget,
+                {p.validator.get()}, termination, kDefaultMotionBudget,
                 [&](const Termination& t) { return p.planner->plan(start, goal, o, t); });
           },
           py::arg("q_start"), py::arg("q_goal"), py::kw_only(), py::arg("planner") = "rrt",
@@ -358,7 +235,7 @@ void bind_motion_planner(py::module_& m) {
             o.smooth = smooth;
             const JointPath in = to_path(path, "path");
             return from_path(
-                guarded(p.validator.get(), termination, 1.0,
+                guarded({p.validator.get()}, termination, 1.0,
                         [&](const Termination& t) { return p.planner->simplify(in, o, t); }));
           },
           py::arg("path"), py::kw_only(), py::arg("termination") = py::none(),
@@ -423,7 +300,7 @@ void bind_motion_planner(py::module_& m) {
             o.line_tolerance = line_tolerance;
             const Vector12 q0 = to_q12(q_start, *s.model, "q_start");
             const auto goal = to_goal_pair(T_goal);
-            return guarded(validator.get(), termination, 0.0, [&](const Termination& t) {
+            return guarded({validator.get()}, termination, 0.0, [&](const Termination& t) {
               return plan_straight_line({s.ik[0].get(), s.ik[1].get()}, *validator, q0, goal, o, t);
             });
           },
@@ -448,6 +325,8 @@ void bind_motion_planner(py::module_& m) {
       },
       py::arg("path"), py::arg("resolution"),
       "The path (N, 12) with states inserted so no joint moves more than resolution rad.");
+
+  bind_assembly_motion(m);
 }
 
 }  // namespace dualasm::bindings

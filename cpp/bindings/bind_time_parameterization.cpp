@@ -1,4 +1,7 @@
 // Python bindings of the time parameterisation: the clamped cubic spline and TOPP-RA timing.
+#include <limits>
+
+#include "bind_planning.h"
 #include "convert.h"
 #include "dualasm/planning/time_parameterization.h"
 
@@ -72,6 +75,8 @@ void bind_time_parameterization(py::module_& m) {
       .def_readonly("slowdown", &TimedPath::slowdown,
                     "≥ 1: uniform slow-down applied so every sample is within the limits.")
       .def_readonly("grid_points", &TimedPath::grid_points, "TOPP-RA grid size used.")
+      .def_readonly("exact", &TimedPath::exact,
+                    "Timed along the waypoint polyline, stopping at each waypoint.")
       .def_property_readonly("duration", &TimedPath::duration, "s, the last sample time.")
       .def_property_readonly(
           "solved", [](const TimedPath& r) { return r.status == Status::Success; },
@@ -109,6 +114,36 @@ void bind_time_parameterization(py::module_& m) {
       "(0: min(2000, max(100, 20 N))); TOPP-RA is given margin × the limits, and the samples\n"
       "never exceed the full limits (else the timing is slowed uniformly, see slowdown).\n"
       "Coinciding consecutive waypoints raise InputError. GIL released.");
+
+  m.def(
+      "time_parameterize",
+      [](const py::handle& waypoints, const py::handle& velocity_limits,
+         const py::handle& acceleration_limits, double dt,
+         const std::shared_ptr<StateValidator>& validator, double resolution,
+         double max_deviation) {
+        TimeParameterizationOptions o;
+        const Eigen::MatrixXd w = to_rows(waypoints, "waypoints", kWaypointsHint);
+        o.velocity_limits = per_joint(velocity_limits, w.cols(), "velocity_limits", "rad/s");
+        o.acceleration_limits =
+            per_joint(acceleration_limits, w.cols(), "acceleration_limits", "rad/s²");
+        o.dt = dt;
+        SplineCheck check;
+        check.validator = validator.get();
+        check.resolution = resolution;
+        check.max_deviation = max_deviation;
+        // No budget of its own: the termination only carries a failing callback's stop.
+        return guarded({validator.get()}, Termination(), 0.0,
+                       [&](const Termination&) { return time_parameterize(w, o, check); });
+      },
+      py::arg("waypoints"), py::arg("velocity_limits"), py::arg("acceleration_limits"),
+      py::kw_only(), py::arg("dt") = d.dt, py::arg("validator") = nullptr,
+      py::arg("resolution") = 0.02,
+      py::arg("max_deviation") = std::numeric_limits<double>::infinity(),
+      "The timing of a planned path (N, n) rad from rest to rest within the limits: the\n"
+      "time-optimal spline timing when every sample (densified at resolution rad) is valid for\n"
+      "`validator` (None: no check) and within max_deviation rad of the polyline, else the\n"
+      "exact timing stopping at each waypoint (exact = True). Duplicate waypoints are dropped.\n"
+      "GIL released.");
 }
 
 }  // namespace dualasm::bindings

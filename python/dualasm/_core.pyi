@@ -6,7 +6,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AssemblySearch', 'AssemblySolution', 'CallbackValidator', 'ClampedCubicSpline', 'Clearance', 'CollisionMesh', 'CollisionScene', 'FunnelStage', 'HandModel', 'HeldParts', 'IkSolver', 'InputError', 'MeshDiagnostics', 'MeshError', 'MotionPlanResult', 'MotionPlanner', 'Rasterizer', 'RobotModel', 'SceneValidator', 'SearchResult', 'StateValidator', 'Status', 'StraightLinePlanner', 'StraightLineResult', 'Termination', 'TimedPath', 'TriangleMesh', 'UrdfError', 'assembly_ik_seed', 'chord_length_parameters', 'densify_path', 'ik_seed_tables_built', 'kdl_ik_batch', 'load_mesh', 'mesh_cache_size', 'path_length', 'side_ok', 'symmetry_ok', 'time_optimal_trajectory']
+__all__: list[str] = ['AssemblyMotionResult', 'AssemblyMotionSegment', 'AssemblySearch', 'AssemblySolution', 'CallbackValidator', 'ClampedCubicSpline', 'Clearance', 'CollisionMesh', 'CollisionScene', 'FunnelStage', 'HandModel', 'HeldParts', 'IkSolver', 'InputError', 'MeshDiagnostics', 'MeshError', 'MotionPlanResult', 'MotionPlanner', 'Rasterizer', 'RobotModel', 'SceneValidator', 'SearchResult', 'StateValidator', 'Status', 'StraightLinePlanner', 'StraightLineResult', 'Termination', 'TimedPath', 'TriangleMesh', 'UrdfError', 'assembly_ik_seed', 'chord_length_parameters', 'densify_path', 'ik_seed_tables_built', 'kdl_ik_batch', 'load_mesh', 'mesh_cache_size', 'path_length', 'plan_assembly_motion', 'side_ok', 'symmetry_ok', 'time_optimal_trajectory', 'time_parameterize']
 class InputError(ValueError):
     pass
 class UrdfError(InputError):
@@ -726,6 +726,152 @@ class StraightLinePlanner:
         resolution (rad) between collision checks; line_tolerance (m). Stops with timeout /
         cancelled once `termination` fires (None: no budget; Ctrl-C still stops it).
         """
+class AssemblyMotionSegment:
+    """
+    One segment of an assembly motion: waypoints (rad), its timing from
+    t = 0 (s) and the jaw widths (m) per sample.
+    """
+    @property
+    def colliding_pairs(self) -> list:
+        """
+        [(a, b), ...] at the failing state, when named.
+        """
+    @property
+    def gripper(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        Jaw widths (M, 2) m per sample.
+        """
+    @property
+    def held(self) -> typing.Any:
+        """
+        (right, left) part names held (None: nothing).
+        """
+    @property
+    def kind(self) -> str:
+        """
+        'plan' (12-D plan), 'line' (straight TCP lines) or 'gripper' (jaws only).
+        """
+    @property
+    def length(self) -> float:
+        """
+        rad.
+        """
+    @property
+    def message(self) -> str:
+        """
+        Why, for anything but success.
+        """
+    @property
+    def name(self) -> str:
+        """
+        'to_pregrasp', 'approach', 'close', 'lift', 'transfer', 'insert', 'release',
+        'retreat' (dualasm.plan.SegmentName values).
+        """
+    @property
+    def path(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        Waypoints (N, 12) rad.
+        """
+    @property
+    def planning_time(self) -> float:
+        """
+        s.
+        """
+    @property
+    def q(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        Positions (M, 12) rad.
+        """
+    @property
+    def qd(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        Velocities (M, 12) rad/s.
+        """
+    @property
+    def qdd(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        Accelerations (M, 12) rad/s².
+        """
+    @property
+    def raw_length(self) -> float:
+        """
+        rad.
+        """
+    @property
+    def status(self) -> Status:
+        """
+        dualasm.Status.
+        """
+    @property
+    def t(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+        """
+        Sample times (M,) s from 0; empty unless success.
+        """
+    @property
+    def width(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+        """
+        Jaw widths (2,) m during the segment (a gripper segment: at its end).
+        """
+class AssemblyMotionResult:
+    """
+    The assembly motion: segments in order and the timed ones joined into one trajectory.
+    """
+    @property
+    def attached(self) -> typing.Annotated[numpy.typing.NDArray[numpy.bool], "[m, 2]"]:
+        """
+        (M, 2) bool: whether the right / left hand holds its part.
+        """
+    @property
+    def failed_segment(self) -> typing.Any:
+        """
+        Name of the first failed segment, or None.
+        """
+    @property
+    def gripper(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        Jaw widths (M, 2) m.
+        """
+    @property
+    def planning_time(self) -> float:
+        """
+        s, the whole call.
+        """
+    @property
+    def q(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        (M, 12) rad.
+        """
+    @property
+    def qd(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        (M, 12) rad/s.
+        """
+    @property
+    def qdd(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        (M, 12) rad/s².
+        """
+    @property
+    def segments(self) -> list[AssemblyMotionSegment]:
+        """
+        [AssemblyMotionSegment].
+        """
+    @property
+    def spans(self) -> list:
+        """
+        [(name, first, last)]: the samples of each timed segment (consecutive ones share
+        their boundary sample).
+        """
+    @property
+    def status(self) -> Status:
+        """
+        success when every segment is, else the first failed segment's.
+        """
+    @property
+    def t(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+        """
+        Sample times (M,) s of the joined timed segments.
+        """
 class ClampedCubicSpline:
     """
     Interpolating cubic spline with zero first derivative at both ends (scipy's
@@ -760,6 +906,11 @@ class TimedPath:
     def duration(self) -> float:
         """
         s, the last sample time.
+        """
+    @property
+    def exact(self) -> bool:
+        """
+        Timed along the waypoint polyline, stopping at each waypoint.
         """
     @property
     def grid_points(self) -> int:
@@ -1074,6 +1225,17 @@ def path_length(path: typing.Any) -> float:
     """
     Sum of the 12-D segment lengths (rad) of a path (N, 12).
     """
+def plan_assembly_motion(model: RobotModel, ik_right: IkSolver | None, ik_left: IkSolver | None, validators: collections.abc.Mapping[str, StateValidator], *, q_home: typing.Any, q_pregrasp: typing.Any, q_grasp: typing.Any, q_preassembly: typing.Any, q_assembly: typing.Any, parts: tuple[str | None, str | None], gripper_open: typing.Any, gripper_closed: typing.Any, q_lift: typing.Any = None, termination: Termination | None = None, planner: str = 'rrt', seed: typing.SupportsInt | typing.SupportsIndex = 0, segment_time_budget: typing.SupportsFloat | typing.SupportsIndex = 5.0, resolution: typing.SupportsFloat | typing.SupportsIndex = 0.02, velocity_scale: typing.SupportsFloat | typing.SupportsIndex = 1.0, acceleration_limits: typing.Any = ..., dt: typing.SupportsFloat | typing.SupportsIndex = 0.01, gripper_time: typing.SupportsFloat | typing.SupportsIndex = 0.5, line_step: typing.SupportsFloat | typing.SupportsIndex = 0.005, lift_height: typing.SupportsFloat | typing.SupportsIndex = 0.05, release: bool = False, retreat_distance: typing.SupportsFloat | typing.SupportsIndex = 0.05) -> AssemblyMotionResult:
+    """
+    The assembly motion of a search solution, GIL released: to_pregrasp (12-D plan),
+    approach (lines), close, lift (lines), transfer (12-D plan), insert (lines), and with
+    release: release, retreat. validators {segment name: StateValidator} for every moving
+    segment; keyframes q_* (12,) rad (q_lift None: straight up by lift_height m); parts
+    (right, left) names (None: that hand takes nothing); jaw widths (2,) m. Each 12-D
+    segment gets segment_time_budget s within `termination` (None: no budget; Ctrl-C
+    still stops it). Every segment is timed from rest to rest within velocity_scale x the
+    URDF velocity limits and acceleration_limits (12,) rad/s², sampled every dt s.
+    """
 def side_ok(arm: str, p_world: typing.Any, margin: typing.SupportsFloat | typing.SupportsIndex) -> bool:
     """
     Side constraint: the point p_world (3,) m of the part held by arm lies on that arm's
@@ -1092,5 +1254,13 @@ def time_optimal_trajectory(waypoints: typing.Any, velocity_limits: typing.Any, 
     (0: min(2000, max(100, 20 N))); TOPP-RA is given margin × the limits, and the samples
     never exceed the full limits (else the timing is slowed uniformly, see slowdown).
     Coinciding consecutive waypoints raise InputError. GIL released.
+    """
+def time_parameterize(waypoints: typing.Any, velocity_limits: typing.Any, acceleration_limits: typing.Any, *, dt: typing.SupportsFloat | typing.SupportsIndex = 0.01, validator: StateValidator = None, resolution: typing.SupportsFloat | typing.SupportsIndex = 0.02, max_deviation: typing.SupportsFloat | typing.SupportsIndex = ...) -> TimedPath:
+    """
+    The timing of a planned path (N, n) rad from rest to rest within the limits: the
+    time-optimal spline timing when every sample (densified at resolution rad) is valid for
+    `validator` (None: no check) and within max_deviation rad of the polyline, else the
+    exact timing stopping at each waypoint (exact = True). Duplicate waypoints are dropped.
+    GIL released.
     """
 __version__: str = '0.1.0'

@@ -19,16 +19,15 @@ foreign checkers).
 from __future__ import annotations
 
 import logging
-import time
 import weakref
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from . import _core
-from .plan import SegmentName
+from .plan import Segment, SegmentName, Trajectory
 
 Status = _core.Status
 Termination = _core.Termination
@@ -223,104 +222,11 @@ def tcp_poses(robot, q12) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- timing
-@dataclass(frozen=True)
-class Trajectory:
-    """A timed 12-D trajectory sampled every ``dt``: ``t`` (M,) s, ``q`` (M, 12) rad,
-    ``qd`` (M, 12) rad/s, ``qdd`` (M, 12) rad/s². Starts and ends at rest."""
-
-    t: np.ndarray
-    q: np.ndarray
-    qd: np.ndarray
-    qdd: np.ndarray
-
-    @property
-    def duration(self) -> float:
-        return float(self.t[-1]) if len(self.t) else 0.0
-
-    def shifted(self, t0: float) -> Trajectory:
-        return Trajectory(self.t + t0, self.q, self.qd, self.qdd)
-
-
 def _limits12(robot, value, what: str, unit: str) -> np.ndarray:
     v = np.broadcast_to(np.asarray(value, dtype=float), (12,)).copy()
     if not np.all(np.isfinite(v)) or np.any(v <= 0):
         raise _core.InputError(f"{what} must be > 0 {unit} (a number or (12,)), got {value!r}")
     return v
-
-
-def _dedupe(path: np.ndarray) -> np.ndarray:
-    keep = np.r_[True, np.linalg.norm(np.diff(path, axis=0), axis=1) > 1e-12]
-    return path[keep]
-
-
-def _time_optimal(path: np.ndarray, vmax: np.ndarray, amax: np.ndarray, dt: float) -> Trajectory:
-    """TOPP-RA (C++) along a clamped cubic spline through the waypoints (chord-length parameter).
-
-    TOPP-RA meets 0.98 × vmax and 0.95 × amax at its grid points; the C++ call slows the whole
-    timing if a sample between grid points still exceeds a full limit, _stretch re-checks it.
-    """
-    r = _core.time_optimal_trajectory(path, vmax, amax, dt=dt)
-    if not r.solved:
-        raise RuntimeError(f"TOPP-RA found no parameterisation: {r.message}")
-    return _stretch(Trajectory(r.t, r.q, r.qd, r.qdd), vmax, amax)
-
-
-def _stretch(traj: Trajectory, vmax: np.ndarray, amax: np.ndarray) -> Trajectory:
-    """Slows the whole trajectory uniformly until every sample is within the limits."""
-    r = max(
-        1.0,
-        float(np.max(np.abs(traj.qd) / vmax)),
-        float(np.sqrt(np.max(np.abs(traj.qdd) / amax))),
-    )
-    if r <= 1.0:
-        return traj
-    return Trajectory(traj.t * r, traj.q, traj.qd / r, traj.qdd / r**2)
-
-
-def _rest_to_rest(a: np.ndarray, b: np.ndarray, vmax, amax, dt: float) -> Trajectory:
-    """Exact straight joint motion a → b, trapezoidal in time, all joints synchronised."""
-    d = b - a
-    # Per-joint limits on the path parameter's speed and acceleration (s in [0, 1]).
-    with np.errstate(divide="ignore"):
-        sv = float(np.min(np.where(np.abs(d) > 0, vmax / np.abs(d), np.inf)))
-        sa = float(np.min(np.where(np.abs(d) > 0, amax / np.abs(d), np.inf)))
-    if not np.isfinite(sv):
-        return Trajectory(np.zeros(1), a[None].copy(), np.zeros((1, 12)), np.zeros((1, 12)))
-    t_acc = sv / sa
-    if sa * t_acc**2 >= 1.0:  # triangular profile
-        t_acc = float(np.sqrt(1.0 / sa))
-        sv = sa * t_acc
-        t_total = 2 * t_acc
-    else:
-        t_total = 2 * t_acc + (1.0 - sa * t_acc**2) / sv
-    n = max(2, int(np.ceil(t_total / dt)) + 1)
-    t = np.linspace(0.0, t_total, n)
-    s, sd, sdd = np.empty(n), np.empty(n), np.empty(n)
-    for i, ti in enumerate(t):
-        if ti < t_acc:
-            s[i], sd[i], sdd[i] = 0.5 * sa * ti**2, sa * ti, sa
-        elif ti > t_total - t_acc:
-            tr = t_total - ti
-            s[i], sd[i], sdd[i] = 1.0 - 0.5 * sa * tr**2, sa * tr, -sa
-        else:
-            s[i], sd[i], sdd[i] = 0.5 * sa * t_acc**2 + sv * (ti - t_acc), sv, 0.0
-    s[-1], sd[-1] = 1.0, 0.0
-    return Trajectory(t, a + s[:, None] * d, sd[:, None] * d, sdd[:, None] * d)
-
-
-def _concat(parts: Sequence[Trajectory]) -> Trajectory:
-    ts, qs, qds, qdds = [], [], [], []
-    t0 = 0.0
-    for k, p in enumerate(parts):
-        skip = 1 if k > 0 else 0  # the junction sample is shared (both at rest)
-        ts.append(p.t[skip:] + t0)
-        qs.append(p.q[skip:])
-        qds.append(p.qd[skip:])
-        qdds.append(p.qdd[skip:])
-        t0 += p.duration
-    return Trajectory(
-        np.concatenate(ts), np.concatenate(qs), np.concatenate(qds), np.concatenate(qdds)
-    )
 
 
 def time_parameterize(
@@ -341,7 +247,8 @@ def time_parameterize(
     spline must stay valid (``validator``, checked at ``resolution`` rad) and, if
     ``max_deviation`` (rad) is given, within that distance of the polyline — otherwise the path
     is timed exactly, segment by segment, stopping at each waypoint. The samples (every ``dt``
-    s) never exceed a limit.
+    s) never exceed a limit. Returns a :class:`dualasm.plan.Trajectory` with ``qd``, ``qdd``.
+    (C++: ``time_parameterize`` in planning/time_parameterization.h.)
     """
     path = np.asarray(path, dtype=float)
     if path.ndim != 2 or path.shape[1] != 12 or len(path) < 1:
@@ -352,44 +259,18 @@ def time_parameterize(
         raise _core.InputError("dt and velocity_scale must be > 0")
     vmax = velocity_scale * np.r_[robot.velocity_limits("right"), robot.velocity_limits("left")]
     amax = _limits12(robot, acceleration_limit, "acceleration_limit", "rad/s²")
-    path = _dedupe(path)
-    if len(path) == 1:
-        z = np.zeros((1, 12))
-        return Trajectory(np.zeros(1), path.copy(), z, z.copy())
-    if len(path) == 2:
-        return _rest_to_rest(path[0], path[1], vmax, amax, dt)
-    validator = None if validator is None else as_validator(validator)
-    try:
-        traj = _time_optimal(path, vmax, amax, dt)
-        if _spline_ok(traj, path, validator, resolution, max_deviation):
-            return traj
-        _log.info("time_parameterize: the spline leaves the checked path; timing it exactly")
-    except RuntimeError as e:  # TOPP-RA failure: fall back to the exact timing
-        _log.info("time_parameterize: %s; timing the path exactly", e)
-    return _concat([_rest_to_rest(a, b, vmax, amax, dt) for a, b in zip(path[:-1], path[1:])])
-
-
-def _spline_ok(traj, path, validator, resolution, max_deviation) -> bool:
-    q = traj.q
-    if validator is not None:
-        dense = _core.densify_path(q, resolution)
-        if not bool(np.all(validator.is_valid_batch(dense))):
-            return False
-    if max_deviation is not None:
-        if _max_distance_to_polyline(q, path) > max_deviation:
-            return False
-    return True
-
-
-def _max_distance_to_polyline(q: np.ndarray, path: np.ndarray) -> float:
-    a, b = path[:-1], path[1:]
-    d = b - a
-    len2 = np.maximum(np.einsum("ij,ij->i", d, d), 1e-300)
-    worst = 0.0
-    for x in q:
-        t = np.clip(np.einsum("ij,ij->i", x - a, d) / len2, 0.0, 1.0)
-        worst = max(worst, float(np.min(np.linalg.norm(a + t[:, None] * d - x, axis=1))))
-    return worst
+    r = _core.time_parameterize(
+        path,
+        vmax,
+        amax,
+        dt=dt,
+        validator=None if validator is None else as_validator(validator),
+        resolution=resolution,
+        max_deviation=np.inf if max_deviation is None else float(max_deviation),
+    )
+    if r.exact:
+        _log.info("time_parameterize: %s", r.message)
+    return Trajectory(r.t, r.q, qd=r.qd, qdd=r.qdd)
 
 
 # --------------------------------------------------------------------------- assembly motion
@@ -457,7 +338,8 @@ class MotionSegment:
     """One segment of the assembly motion.
 
     ``kind``: ``"plan"`` (12-D plan), ``"line"`` (straight TCP lines) or ``"gripper"`` (jaws
-    move, arms at rest). ``path`` (N, 12) rad waypoints; ``trajectory`` its timing;
+    move, arms at rest). ``path`` (N, 12) rad waypoints; ``trajectory`` its timing (a
+    :class:`dualasm.plan.Trajectory` from t = 0 with the jaw widths, None unless solved);
     ``gripper`` (2,) jaw widths (m) during the segment (at its end for ``"gripper"``);
     ``held`` = (right, left) part names held. Lengths in rad, times in s.
     """
@@ -481,8 +363,9 @@ class MotionPlan:
     """The whole assembly motion: segments in order and the concatenated trajectory.
 
     ``status`` is success when every segment is, else that of the first failed segment
-    (``failed_segment`` names it). ``trajectory`` (t, q, qd, qdd) and ``gripper`` (M, 2) jaw
-    widths (m) per sample cover the solved segments. ``planning_time`` (s) is the total
+    (``failed_segment`` names it). ``trajectory`` (a :class:`dualasm.plan.Trajectory`: times,
+    q, qd, qdd, gripper_widths, segments, attached) and ``gripper`` (M, 2) jaw widths (m) per
+    sample cover the solved segments. ``planning_time`` (s) is the total
     computation, ``duration`` (s) the trajectory's length.
     """
 
@@ -527,19 +410,24 @@ class MotionPlan:
             "trajectory": None
             if self.trajectory is None
             else {
-                "t": self.trajectory.t.tolist(),
+                "t": self.trajectory.times.tolist(),
                 "q": self.trajectory.q.tolist(),
                 "gripper": self.gripper.tolist(),
             },
         }
 
 
-def _held_spec(solution: AssemblyKeyframes, width) -> dict:
-    return {
-        "parts": tuple(solution.parts),
-        "T_tcp_part": np.asarray(solution.T_tcp_part, dtype=float),
-        "jaw_width": np.asarray(width, dtype=float),
-    }
+#: The segments that move the arms, each checked by its own validator.
+_MOVING = (
+    SegmentName.TO_PREGRASP,
+    SegmentName.APPROACH,
+    SegmentName.LIFT,
+    SegmentName.TRANSFER,
+    SegmentName.INSERT,
+    SegmentName.RETREAT,
+)
+#: Those that move with the parts held (and the hands closed).
+_HOLDING = (SegmentName.LIFT, SegmentName.TRANSFER, SegmentName.INSERT)
 
 
 def plan_assembly_motion(
@@ -549,7 +437,8 @@ def plan_assembly_motion(
     termination: Termination | None = None,
     seed: int | None = None,
 ) -> MotionPlan:
-    """The whole motion for a search solution, segment by segment.
+    """The whole motion for a search solution, segment by segment (C++:
+    ``plan_assembly_motion`` in planning/assembly_motion.h).
 
     home → pre-grasp (12-D plan, grippers open) → grasp (straight lines along the approach
     axes) → close both grippers (parts attached) → lift (straight lines) → pre-assembly (12-D
@@ -558,17 +447,14 @@ def plan_assembly_motion(
     the whole motion (None: no budget; each 12-D segment also has the task's
     ``segment_time_budget``); ``seed`` overrides the task's.
     """
-    t_start = time.perf_counter()
     robot = task.robot
-    termination = _termination(termination)
-    if termination is None:
-        termination = Termination()
     seed = task.seed if seed is None else int(seed)
     q_home = robot.initial_pose if task.q_home is None else robot._q12(task.q_home, "q_home")
     sol = {
         k: robot._q12(getattr(solution, k), f"solution.{k}")
         for k in ("q_pregrasp", "q_grasp", "q_preassembly", "q_assembly")
     }
+    q_lift = None if solution.q_lift is None else robot._q12(solution.q_lift, "solution.q_lift")
     g_open = np.broadcast_to(np.asarray(solution.gripper_open, dtype=float), (2,)).copy()
     g_closed = np.broadcast_to(np.asarray(solution.gripper_closed, dtype=float), (2,)).copy()
     T_tcp_part = np.asarray(solution.T_tcp_part, dtype=float)
@@ -576,180 +462,100 @@ def plan_assembly_motion(
         raise _core.InputError(
             f"solution.T_tcp_part has shape {T_tcp_part.shape}, expected (2, 4, 4) (right, left)"
         )
-    held_closed = _held_spec(solution, g_closed)
-    nothing = (None, None)
+    parts = tuple(solution.parts)
+    validators = {
+        str(stage): _stage_validator(task, stage, parts, T_tcp_part, g_open, g_closed)
+        for stage in _MOVING
+        if stage != SegmentName.RETREAT or task.release
+    }
+    r = _core.plan_assembly_motion(
+        robot.model,
+        robot.ik_solver("right"),
+        robot.ik_solver("left"),
+        validators,
+        q_home=q_home,
+        q_pregrasp=sol["q_pregrasp"],
+        q_grasp=sol["q_grasp"],
+        q_preassembly=sol["q_preassembly"],
+        q_assembly=sol["q_assembly"],
+        parts=parts,
+        gripper_open=g_open,
+        gripper_closed=g_closed,
+        q_lift=q_lift,
+        termination=_termination(termination),
+        planner=task.planner,
+        seed=seed,
+        segment_time_budget=float(task.segment_time_budget),
+        resolution=float(task.resolution),
+        velocity_scale=float(task.velocity_scale),
+        acceleration_limits=_limits12(
+            robot, task.acceleration_limit, "acceleration_limit", "rad/s²"
+        ),
+        dt=float(task.dt),
+        gripper_time=float(task.gripper_time),
+        line_step=float(task.line_step),
+        lift_height=float(task.lift_height),
+        release=bool(task.release),
+        retreat_distance=float(task.retreat_distance),
+    )
+    return MotionPlan(
+        status=r.status,
+        segments=[_segment(s) for s in r.segments],
+        trajectory=None
+        if len(r.t) == 0
+        else Trajectory(
+            r.t,
+            r.q,
+            r.gripper,
+            segments=[Segment(name, first, last) for name, first, last in r.spans],
+            attached=r.attached,
+            qd=r.qd,
+            qdd=r.qdd,
+        ),
+        gripper=r.gripper,
+        planning_time=r.planning_time,
+        failed_segment=None if r.failed_segment is None else SegmentName(r.failed_segment),
+    )
 
+
+def _stage_validator(task, stage, parts, T_tcp_part, g_open, g_closed) -> StateValidator:
+    """The validator of one moving segment: the task's override, or the scene with the parts
+    held from the lift on (hands closed) and the contacts intended there allowed (the parts
+    leave the table at the lift and mate during the insertion)."""
     from .scene import Scene
 
-    parts = tuple(solution.parts)
-    # Contacts intended during a motion: the held parts leave the table at the lift, the two
-    # parts mate during the insertion (allowed for that motion only).
+    if str(stage) in task.validators:
+        return as_validator(task.validators[str(stage)])
+    if not isinstance(task.scene, Scene):
+        return as_validator(task.scene)  # a validity callable knows nothing of held parts
+    if stage not in _HOLDING:
+        return as_validator(task.scene, {}, jaw_width=tuple(g_open))
+    held = {
+        arm: (name, T_tcp_part[k])
+        for k, (arm, name) in enumerate(zip(("right", "left"), parts))
+        if name is not None
+    }
     intended = {
         SegmentName.LIFT: [(p, "table") for p in parts if p is not None],
         SegmentName.INSERT: [parts] if None not in parts else [],
     }
-
-    def validator(stage: str, held):
-        if stage in task.validators:
-            return as_validator(task.validators[stage])
-        if not isinstance(task.scene, Scene):
-            return as_validator(task.scene)  # a validity callable knows nothing of held parts
-        if held is None:
-            return as_validator(task.scene, {}, jaw_width=tuple(g_open))
-        held_dict = {
-            arm: (name, held["T_tcp_part"][k])
-            for k, (arm, name) in enumerate(zip(("right", "left"), held["parts"]))
-            if name is not None
-        }
-        return as_validator(
-            task.scene,
-            held_dict,
-            jaw_width=tuple(held["jaw_width"]),
-            allowed=intended.get(stage, ()),
-        )
-
-    segments: list[MotionSegment] = []
-    trajs: list[Trajectory] = []
-    widths: list[np.ndarray] = []
-
-    def timing(path, v):
-        return time_parameterize(
-            robot,
-            path,
-            acceleration_limit=task.acceleration_limit,
-            velocity_scale=task.velocity_scale,
-            dt=task.dt,
-            validator=v,
-            resolution=task.resolution,
-        )
-
-    def add(seg: MotionSegment) -> bool:
-        segments.append(seg)
-        if seg.status != Status.success:
-            return False
-        if seg.trajectory is not None:
-            trajs.append(seg.trajectory)
-            widths.append(np.tile(seg.gripper, (len(seg.trajectory.t), 1)))
-        return True
-
-    def plan12(name, q_a, q_b, held, width, held_names, k) -> bool:
-        v = validator(name, held)
-        r = _core.MotionPlanner(robot.model, v).plan(
-            q_a,
-            q_b,
-            planner=task.planner,
-            termination=termination.within(task.segment_time_budget),
-            seed=seed + k,
-            resolution=task.resolution,
-        )
-        traj = timing(r.path, v) if r.solved else None
-        return add(
-            MotionSegment(
-                name,
-                "plan",
-                r.status,
-                r.message,
-                r.path,
-                traj,
-                width,
-                held_names,
-                r.raw_length,
-                r.length,
-                r.total_time,
-                r.colliding_pairs,
-            )
-        )
-
-    def line(name, q_a, T_goal, held, width, held_names) -> MotionSegment:
-        v = validator(name, held)
-        r = _line_planner(robot).plan(
-            v, q_a, T_goal, step=task.line_step, resolution=task.resolution, termination=termination
-        )
-        traj = timing(r.path, v) if r.solved else None
-        length = float(_core.path_length(r.path)) if len(r.path) > 1 else 0.0
-        seg = MotionSegment(
-            name,
-            "line",
-            r.status,
-            r.message,
-            r.path,
-            traj,
-            width,
-            held_names,
-            length,
-            length,
-            r.time,
-            r.colliding_pairs,
-        )
-        add(seg)
-        return seg
-
-    def gripper(name, q, w_from, w_to, held_names):
-        n = max(2, int(np.ceil(task.gripper_time / task.dt)) + 1)
-        t = np.linspace(0.0, task.gripper_time, n)
-        z = np.zeros((n, 12))
-        traj = Trajectory(t, np.tile(q, (n, 1)), z, z.copy())
-        segments.append(
-            MotionSegment(
-                name, "gripper", Status.success, "", q[None].copy(), traj, w_to, held_names
-            )
-        )
-        trajs.append(traj)
-        widths.append(w_from + (w_to - w_from) * (t / task.gripper_time)[:, None])
-
-    def end() -> MotionPlan:
-        failed = next((s for s in segments if s.status != Status.success), None)
-        return MotionPlan(
-            status=Status.success if failed is None else failed.status,
-            segments=segments,
-            trajectory=_concat(trajs) if trajs else None,
-            gripper=np.concatenate([w if k == 0 else w[1:] for k, w in enumerate(widths)])
-            if widths
-            else np.zeros((0, 2)),
-            planning_time=time.perf_counter() - t_start,
-            failed_segment=None if failed is None else failed.name,
-        )
-
-    if not plan12(SegmentName.TO_PREGRASP, q_home, sol["q_pregrasp"], None, g_open, nothing, 0):
-        return end()
-    s = line(
-        SegmentName.APPROACH,
-        sol["q_pregrasp"],
-        tcp_poses(robot, sol["q_grasp"]),
-        None,
-        g_open,
-        nothing,
+    return as_validator(
+        task.scene, held, jaw_width=tuple(g_closed), allowed=intended.get(stage, ())
     )
-    if s.status != Status.success:
-        return end()
-    q = s.path[-1]
-    held_names = tuple(solution.parts)
-    gripper(SegmentName.CLOSE, q, g_open, g_closed, held_names)
-    if solution.q_lift is None:
-        T_lift = tcp_poses(robot, q)
-        T_lift[:, 2, 3] += task.lift_height
-    else:
-        T_lift = tcp_poses(robot, robot._q12(solution.q_lift, "solution.q_lift"))
-    s = line(SegmentName.LIFT, q, T_lift, held_closed, g_closed, held_names)
-    if s.status != Status.success:
-        return end()
-    if not plan12(
-        SegmentName.TRANSFER, s.path[-1], sol["q_preassembly"], held_closed, g_closed, held_names, 1
-    ):
-        return end()
-    s = line(
-        SegmentName.INSERT,
-        sol["q_preassembly"],
-        tcp_poses(robot, sol["q_assembly"]),
-        held_closed,
-        g_closed,
-        held_names,
+
+
+def _segment(s) -> MotionSegment:
+    return MotionSegment(
+        SegmentName(s.name),
+        s.kind,
+        s.status,
+        s.message,
+        s.path,
+        None if len(s.t) == 0 else Trajectory(s.t, s.q, s.gripper, qd=s.qd, qdd=s.qdd),
+        s.width,
+        s.held,
+        s.raw_length,
+        s.length,
+        s.planning_time,
+        s.colliding_pairs,
     )
-    if s.status != Status.success or not task.release:
-        return end()
-    q = s.path[-1]
-    gripper(SegmentName.RELEASE, q, g_closed, g_open, nothing)
-    T = tcp_poses(robot, q)
-    T[:, :3, 3] -= task.retreat_distance * T[:, :3, 2]
-    line(SegmentName.RETREAT, q, T, None, g_open, nothing)
-    return end()

@@ -17,8 +17,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .plan import AssemblyPose, FunnelStage, Grasp, Part, Plan, PlanStatus, Segment, SegmentName
-from .plan import Trajectory as PlanTrajectory
+from .plan import AssemblyPose, FunnelStage, Grasp, Part, Plan, PlanStatus, SegmentName
 from .robot import ARMS, Robot
 from .task import Task, load_task
 from .world import World
@@ -413,26 +412,8 @@ def _fill(p: Plan, task: Task, robot: Robot, solution, motion) -> None:
         T_part_tcp = np.linalg.inv(solution.T_tcp_part[arm])
         p.grasps[arm] = Grasp(arm, names[solution.part[arm]], T_part_tcp, solution.jaw_width[arm])
     p.key_configurations = {k: np.asarray(v, dtype=float) for k, v in solution.q.items()}
-    if motion.trajectory is not None and len(motion.trajectory.t) > 1:
-        p.trajectory = _trajectory(motion)
-
-
-def _trajectory(motion) -> PlanTrajectory:
-    """Concatenated motion → the Plan's trajectory with segments and attachment flags."""
-    traj = motion.trajectory
-    segments, attached = [], np.zeros((len(traj.t), 2), dtype=bool)
-    start = 0
-    for k, seg in enumerate(s for s in motion.segments if s.trajectory is not None):
-        n = len(seg.trajectory.t) - (0 if k == 0 else 1)
-        end = start + n - 1 if k == 0 else start + n
-        end = min(end, len(traj.t) - 1)
-        segments.append(Segment(seg.name, start, end))
-        for a, held in enumerate(seg.held):
-            if held is not None:
-                # The first sample is shared with the previous segment, not yet holding.
-                attached[start + (k > 0) : end + 1, a] = True
-        start = end
-    return PlanTrajectory(traj.t, traj.q, motion.gripper, segments=segments, attached=attached)
+    if motion.trajectory is not None and len(motion.trajectory.times) > 1:
+        p.trajectory = motion.trajectory  # segments and attachment flags from the motion
 
 
 # ---------------------------------------------------------------------------- checks

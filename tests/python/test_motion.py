@@ -300,7 +300,7 @@ def _check_limits(robot, traj, amax):
     assert np.all(np.abs(traj.qd) <= vmax * (1 + 1e-9))
     assert np.all(np.abs(traj.qdd) <= amax * (1 + 1e-9))
     # Independent: finite differences of the sampled positions.
-    dt = np.diff(traj.t)
+    dt = np.diff(traj.times)
     v_fd = np.diff(traj.q, axis=0) / dt[:, None]
     assert np.all(np.abs(v_fd) <= vmax * 1.02)
     np.testing.assert_array_equal(traj.qd[0], 0.0)
@@ -319,7 +319,7 @@ def test_timed_trajectory_within_limits(robot, problem, amax):
     assert all(shrunk(check)(q) for q in traj.q)
     # Both arms start moving and come to rest together: each arm moves in the first and the
     # last 10 % of the time (one 12-D timing, no arm waits for the other at the ends).
-    n = len(traj.t)
+    n = len(traj.times)
     for sl in (slice(0, 6), slice(6, 12)):
         speed = np.linalg.norm(traj.qd[:, sl], axis=1)
         assert speed[1 : n // 10].max() > 0
@@ -379,8 +379,8 @@ def test_assembly_motion(robot):
     kinds = [s.kind for s in plan.segments]
     assert kinds == ["plan", "line", "gripper", "line", "plan", "line"]
     traj = plan.trajectory
-    assert len(plan.gripper) == len(traj.t)
-    assert np.all(np.diff(traj.t) > 0)
+    assert len(plan.gripper) == len(traj.times)
+    assert np.all(np.diff(traj.times) > 0)
     _check_limits(robot, traj, task.acceleration_limit)
     assert all(shrunk(table)(q) for q in traj.q)
     # Segments join: each starts where the previous ended.
@@ -389,7 +389,7 @@ def test_assembly_motion(robot):
         np.testing.assert_allclose(s.path[0], prev_end, atol=1e-12)
     np.testing.assert_allclose(plan.gripper[0], sol.gripper_open)
     np.testing.assert_allclose(plan.gripper[-1], sol.gripper_closed)
-    assert plan.duration == pytest.approx(traj.t[-1])
+    assert plan.duration == pytest.approx(traj.times[-1])
     d = plan.to_dict()
     assert d["status"] == "success" and len(d["segments"]) == 6
     # The insertion ends where the solution says (TCP poses of q_assembly).

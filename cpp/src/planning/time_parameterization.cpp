@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "dualasm/core/errors.h"
+#include "dualasm/planning/joint_path.h"
 
 namespace dualasm {
 
@@ -413,6 +414,162 @@ TimedPath time_optimal_trajectory(const Eigen::MatrixXd& waypoints,
   out.qd.row(out.qd.rows() - 1).setZero();
   enforce_limits(options, out);
   out.status = Status::Success;
+  return out;
+}
+
+// --------------------------------------------------------------------------- exact timing
+
+TimedPath rest_to_rest(const Eigen::VectorXd& a, const Eigen::VectorXd& b,
+                       const TimeParameterizationOptions& o) {
+  check_inputs(a.transpose(), o);
+  if (b.size() != a.size() || !b.allFinite())
+    throw InputError("rest_to_rest: b must be finite with as many joints as a (" +
+                     std::to_string(a.size()) + ")");
+  const Eigen::VectorXd d = b - a;
+  // Limits of the path parameter s in [0, 1]: speed sv (1/s), acceleration sa (1/s²).
+  double sv = std::numeric_limits<double>::infinity(), sa = sv;
+  for (Eigen::Index j = 0; j < d.size(); ++j) {
+    if (std::abs(d[j]) == 0) continue;
+    sv = std::min(sv, o.velocity_limits[j] / std::abs(d[j]));
+    sa = std::min(sa, o.acceleration_limits[j] / std::abs(d[j]));
+  }
+  if (!std::isfinite(sv)) return at_rest(a.transpose());
+  double t_acc = sv / sa, t_total;
+  if (sa * t_acc * t_acc >= 1.0) {  // triangular: full speed is never reached
+    t_acc = std::sqrt(1.0 / sa);
+    sv = sa * t_acc;
+    t_total = 2 * t_acc;
+  } else {
+    t_total = 2 * t_acc + (1.0 - sa * t_acc * t_acc) / sv;
+  }
+  const double steps = std::ceil(t_total / o.dt);
+  if (!(steps < 1e7))
+    throw InputError("dt = " + std::to_string(o.dt) + " s gives over 1e7 samples over " +
+                     std::to_string(t_total) + " s");
+  const Eigen::Index M = std::max<Eigen::Index>(2, static_cast<Eigen::Index>(steps) + 1);
+  TimedPath out;
+  out.status = Status::Success;
+  out.exact = true;
+  out.t = Eigen::VectorXd::LinSpaced(M, 0.0, t_total);
+  out.s.resize(M);
+  out.q.resize(M, a.size());
+  out.qd.resize(M, a.size());
+  out.qdd.resize(M, a.size());
+  for (Eigen::Index k = 0; k < M; ++k) {
+    const double t = out.t[k];
+    double s, sd, sdd;
+    if (t < t_acc) {
+      s = 0.5 * sa * t * t, sd = sa * t, sdd = sa;
+    } else if (t > t_total - t_acc) {
+      const double tr = t_total - t;
+      s = 1.0 - 0.5 * sa * tr * tr, sd = sa * tr, sdd = -sa;
+    } else {
+      s = 0.5 * sa * t_acc * t_acc + sv * (t - t_acc), sd = sv, sdd = 0.0;
+    }
+    if (k == M - 1) s = 1.0, sd = 0.0;
+    out.s[k] = s;
+    out.q.row(k) = (a + s * d).transpose();
+    out.qd.row(k) = (sd * d).transpose();
+    out.qdd.row(k) = (sdd * d).transpose();
+  }
+  out.q.row(M - 1) = b.transpose();
+  return out;
+}
+
+TimedPath concatenate(const std::vector<TimedPath>& parts) {
+  TimedPath out;
+  out.status = Status::Success;
+  if (parts.empty()) return out;
+  Eigen::Index M = 0;
+  const Eigen::Index n = parts.front().q.cols();
+  for (std::size_t k = 0; k < parts.size(); ++k) {
+    if (parts[k].t.size() < 1 || parts[k].q.cols() != n)
+      throw InputError("concatenate: part " + std::to_string(k) +
+                       " is empty or has another number of joints");
+    M += parts[k].t.size() - (k > 0 ? 1 : 0);
+  }
+  out.t.resize(M);
+  out.s.resize(M);
+  out.q.resize(M, n);
+  out.qd.resize(M, n);
+  out.qdd.resize(M, n);
+  Eigen::Index row = 0;
+  double t0 = 0.0;
+  for (std::size_t k = 0; k < parts.size(); ++k) {
+    const TimedPath& p = parts[k];
+    const Eigen::Index skip = k > 0 ? 1 : 0;  // the junction sample is shared (both at rest)
+    const Eigen::Index m = p.t.size() - skip;
+    out.t.segment(row, m) = p.t.tail(m).array() + t0;
+    out.s.segment(row, m) = p.s.tail(m).array() + static_cast<double>(k);
+    out.q.middleRows(row, m) = p.q.bottomRows(m);
+    out.qd.middleRows(row, m) = p.qd.bottomRows(m);
+    out.qdd.middleRows(row, m) = p.qdd.bottomRows(m);
+    row += m;
+    t0 += p.duration();
+    out.slowdown = std::max(out.slowdown, p.slowdown);
+    out.exact = out.exact || p.exact;
+  }
+  return out;
+}
+
+namespace {
+
+/// Largest distance (rad) of a sample of q (M, n) from the polyline through waypoints (N, n).
+double max_distance_to_polyline(const Eigen::MatrixXd& q, const Eigen::MatrixXd& w) {
+  double worst = 0.0;
+  for (Eigen::Index k = 0; k < q.rows(); ++k) {
+    double best = std::numeric_limits<double>::infinity();
+    for (Eigen::Index i = 0; i + 1 < w.rows(); ++i) {
+      const Eigen::VectorXd a = w.row(i).transpose(), d = (w.row(i + 1) - w.row(i)).transpose();
+      const double len2 = std::max(d.squaredNorm(), 1e-300);
+      const double f = std::clamp((q.row(k).transpose() - a).dot(d) / len2, 0.0, 1.0);
+      best = std::min(best, (a + f * d - q.row(k).transpose()).norm());
+    }
+    worst = std::max(worst, best);
+  }
+  return worst;
+}
+
+bool spline_passes(const TimedPath& timed, const Eigen::MatrixXd& w, const SplineCheck& check) {
+  if (check.validator) {
+    if (timed.q.cols() != kDualDof)
+      throw InputError("a validator checks 12-D paths, the waypoints have " +
+                       std::to_string(timed.q.cols()) + " joints");
+    JointPath samples(static_cast<std::size_t>(timed.q.rows()));
+    for (Eigen::Index k = 0; k < timed.q.rows(); ++k) samples[k] = timed.q.row(k).transpose();
+    if (!check_path(*check.validator, samples, check.resolution).valid) return false;
+  }
+  return !(max_distance_to_polyline(timed.q, w) > check.max_deviation);
+}
+
+}  // namespace
+
+TimedPath time_parameterize(const Eigen::MatrixXd& waypoints,
+                            const TimeParameterizationOptions& options, const SplineCheck& check) {
+  check_inputs(waypoints, options);
+  if (check.validator) check_resolution(check.resolution, "resolution");
+  if (!(check.max_deviation > 0))
+    throw InputError("max_deviation must be > 0 rad (infinity: no bound), got " +
+                     std::to_string(check.max_deviation));
+  // Consecutive duplicates dropped (≤ 1e-12 rad apart): the spline needs distinct waypoints.
+  std::vector<Eigen::Index> keep{0};
+  for (Eigen::Index i = 1; i < waypoints.rows(); ++i)
+    if ((waypoints.row(i) - waypoints.row(keep.back())).norm() > 1e-12) keep.push_back(i);
+  Eigen::MatrixXd w(static_cast<Eigen::Index>(keep.size()), waypoints.cols());
+  for (std::size_t i = 0; i < keep.size(); ++i) w.row(i) = waypoints.row(keep[i]);
+  if (w.rows() == 1) return at_rest(w);
+  if (w.rows() == 2) return rest_to_rest(w.row(0).transpose(), w.row(1).transpose(), options);
+  TimedPath spline = time_optimal_trajectory(w, options);
+  if (spline.status == Status::Success && spline_passes(spline, w, check)) return spline;
+  // The spline left the checked path (or TOPP-RA failed): time the polyline exactly.
+  std::vector<TimedPath> parts;
+  for (Eigen::Index i = 0; i + 1 < w.rows(); ++i)
+    parts.push_back(rest_to_rest(w.row(i).transpose(), w.row(i + 1).transpose(), options));
+  TimedPath out = concatenate(parts);
+  out.grid_points = spline.grid_points;
+  out.message = spline.status == Status::Success
+                    ? "the spline leaves the checked path: timed exactly"
+                    : "TOPP-RA found no timing (" + spline.message + "): timed exactly";
   return out;
 }
 

@@ -247,3 +247,67 @@ TEST(TimeParameterization, BadInputThrows) {
     EXPECT_NE(std::string(e.what()).find("acceleration_limits[1]"), std::string::npos) << e.what();
   }
 }
+
+TEST(RestToRest, TrapezoidTakesTheAnalyticTime) {
+  // One joint 1 rad at v = 0.5 rad/s, a = 1 rad/s²: accelerate 0.5 s (0.125 rad), cruise
+  // 0.75 rad (1.5 s), brake 0.5 s: 2.5 s. A 0.1 rad move is triangular: 2 sqrt(0.1) s.
+  TimeParameterizationOptions o;
+  o.velocity_limits = Eigen::Vector2d(0.5, 0.5);
+  o.acceleration_limits = Eigen::Vector2d(1.0, 1.0);
+  o.dt = 0.001;
+  const TimedPath r = rest_to_rest(Eigen::Vector2d(0, 0), Eigen::Vector2d(1, 0), o);
+  ASSERT_EQ(r.status, Status::Success);
+  EXPECT_TRUE(r.exact);
+  EXPECT_NEAR(r.duration(), 2.5, 1e-9);
+  EXPECT_EQ(r.q.bottomRows(1), Eigen::RowVector2d(1, 0));
+  EXPECT_EQ(r.qd.row(0).norm(), 0.0);
+  EXPECT_EQ(r.qd.bottomRows(1).norm(), 0.0);
+  EXPECT_LE(r.qd.cwiseAbs().maxCoeff(), 0.5 + 1e-12);
+  EXPECT_LE(r.qdd.cwiseAbs().maxCoeff(), 1.0 + 1e-12);
+  const TimedPath s = rest_to_rest(Eigen::Vector2d(0, 0), Eigen::Vector2d(0, 0.1), o);
+  EXPECT_NEAR(s.duration(), 2 * std::sqrt(0.1), 1e-9);
+  EXPECT_EQ(rest_to_rest(Eigen::Vector2d(1, 1), Eigen::Vector2d(1, 1), o).t.size(), 1);
+}
+
+/// Valid on the polyline (0,0) → (1,0) → (1,1) only.
+class OnTheCorner : public StateValidator {
+ public:
+  bool is_valid(const Vector12& q) const override {
+    const bool first = std::abs(q[1]) < 1e-9 && q[0] >= -1e-9 && q[0] <= 1 + 1e-9;
+    const bool second = std::abs(q[0] - 1) < 1e-9 && q[1] >= -1e-9 && q[1] <= 1 + 1e-9;
+    return first || second;
+  }
+};
+
+TEST(TimeParameterize, SplineOffTheCheckedPathFallsBackToTheExactTiming) {
+  Eigen::MatrixXd w = Eigen::MatrixXd::Zero(4, kDualDof);
+  w(1, 0) = 1;
+  w(2, 0) = 1;  // a duplicate, dropped
+  w(3, 0) = 1;
+  w(3, 1) = 1;
+  TimeParameterizationOptions o;
+  o.velocity_limits = Eigen::VectorXd::Constant(kDualDof, 1.0);
+  o.acceleration_limits = Eigen::VectorXd::Constant(kDualDof, 2.0);
+  const TimedPath free = time_parameterize(w, o);
+  ASSERT_EQ(free.status, Status::Success);
+  EXPECT_FALSE(free.exact);  // the spline cuts the corner
+  const OnTheCorner corner;
+  SplineCheck check;
+  check.validator = &corner;
+  const TimedPath exact = time_parameterize(w, o, check);
+  ASSERT_EQ(exact.status, Status::Success);
+  EXPECT_TRUE(exact.exact);
+  for (Eigen::Index k = 0; k < exact.q.rows(); ++k)
+    EXPECT_TRUE(corner.is_valid(exact.q.row(k).transpose())) << k;
+  // Two exact rest-to-rest pieces of 1 rad each (1 rad/s, 2 rad/s²: 1.5 s each).
+  EXPECT_NEAR(exact.duration(), 3.0, 1e-9);
+  // It stops at the corner: the middle sample (the pieces have 151 samples each).
+  ASSERT_EQ(exact.q.rows(), 301);
+  EXPECT_EQ(exact.qd.row(150).norm(), 0.0);
+  EXPECT_NEAR(exact.q(150, 0), 1.0, 1e-12);
+  EXPECT_NEAR(exact.q(150, 1), 0.0, 1e-12);
+  // The deviation bound alone forces it too.
+  SplineCheck near;
+  near.max_deviation = 1e-6;
+  EXPECT_TRUE(time_parameterize(w, o, near).exact);
+}

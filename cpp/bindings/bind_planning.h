@@ -26,7 +26,10 @@ py::array_t<double> from_path(const JointPath& path);
 /// [(a, b), ...]
 py::list pairs_list(const std::vector<CollisionPair>& pairs);
 
-/// Registers the assembly motion (called by bind_motion_planner, the planning area's entry).
+/// The planning area's parts, registered by bind_motion_planner (module.cpp's entry for it):
+/// validators and joint paths, straight lines, the assembly motion.
+void bind_state_validator(py::module_& m);
+void bind_straight_line(py::module_& m);
 void bind_assembly_motion(py::module_& m);
 
 /// A validator calling Python: takes the GIL per call. An exception in the callable is kept

@@ -1,4 +1,5 @@
-"""12-D dual-arm motion: planning, straight TCP lines, time parameterisation, the assembly motion.
+"""12-D dual-arm motion: validators, planning, straight TCP lines (timing: :mod:`.timing`; the
+assembly motion: :mod:`.assembly_motion`, both also importable from here).
 
 Both arms are one 12-D problem, ``q12 = [RARM_JOINT0..5, LARM_JOINT0..5]`` (rad), planned by
 the C++ :class:`_core.MotionPlanner` (OMPL; the paper's RRT with goal bias 0.3 and 500
@@ -18,16 +19,13 @@ foreign checkers).
 
 from __future__ import annotations
 
-import logging
 import weakref
-from collections.abc import Mapping
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from . import _core
-from .plan import Segment, SegmentName, Trajectory
+from .plan import Trajectory  # the one trajectory type, re-exported (dualasm.Trajectory)
 
 Status = _core.Status
 Termination = _core.Termination
@@ -38,7 +36,42 @@ StraightLineResult = _core.StraightLineResult
 
 PLANNERS = ("rrt", "rrtconnect", "bitrrt", "rrtstar", "prm")
 
-_log = logging.getLogger(__name__)
+#: Names that moved to their own modules, still importable from here (PEP 562, so that these
+#: modules may import this one).
+_MOVED = {
+    "time_parameterize": "timing",
+    "AssemblyMotionTask": "assembly_motion",
+    "AssemblyKeyframes": "assembly_motion",
+    "MotionSegment": "assembly_motion",
+    "MotionPlan": "assembly_motion",
+    "plan_assembly_motion": "assembly_motion",
+}
+
+__all__ = [
+    "PLANNERS",
+    "CallbackValidator",
+    "MotionPlanResult",
+    "StateValidator",
+    "Status",
+    "StraightLineResult",
+    "Termination",
+    "Trajectory",
+    "as_validator",
+    "plan_motion",
+    "plan_straight_line",
+    "tcp_poses",
+    *_MOVED,
+]
+
+
+def __getattr__(name: str):
+    if name in _MOVED:
+        import importlib
+
+        value = getattr(importlib.import_module(f".{_MOVED[name]}", __package__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 # --------------------------------------------------------------------------- validators
@@ -219,343 +252,3 @@ def tcp_poses(robot, q12) -> np.ndarray:
     """T_world_tcp (2, 4, 4) of (right, left) at q12 (12,) rad."""
     q12 = robot._q12(q12)
     return np.stack([robot.fk("right", q12[:6]), robot.fk("left", q12[6:])])
-
-
-# --------------------------------------------------------------------------- timing
-def _limits12(robot, value, what: str, unit: str) -> np.ndarray:
-    v = np.broadcast_to(np.asarray(value, dtype=float), (12,)).copy()
-    if not np.all(np.isfinite(v)) or np.any(v <= 0):
-        raise _core.InputError(f"{what} must be > 0 {unit} (a number or (12,)), got {value!r}")
-    return v
-
-
-def time_parameterize(
-    robot,
-    path,
-    *,
-    acceleration_limit=2.0,
-    velocity_scale: float = 1.0,
-    dt: float = 0.01,
-    validator=None,
-    resolution: float = 0.02,
-    max_deviation: float | None = None,
-) -> Trajectory:
-    """Time-optimal timing of a 12-D path (N, 12) rad within the limits, at rest at both ends.
-
-    Velocity limits are the URDF's (rad/s) times ``velocity_scale``; ``acceleration_limit``
-    (rad/s², a number or (12,)). TOPP-RA runs along a cubic spline through the waypoints; the
-    spline must stay valid (``validator``, checked at ``resolution`` rad) and, if
-    ``max_deviation`` (rad) is given, within that distance of the polyline — otherwise the path
-    is timed exactly, segment by segment, stopping at each waypoint. The samples (every ``dt``
-    s) never exceed a limit. Returns a :class:`dualasm.plan.Trajectory` with ``qd``, ``qdd``.
-    (C++: ``time_parameterize`` in planning/time_parameterization.h.)
-    """
-    path = np.asarray(path, dtype=float)
-    if path.ndim != 2 or path.shape[1] != 12 or len(path) < 1:
-        raise _core.InputError(f"path has shape {path.shape}, expected (N, 12) rad, N ≥ 1")
-    if not np.all(np.isfinite(path)):
-        raise _core.InputError("path has non-finite values")
-    if not (dt > 0 and velocity_scale > 0):
-        raise _core.InputError("dt and velocity_scale must be > 0")
-    vmax = velocity_scale * np.r_[robot.velocity_limits("right"), robot.velocity_limits("left")]
-    amax = _limits12(robot, acceleration_limit, "acceleration_limit", "rad/s²")
-    r = _core.time_parameterize(
-        path,
-        vmax,
-        amax,
-        dt=dt,
-        validator=None if validator is None else as_validator(validator),
-        resolution=resolution,
-        max_deviation=np.inf if max_deviation is None else float(max_deviation),
-    )
-    if r.exact:
-        _log.info("time_parameterize: %s", r.message)
-    return Trajectory(r.t, r.q, qd=r.qd, qdd=r.qdd)
-
-
-# --------------------------------------------------------------------------- assembly motion
-@dataclass
-class AssemblyMotionTask:
-    """What the motion needs besides a solution: the robot, the scene and the settings.
-
-    ``scene``: validity for free motion (parts on the table as scene objects named as in
-    ``AssemblyKeyframes.parts``); a :class:`dualasm.Scene` (the held parts are attached per
-    segment, the hands closed once they hold; the held parts may touch the table during the
-    lift and each other during the insertion), a StateValidator or a callable.
-    ``validators`` overrides the validator of a stage by name (``"to_pregrasp"``,
-    ``"approach"``, ``"lift"``, ``"transfer"``, ``"insert"``, ``"retreat"``).
-    ``q_home`` (12,) rad defaults to the robot's initial pose.
-    """
-
-    robot: Any
-    scene: Any
-    q_home: np.ndarray | None = None
-    validators: Mapping[str, Any] = field(default_factory=dict)
-    planner: str = "rrt"
-    seed: int = 0
-    segment_time_budget: float = 5.0  # s, per 12-D segment (a child of the call's termination)
-    resolution: float = 0.02  # rad
-    acceleration_limit: float = 2.0  # rad/s²
-    velocity_scale: float = 1.0
-    dt: float = 0.01  # s, trajectory sampling
-    gripper_time: float = 0.5  # s, to close or open the grippers
-    line_step: float = 0.005  # m
-    lift_height: float = 0.05  # m, straight up from the grasp when the keyframes have no q_lift
-    release: bool = False  # open both grippers and retreat at the end
-    retreat_distance: float = 0.05  # m, back along each TCP's -z after release
-
-
-@dataclass
-class AssemblyKeyframes:
-    """The key configurations of an assembly-search solution, for the motion.
-
-    All q are (12,) rad ``[RARM_JOINT0..5, LARM_JOINT0..5]`` (from the search's per-arm
-    values: ``np.r_[q_right, q_left]``): ``q_pregrasp`` (hands above the parts), ``q_grasp``
-    (reached from q_pregrasp by straight TCP lines along each approach axis), ``q_lift``
-    (parts lifted; None: straight up by ``AssemblyMotionTask.lift_height``), ``q_preassembly``
-    (both parts apart in front of the chest, aligned on the assembly axis), ``q_assembly``
-    (reached from q_preassembly by straight lines along the assembly direction). The straight
-    segments follow the TCP poses of these configurations; IK keeps joint continuity from the
-    segment's start. ``parts`` = (right part, left part) names in the scene (None: that hand
-    holds nothing), ``T_tcp_part`` (2, 4, 4) each part in its TCP frame (T_tcp_part =
-    inv(T_world_tcp) @ T_world_part at the grasp), ``gripper_open`` / ``gripper_closed``
-    (2,) jaw widths in m.
-    """
-
-    q_pregrasp: np.ndarray
-    q_grasp: np.ndarray
-    q_preassembly: np.ndarray
-    q_assembly: np.ndarray
-    parts: tuple[str | None, str | None]
-    T_tcp_part: np.ndarray
-    q_lift: np.ndarray | None = None
-    gripper_open: np.ndarray = field(default_factory=lambda: np.array([0.085, 0.085]))
-    gripper_closed: np.ndarray = field(default_factory=lambda: np.array([0.02, 0.02]))
-
-
-@dataclass
-class MotionSegment:
-    """One segment of the assembly motion.
-
-    ``kind``: ``"plan"`` (12-D plan), ``"line"`` (straight TCP lines) or ``"gripper"`` (jaws
-    move, arms at rest). ``path`` (N, 12) rad waypoints; ``trajectory`` its timing (a
-    :class:`dualasm.plan.Trajectory` from t = 0 with the jaw widths, None unless solved);
-    ``gripper`` (2,) jaw widths (m) during the segment (at its end for ``"gripper"``);
-    ``held`` = (right, left) part names held. Lengths in rad, times in s.
-    """
-
-    name: SegmentName
-    kind: str
-    status: Status
-    message: str
-    path: np.ndarray
-    trajectory: Trajectory | None
-    gripper: np.ndarray
-    held: tuple[str | None, str | None]
-    raw_length: float = 0.0
-    length: float = 0.0
-    planning_time: float = 0.0
-    colliding_pairs: list = field(default_factory=list)
-
-
-@dataclass
-class MotionPlan:
-    """The whole assembly motion: segments in order and the concatenated trajectory.
-
-    ``status`` is success when every segment is, else that of the first failed segment
-    (``failed_segment`` names it). ``trajectory`` (a :class:`dualasm.plan.Trajectory`: times,
-    q, qd, qdd, gripper_widths, segments, attached) and ``gripper`` (M, 2) jaw widths (m) per
-    sample cover the solved segments. ``planning_time`` (s) is the total
-    computation, ``duration`` (s) the trajectory's length.
-    """
-
-    status: Status
-    segments: list[MotionSegment]
-    trajectory: Trajectory | None
-    gripper: np.ndarray
-    planning_time: float
-    failed_segment: str | None = None
-
-    @property
-    def solved(self) -> bool:
-        return self.status == Status.success
-
-    @property
-    def duration(self) -> float:
-        return 0.0 if self.trajectory is None else self.trajectory.duration
-
-    def to_dict(self) -> dict:
-        """JSON-able summary and trajectory (lists of floats)."""
-        return {
-            "status": str(self.status),
-            "failed_segment": self.failed_segment,
-            "planning_time_s": self.planning_time,
-            "duration_s": self.duration,
-            "segments": [
-                {
-                    "name": s.name,
-                    "kind": s.kind,
-                    "status": str(s.status),
-                    "message": s.message,
-                    "waypoints": s.path.tolist(),
-                    "gripper_m": s.gripper.tolist(),
-                    "held": list(s.held),
-                    "raw_length_rad": s.raw_length,
-                    "length_rad": s.length,
-                    "planning_time_s": s.planning_time,
-                    "duration_s": 0.0 if s.trajectory is None else s.trajectory.duration,
-                }
-                for s in self.segments
-            ],
-            "trajectory": None
-            if self.trajectory is None
-            else {
-                "t": self.trajectory.times.tolist(),
-                "q": self.trajectory.q.tolist(),
-                "gripper": self.gripper.tolist(),
-            },
-        }
-
-
-#: The segments that move the arms, each checked by its own validator.
-_MOVING = (
-    SegmentName.TO_PREGRASP,
-    SegmentName.APPROACH,
-    SegmentName.LIFT,
-    SegmentName.TRANSFER,
-    SegmentName.INSERT,
-    SegmentName.RETREAT,
-)
-#: Those that move with the parts held (and the hands closed).
-_HOLDING = (SegmentName.LIFT, SegmentName.TRANSFER, SegmentName.INSERT)
-
-
-def plan_assembly_motion(
-    task: AssemblyMotionTask,
-    solution: AssemblyKeyframes,
-    *,
-    termination: Termination | None = None,
-    seed: int | None = None,
-) -> MotionPlan:
-    """The whole motion for a search solution, segment by segment (C++:
-    ``plan_assembly_motion`` in planning/assembly_motion.h).
-
-    home → pre-grasp (12-D plan, grippers open) → grasp (straight lines along the approach
-    axes) → close both grippers (parts attached) → lift (straight lines) → pre-assembly (12-D
-    plan with both parts held) → assembly (straight lines along the assembly direction) →
-    optionally release and retreat. Stops at the first failed segment. ``termination`` bounds
-    the whole motion (None: no budget; each 12-D segment also has the task's
-    ``segment_time_budget``); ``seed`` overrides the task's.
-    """
-    robot = task.robot
-    seed = task.seed if seed is None else int(seed)
-    q_home = robot.initial_pose if task.q_home is None else robot._q12(task.q_home, "q_home")
-    sol = {
-        k: robot._q12(getattr(solution, k), f"solution.{k}")
-        for k in ("q_pregrasp", "q_grasp", "q_preassembly", "q_assembly")
-    }
-    q_lift = None if solution.q_lift is None else robot._q12(solution.q_lift, "solution.q_lift")
-    g_open = np.broadcast_to(np.asarray(solution.gripper_open, dtype=float), (2,)).copy()
-    g_closed = np.broadcast_to(np.asarray(solution.gripper_closed, dtype=float), (2,)).copy()
-    T_tcp_part = np.asarray(solution.T_tcp_part, dtype=float)
-    if T_tcp_part.shape != (2, 4, 4):
-        raise _core.InputError(
-            f"solution.T_tcp_part has shape {T_tcp_part.shape}, expected (2, 4, 4) (right, left)"
-        )
-    parts = tuple(solution.parts)
-    validators = {
-        str(stage): _stage_validator(task, stage, parts, T_tcp_part, g_open, g_closed)
-        for stage in _MOVING
-        if stage != SegmentName.RETREAT or task.release
-    }
-    r = _core.plan_assembly_motion(
-        robot.model,
-        robot.ik_solver("right"),
-        robot.ik_solver("left"),
-        validators,
-        q_home=q_home,
-        q_pregrasp=sol["q_pregrasp"],
-        q_grasp=sol["q_grasp"],
-        q_preassembly=sol["q_preassembly"],
-        q_assembly=sol["q_assembly"],
-        parts=parts,
-        gripper_open=g_open,
-        gripper_closed=g_closed,
-        q_lift=q_lift,
-        termination=_termination(termination),
-        planner=task.planner,
-        seed=seed,
-        segment_time_budget=float(task.segment_time_budget),
-        resolution=float(task.resolution),
-        velocity_scale=float(task.velocity_scale),
-        acceleration_limits=_limits12(
-            robot, task.acceleration_limit, "acceleration_limit", "rad/s²"
-        ),
-        dt=float(task.dt),
-        gripper_time=float(task.gripper_time),
-        line_step=float(task.line_step),
-        lift_height=float(task.lift_height),
-        release=bool(task.release),
-        retreat_distance=float(task.retreat_distance),
-    )
-    return MotionPlan(
-        status=r.status,
-        segments=[_segment(s) for s in r.segments],
-        trajectory=None
-        if len(r.t) == 0
-        else Trajectory(
-            r.t,
-            r.q,
-            r.gripper,
-            segments=[Segment(name, first, last) for name, first, last in r.spans],
-            attached=r.attached,
-            qd=r.qd,
-            qdd=r.qdd,
-        ),
-        gripper=r.gripper,
-        planning_time=r.planning_time,
-        failed_segment=None if r.failed_segment is None else SegmentName(r.failed_segment),
-    )
-
-
-def _stage_validator(task, stage, parts, T_tcp_part, g_open, g_closed) -> StateValidator:
-    """The validator of one moving segment: the task's override, or the scene with the parts
-    held from the lift on (hands closed) and the contacts intended there allowed (the parts
-    leave the table at the lift and mate during the insertion)."""
-    from .scene import Scene
-
-    if str(stage) in task.validators:
-        return as_validator(task.validators[str(stage)])
-    if not isinstance(task.scene, Scene):
-        return as_validator(task.scene)  # a validity callable knows nothing of held parts
-    if stage not in _HOLDING:
-        return as_validator(task.scene, {}, jaw_width=tuple(g_open))
-    held = {
-        arm: (name, T_tcp_part[k])
-        for k, (arm, name) in enumerate(zip(("right", "left"), parts))
-        if name is not None
-    }
-    intended = {
-        SegmentName.LIFT: [(p, "table") for p in parts if p is not None],
-        SegmentName.INSERT: [parts] if None not in parts else [],
-    }
-    return as_validator(
-        task.scene, held, jaw_width=tuple(g_closed), allowed=intended.get(stage, ())
-    )
-
-
-def _segment(s) -> MotionSegment:
-    return MotionSegment(
-        SegmentName(s.name),
-        s.kind,
-        s.status,
-        s.message,
-        s.path,
-        None if len(s.t) == 0 else Trajectory(s.t, s.q, s.gripper, qd=s.qd, qdd=s.qdd),
-        s.width,
-        s.held,
-        s.raw_length,
-        s.length,
-        s.planning_time,
-        s.colliding_pairs,
-    )

@@ -253,7 +253,7 @@ bool compare(const std::vector<JointPath>& raw, const MotionPlanner& planner,
        [&](const JointPath& in, std::uint32_t seed, Rejections& rejected) {
          MotionPlannerOptions o = po;
          o.seed = seed;
-         JointPath s = planner.simplify(in, o, 60.0);
+         JointPath s = planner.simplify(in, o, Termination(60.0));
          // Every segment is re-checked as it is shortened: the result passes check_path by
          // construction (simplify() would return its input otherwise).
          rejected.simplified_length = path_length(s);
@@ -389,10 +389,10 @@ int main(int argc, char** argv) {
       o.planner = type;
       o.seed = i;
       o.shortcut_attempts = 0;
-      o.time_limit = 5.0;  // RRT sometimes stalls for good (see motion_planner.h on range)
+      // 5 s: RRT sometimes stalls for good (see motion_planner.h on range)
       const MotionPlanResult r =
-          MotionPlanner(*robot, scene_validator).plan(keys[i], keys[i + 1], o);
-      if (r.status == PlanStatus::Solved) raw.push_back(r.raw_path);
+          MotionPlanner(*robot, scene_validator).plan(keys[i], keys[i + 1], o, Termination(5.0));
+      if (r.status == Status::Success) raw.push_back(r.raw_path);
     }
     std::printf("\n%s: %zu raw paths, %.2f rad in all\n", to_string(type), raw.size(), [&] {
       double l = 0.0;

@@ -6,7 +6,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AssemblySearch', 'AssemblySolution', 'CallbackValidator', 'ClampedCubicSpline', 'Clearance', 'CollisionMesh', 'CollisionScene', 'FunnelStage', 'HandModel', 'HeldParts', 'IkSolver', 'InputError', 'MeshDiagnostics', 'MeshError', 'MotionPlanResult', 'MotionPlanner', 'PlanStatus', 'Rasterizer', 'RobotModel', 'SceneValidator', 'SearchResult', 'StateValidator', 'Status', 'StraightLinePlanner', 'StraightLineResult', 'Termination', 'TimedPath', 'TriangleMesh', 'UrdfError', 'assembly_ik_seed', 'chord_length_parameters', 'densify_path', 'ik_seed_tables_built', 'kdl_ik_batch', 'load_mesh', 'mesh_cache_size', 'path_length', 'side_ok', 'symmetry_ok', 'time_optimal_trajectory']
+__all__: list[str] = ['AssemblyMotionResult', 'AssemblyMotionSegment', 'AssemblySearch', 'AssemblySolution', 'CallbackValidator', 'ClampedCubicSpline', 'Clearance', 'CollisionMesh', 'CollisionScene', 'FunnelStage', 'HandModel', 'HeldParts', 'IkSolver', 'InputError', 'MeshDiagnostics', 'MeshError', 'MotionPlanResult', 'MotionPlanner', 'Rasterizer', 'RobotModel', 'SceneValidator', 'SearchResult', 'StateValidator', 'Status', 'StraightLinePlanner', 'StraightLineResult', 'Termination', 'TimedPath', 'TriangleMesh', 'UrdfError', 'assembly_ik_seed', 'chord_length_parameters', 'densify_path', 'ik_seed_tables_built', 'kdl_ik_batch', 'load_mesh', 'mesh_cache_size', 'path_length', 'plan_assembly_motion', 'side_ok', 'symmetry_ok', 'time_optimal_trajectory', 'time_parameterize']
 class InputError(ValueError):
     pass
 class UrdfError(InputError):
@@ -86,8 +86,10 @@ class Status:
     def name(self) -> str:
         ...
     @property
-    def value(self) -> int:
-        ...
+    def value(self) -> str:
+        """
+        The label ('success', ...), as a str-enum's value; int(status) gives the number.
+        """
 class Termination:
     """
     When a long call must stop: a time budget (s) and a stop flag in one
@@ -505,69 +507,6 @@ class CollisionScene:
     @containment.setter
     def containment(self, arg1: bool) -> None:
         ...
-class PlanStatus:
-    """
-    Outcome of a motion query (like OMPL's PlannerStatus).
-    
-    Members:
-    
-      solved : A valid path from start to goal.
-    
-      timeout : No solution within the time limit.
-    
-      invalid_start : Start outside the limits or in collision (see colliding_pairs).
-    
-      invalid_goal : Goal outside the limits or in collision (see colliding_pairs).
-    
-      infeasible : No solution exists as posed (IK, joint jump or collision on a straight line).
-    
-      interrupted : Stopped by the caller (Ctrl-C).
-    """
-    __members__: typing.ClassVar[dict[str, PlanStatus]]
-    infeasible: typing.ClassVar[PlanStatus]
-    interrupted: typing.ClassVar[PlanStatus]
-    invalid_goal: typing.ClassVar[PlanStatus]
-    invalid_start: typing.ClassVar[PlanStatus]
-    solved: typing.ClassVar[PlanStatus]
-    timeout: typing.ClassVar[PlanStatus]
-    @typing.overload
-    def __eq__(self, other: PlanStatus) -> bool:
-        ...
-    @typing.overload
-    def __eq__(self, other: typing.Any) -> bool:
-        ...
-    def __getstate__(self) -> int:
-        ...
-    def __hash__(self) -> int:
-        ...
-    def __index__(self) -> int:
-        ...
-    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
-        ...
-    def __int__(self) -> int:
-        ...
-    @typing.overload
-    def __ne__(self, other: PlanStatus) -> bool:
-        ...
-    @typing.overload
-    def __ne__(self, other: typing.Any) -> bool:
-        ...
-    def __repr__(self) -> str:
-        ...
-    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
-        ...
-    @typing.overload
-    def __str__(self) -> str:
-        ...
-    @typing.overload
-    def __str__(self) -> str:
-        ...
-    @property
-    def name(self) -> str:
-        ...
-    @property
-    def value(self) -> int:
-        ...
 class StateValidator:
     """
     Validity of a configuration q12 = [RARM_JOINT0..5, LARM_JOINT0..5] (rad), e.g.
@@ -633,7 +572,7 @@ class MotionPlanResult:
     @property
     def message(self) -> str:
         """
-        Why, for anything but solved.
+        Why, for anything but success.
         """
     @property
     def path(self) -> numpy.typing.NDArray[numpy.float64]:
@@ -658,7 +597,7 @@ class MotionPlanResult:
     @property
     def simplification_cut_short(self) -> bool:
         """
-        Whether the time limit ended simplification early.
+        Whether the termination ended simplification early.
         """
     @property
     def simplification_time(self) -> float:
@@ -668,12 +607,12 @@ class MotionPlanResult:
     @property
     def solved(self) -> bool:
         """
-        status == solved.
+        status == Status.success.
         """
     @property
-    def status(self) -> PlanStatus:
+    def status(self) -> Status:
         """
-        PlanStatus.
+        dualasm.Status.
         """
     @property
     def total_time(self) -> float:
@@ -701,16 +640,17 @@ class MotionPlanner:
         """
         Planner with explicit bounds lower, upper (12,) rad.
         """
-    def plan(self, q_start: typing.Any, q_goal: typing.Any, *, planner: str = 'rrt', time_limit: typing.SupportsFloat | typing.SupportsIndex = 5.0, seed: typing.SupportsInt | typing.SupportsIndex = 0, range: typing.SupportsFloat | typing.SupportsIndex = 0.0, goal_bias: typing.SupportsFloat | typing.SupportsIndex = 0.3, resolution: typing.SupportsFloat | typing.SupportsIndex = 0.02, shortcut_attempts: typing.SupportsInt | typing.SupportsIndex = 500, shortcut_range_ratio: typing.SupportsFloat | typing.SupportsIndex = 0.33, reduce_vertices: bool = False, smooth: bool = False, smooth_steps: typing.SupportsInt | typing.SupportsIndex = 5, max_iterations: typing.SupportsInt | typing.SupportsIndex = 0) -> MotionPlanResult:
+    def plan(self, q_start: typing.Any, q_goal: typing.Any, *, planner: str = 'rrt', termination: Termination | None = None, seed: typing.SupportsInt | typing.SupportsIndex = 0, range: typing.SupportsFloat | typing.SupportsIndex = 0.0, goal_bias: typing.SupportsFloat | typing.SupportsIndex = 0.3, resolution: typing.SupportsFloat | typing.SupportsIndex = 0.02, shortcut_attempts: typing.SupportsInt | typing.SupportsIndex = 500, shortcut_range_ratio: typing.SupportsFloat | typing.SupportsIndex = 0.33, reduce_vertices: bool = False, smooth: bool = False, smooth_steps: typing.SupportsInt | typing.SupportsIndex = 5, max_iterations: typing.SupportsInt | typing.SupportsIndex = 0) -> MotionPlanResult:
         """
-        Plan from q_start to q_goal (12,) rad within time_limit s (planning and
-        simplification), GIL released. range (rad, 0 = OMPL's choice, 20 % of the space's
+        Plan from q_start to q_goal (12,) rad before `termination` fires (planning,
+        simplification and the final check; None: Termination(5.0)), GIL released. range (rad, 0 = OMPL's choice, 20 % of the space's
         extent); resolution = largest joint step (rad) between checked states;
         same seed -> the same path. Ctrl-C raises KeyboardInterrupt promptly.
         """
-    def simplify(self, path: typing.Any, *, time_limit: typing.SupportsFloat | typing.SupportsIndex = 1.0, seed: typing.SupportsInt | typing.SupportsIndex = 0, resolution: typing.SupportsFloat | typing.SupportsIndex = 0.02, shortcut_attempts: typing.SupportsInt | typing.SupportsIndex = 500, shortcut_range_ratio: typing.SupportsFloat | typing.SupportsIndex = 0.33, reduce_vertices: bool = False, smooth: bool = False) -> numpy.typing.NDArray[numpy.float64]:
+    def simplify(self, path: typing.Any, *, termination: Termination | None = None, seed: typing.SupportsInt | typing.SupportsIndex = 0, resolution: typing.SupportsFloat | typing.SupportsIndex = 0.02, shortcut_attempts: typing.SupportsInt | typing.SupportsIndex = 500, shortcut_range_ratio: typing.SupportsFloat | typing.SupportsIndex = 0.33, reduce_vertices: bool = False, smooth: bool = False) -> numpy.typing.NDArray[numpy.float64]:
         """
-        Shortcut (and optionally reduce / smooth) a valid path (N, 12) rad; never longer.
+        Shortcut (and optionally reduce / smooth) a valid path (N, 12) rad until `termination`
+        fires (None: Termination(1.0)); never longer.
         """
     @property
     def lower(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
@@ -746,7 +686,7 @@ class StraightLineResult:
     @property
     def message(self) -> str:
         """
-        Why, for anything but solved.
+        Why, for anything but success.
         """
     @property
     def path(self) -> numpy.typing.NDArray[numpy.float64]:
@@ -756,12 +696,12 @@ class StraightLineResult:
     @property
     def solved(self) -> bool:
         """
-        status == solved.
+        status == Status.success.
         """
     @property
-    def status(self) -> PlanStatus:
+    def status(self) -> Status:
         """
-        PlanStatus.
+        dualasm.Status.
         """
     @property
     def time(self) -> float:
@@ -783,12 +723,159 @@ class StraightLinePlanner:
         Shares the IkSolvers ik_right / ik_left of this model (no new seed tables), or builds
         one per arm with seed tables of table_size entries.
         """
-    def plan(self, validator: StateValidator, q_start: typing.Any, T_world_tcp_goal: typing.Any, *, step: typing.SupportsFloat | typing.SupportsIndex = 0.005, rotation_step: typing.SupportsFloat | typing.SupportsIndex = 0.05, max_joint_step: typing.SupportsFloat | typing.SupportsIndex = 0.15, resolution: typing.SupportsFloat | typing.SupportsIndex = 0.02, line_tolerance: typing.SupportsFloat | typing.SupportsIndex = 0.001) -> StraightLineResult:
+    def plan(self, validator: StateValidator, q_start: typing.Any, T_world_tcp_goal: typing.Any, *, step: typing.SupportsFloat | typing.SupportsIndex = 0.005, rotation_step: typing.SupportsFloat | typing.SupportsIndex = 0.05, max_joint_step: typing.SupportsFloat | typing.SupportsIndex = 0.15, resolution: typing.SupportsFloat | typing.SupportsIndex = 0.02, line_tolerance: typing.SupportsFloat | typing.SupportsIndex = 0.001, termination: Termination | None = None) -> StraightLineResult:
         """
         Move both TCPs from their poses at q_start (12,) rad to T_world_tcp_goal (2, 4, 4)
         (right, left; world frame) along straight lines (orientation by slerp). step (m),
         rotation_step (rad) between IK waypoints; max_joint_step (rad) rejects jumps;
-        resolution (rad) between collision checks; line_tolerance (m).
+        resolution (rad) between collision checks; line_tolerance (m). Stops with timeout /
+        cancelled once `termination` fires (None: no budget; Ctrl-C still stops it).
+        """
+class AssemblyMotionSegment:
+    """
+    One segment of an assembly motion: waypoints (rad), its timing from
+    t = 0 (s) and the jaw widths (m) per sample.
+    """
+    @property
+    def colliding_pairs(self) -> list:
+        """
+        [(a, b), ...] at the failing state, when named.
+        """
+    @property
+    def gripper(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        Jaw widths (M, 2) m per sample.
+        """
+    @property
+    def held(self) -> typing.Any:
+        """
+        (right, left) part names held (None: nothing).
+        """
+    @property
+    def kind(self) -> str:
+        """
+        'plan' (12-D plan), 'line' (straight TCP lines) or 'gripper' (jaws only).
+        """
+    @property
+    def length(self) -> float:
+        """
+        rad.
+        """
+    @property
+    def message(self) -> str:
+        """
+        Why, for anything but success.
+        """
+    @property
+    def name(self) -> str:
+        """
+        'to_pregrasp', 'approach', 'close', 'lift', 'transfer', 'insert', 'release',
+        'retreat' (dualasm.plan.SegmentName values).
+        """
+    @property
+    def path(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        Waypoints (N, 12) rad.
+        """
+    @property
+    def planning_time(self) -> float:
+        """
+        s.
+        """
+    @property
+    def q(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        Positions (M, 12) rad.
+        """
+    @property
+    def qd(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        Velocities (M, 12) rad/s.
+        """
+    @property
+    def qdd(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        Accelerations (M, 12) rad/s².
+        """
+    @property
+    def raw_length(self) -> float:
+        """
+        rad.
+        """
+    @property
+    def status(self) -> Status:
+        """
+        dualasm.Status.
+        """
+    @property
+    def t(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+        """
+        Sample times (M,) s from 0; empty unless success.
+        """
+    @property
+    def width(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+        """
+        Jaw widths (2,) m during the segment (a gripper segment: at its end).
+        """
+class AssemblyMotionResult:
+    """
+    The assembly motion: segments in order and the timed ones joined into one trajectory.
+    """
+    @property
+    def attached(self) -> typing.Annotated[numpy.typing.NDArray[numpy.bool], "[m, 2]"]:
+        """
+        (M, 2) bool: whether the right / left hand holds its part.
+        """
+    @property
+    def failed_segment(self) -> typing.Any:
+        """
+        Name of the first failed segment, or None.
+        """
+    @property
+    def gripper(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        Jaw widths (M, 2) m.
+        """
+    @property
+    def planning_time(self) -> float:
+        """
+        s, the whole call.
+        """
+    @property
+    def q(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        (M, 12) rad.
+        """
+    @property
+    def qd(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        (M, 12) rad/s.
+        """
+    @property
+    def qdd(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
+        """
+        (M, 12) rad/s².
+        """
+    @property
+    def segments(self) -> list[AssemblyMotionSegment]:
+        """
+        [AssemblyMotionSegment].
+        """
+    @property
+    def spans(self) -> list:
+        """
+        [(name, first, last)]: the samples of each timed segment (consecutive ones share
+        their boundary sample).
+        """
+    @property
+    def status(self) -> Status:
+        """
+        success when every segment is, else the first failed segment's.
+        """
+    @property
+    def t(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+        """
+        Sample times (M,) s of the joined timed segments.
         """
 class ClampedCubicSpline:
     """
@@ -824,6 +911,11 @@ class TimedPath:
     def duration(self) -> float:
         """
         s, the last sample time.
+        """
+    @property
+    def exact(self) -> bool:
+        """
+        Timed along the waypoint polyline, stopping at each waypoint.
         """
     @property
     def grid_points(self) -> int:
@@ -863,12 +955,12 @@ class TimedPath:
     @property
     def solved(self) -> bool:
         """
-        status == solved.
+        status == Status.success.
         """
     @property
-    def status(self) -> PlanStatus:
+    def status(self) -> Status:
         """
-        PlanStatus: solved or infeasible.
+        dualasm.Status: success or infeasible.
         """
     @property
     def t(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
@@ -1138,6 +1230,17 @@ def path_length(path: typing.Any) -> float:
     """
     Sum of the 12-D segment lengths (rad) of a path (N, 12).
     """
+def plan_assembly_motion(model: RobotModel, ik_right: IkSolver | None, ik_left: IkSolver | None, validators: collections.abc.Mapping[str, StateValidator], *, q_home: typing.Any, q_pregrasp: typing.Any, q_grasp: typing.Any, q_preassembly: typing.Any, q_assembly: typing.Any, parts: tuple[str | None, str | None], gripper_open: typing.Any, gripper_closed: typing.Any, q_lift: typing.Any = None, termination: Termination | None = None, planner: str = 'rrt', seed: typing.SupportsInt | typing.SupportsIndex = 0, segment_time_budget: typing.SupportsFloat | typing.SupportsIndex = 5.0, resolution: typing.SupportsFloat | typing.SupportsIndex = 0.02, velocity_scale: typing.SupportsFloat | typing.SupportsIndex = 1.0, acceleration_limits: typing.Any = ..., dt: typing.SupportsFloat | typing.SupportsIndex = 0.01, gripper_time: typing.SupportsFloat | typing.SupportsIndex = 0.5, line_step: typing.SupportsFloat | typing.SupportsIndex = 0.005, lift_height: typing.SupportsFloat | typing.SupportsIndex = 0.05, release: bool = False, retreat_distance: typing.SupportsFloat | typing.SupportsIndex = 0.05) -> AssemblyMotionResult:
+    """
+    The assembly motion of a search solution, GIL released: to_pregrasp (12-D plan),
+    approach (lines), close, lift (lines), transfer (12-D plan), insert (lines), and with
+    release: release, retreat. validators {segment name: StateValidator} for every moving
+    segment; keyframes q_* (12,) rad (q_lift None: straight up by lift_height m); parts
+    (right, left) names (None: that hand takes nothing); jaw widths (2,) m. Each 12-D
+    segment gets segment_time_budget s within `termination` (None: no budget; Ctrl-C
+    still stops it). Every segment is timed from rest to rest within velocity_scale x the
+    URDF velocity limits and acceleration_limits (12,) rad/s², sampled every dt s.
+    """
 def side_ok(arm: str, p_world: typing.Any, margin: typing.SupportsFloat | typing.SupportsIndex) -> bool:
     """
     Side constraint: the point p_world (3,) m of the part held by arm lies on that arm's
@@ -1156,5 +1259,13 @@ def time_optimal_trajectory(waypoints: typing.Any, velocity_limits: typing.Any, 
     (0: min(2000, max(100, 20 N))); TOPP-RA is given margin × the limits, and the samples
     never exceed the full limits (else the timing is slowed uniformly, see slowdown).
     Coinciding consecutive waypoints raise InputError. GIL released.
+    """
+def time_parameterize(waypoints: typing.Any, velocity_limits: typing.Any, acceleration_limits: typing.Any, *, dt: typing.SupportsFloat | typing.SupportsIndex = 0.01, validator: StateValidator = None, resolution: typing.SupportsFloat | typing.SupportsIndex = 0.02, max_deviation: typing.SupportsFloat | typing.SupportsIndex = ...) -> TimedPath:
+    """
+    The timing of a planned path (N, n) rad from rest to rest within the limits: the
+    time-optimal spline timing when every sample (densified at resolution rad) is valid for
+    `validator` (None: no check) and within max_deviation rad of the polyline, else the
+    exact timing stopping at each waypoint (exact = True). Duplicate waypoints are dropped.
+    GIL released.
     """
 __version__: str = '0.1.0'

@@ -280,7 +280,12 @@ def build_parser() -> argparse.ArgumentParser:
     _add_plan_options(pl)
     pl.set_defaults(func=_cmd_plan)
     demo = sub.add_parser("demo", help="plan a bundled sample task (default: peg_hole)")
-    demo.add_argument("--task", default="peg_hole", help="peg_hole (default) or bracket_block")
+    demo.add_argument(
+        "--task",
+        default="peg_hole",
+        help="peg_hole (default), bracket_block, hex_nut, key_slot, fine_pin, cap_post, "
+        "gear_shaft or flat_block (the folders of meshes/parts/)",
+    )
     _add_plan_options(demo)
     demo.set_defaults(func=_cmd_demo)
     cm = sub.add_parser("cmake-dir", help="print the folder of dualasmConfig.cmake")

@@ -72,6 +72,15 @@ EXPECTED = {
         rf"^    stages ms: .*collision {NUM}",
         r"^\(python .*, 1 repeats, one core\)",
     ],
+    "grasps_suite.py": [
+        rf"^box 20\s+\d+\s+\d+\s+{NUM}\s+{NUM}  \d+ \({NUM}, \d+\)",
+        rf"^cyl d20 h40 n256\s+\d+\s+\d+\s+{NUM}\s+{NUM}",
+        r"^\d+ objects; pybullet_data meshes skipped \(--quick\)",
+        r"^  (PASS|MISS)  >= 20 grasps for every object that fits the jaw",
+        r"^  (PASS|MISS)  >= 1 table-clear grasp in the most probable placement",
+        r"^  (PASS|MISS)  cylinder grasp counts at 16/64/256 sides within 10 %",
+        r"^  (PASS|MISS)  <= 1 s per object up to 20k triangles",
+    ],
     "ik.py": [
         rf"^right\s+dualasm IkSolver\s+{NUM}%\s+{NUM}ms\s+{NUM}ms\s+{NUM}x",
         rf"^left\s+KDL NR_JL x1\s+{NUM}%",

@@ -303,7 +303,12 @@ def assembly_motion(planner: str | None = None):
     world = World.from_task(task)
     _, search = pipeline._search(task, world, pipeline._grasp_sets(world, None, task))
     t0 = time.perf_counter()
-    motion, _, tried = pipeline._motion(task, world, search, 5)
+    tried = 0
+    for solution in search.solutions[:5]:  # as the pipeline does: the best 5 in turn
+        tried += 1
+        motion = pipeline._motion(task, world, solution)
+        if motion.solved:
+            break
     return task, motion, time.perf_counter() - t0, tried
 
 

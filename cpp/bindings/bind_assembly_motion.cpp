@@ -132,7 +132,8 @@ void bind_assembly_motion(py::module_& m) {
          const std::pair<OptionalName, OptionalName>& parts, const py::handle& gripper_open,
          const py::handle& gripper_closed, const py::handle& q_lift,
          const std::optional<Termination>& termination, const std::string& planner,
-         std::uint64_t seed, double segment_time_budget, double resolution, double velocity_scale,
+         std::uint64_t seed, double range, double goal_bias, int shortcut_attempts,
+         double segment_time_budget, double resolution, double velocity_scale,
          const py::handle& acceleration_limits, double dt, double gripper_time, double line_step,
          double lift_height, bool release, double retreat_distance) {
         const auto ik = ik_pair(model, ik_right, ik_left, 20000);
@@ -157,6 +158,9 @@ void bind_assembly_motion(py::module_& m) {
         AssemblyMotionOptions o;
         o.planner.planner = planner_from_string(planner);
         o.planner.seed = seed;
+        o.planner.range = range;
+        o.planner.goal_bias = goal_bias;
+        o.planner.shortcut_attempts = shortcut_attempts;
         o.segment_time_budget = segment_time_budget;
         o.resolution = resolution;
         o.velocity_scale = velocity_scale;
@@ -178,6 +182,8 @@ void bind_assembly_motion(py::module_& m) {
       py::arg("q_preassembly"), py::arg("q_assembly"), py::arg("parts"), py::arg("gripper_open"),
       py::arg("gripper_closed"), py::arg("q_lift") = py::none(),
       py::arg("termination") = py::none(), py::arg("planner") = "rrt", py::arg("seed") = 0,
+      py::arg("range") = d.planner.range, py::arg("goal_bias") = d.planner.goal_bias,
+      py::arg("shortcut_attempts") = d.planner.shortcut_attempts,
       py::arg("segment_time_budget") = d.segment_time_budget, py::arg("resolution") = d.resolution,
       py::arg("velocity_scale") = d.velocity_scale,
       py::arg("acceleration_limits") = Eigen::VectorXd(d.acceleration_limits), py::arg("dt") = d.dt,
@@ -187,7 +193,8 @@ void bind_assembly_motion(py::module_& m) {
       "The assembly motion of a search solution, GIL released: to_pregrasp (12-D plan),\n"
       "approach (lines), close, lift (lines), transfer (12-D plan), insert (lines), and with\n"
       "release: release, retreat. validators {segment name: StateValidator} for every moving\n"
-      "segment; keyframes q_* (12,) rad (q_lift None: straight up by lift_height m); parts\n"
+      "segment; planner / seed / range (rad, 0 = OMPL's) / goal_bias / shortcut_attempts: the\n"
+      "12-D segments' planner (the k-th uses seed + k); keyframes q_* (12,) rad (q_lift None: straight up by lift_height m); parts\n"
       "(right, left) names (None: that hand takes nothing); jaw widths (2,) m. Each 12-D\n"
       "segment gets segment_time_budget s within `termination` (None: no budget; Ctrl-C\n"
       "still stops it). Every segment is timed from rest to rest within velocity_scale x the\n"

@@ -39,6 +39,9 @@ class AssemblyMotionTask:
     validators: Mapping[str, Any] = field(default_factory=dict)
     planner: str = "rrt"
     seed: int = 0
+    range: float = 0.0  # rad, longest tree extension (0: OMPL's choice)
+    goal_bias: float = 0.3
+    shortcut_attempts: int = 500
     segment_time_budget: float = 5.0  # s, per 12-D segment (a child of the call's termination)
     resolution: float = 0.02  # rad
     acceleration_limit: float = 2.0  # rad/s²
@@ -231,6 +234,9 @@ def plan_assembly_motion(
         termination=_termination(termination),
         planner=task.planner,
         seed=seed,
+        range=float(task.range),
+        goal_bias=float(task.goal_bias),
+        shortcut_attempts=int(task.shortcut_attempts),
         segment_time_budget=float(task.segment_time_budget),
         resolution=float(task.resolution),
         velocity_scale=float(task.velocity_scale),

@@ -252,31 +252,51 @@ def _plan_placed(task, world, grasp_sets, result_plan, progress, max_motion_atte
         return result_plan
 
     progress.start("motion", f"{task.planner.name}, up to {max_motion_attempts} solutions")
-    motion, solution, tried = _motion(task, world, search, max_motion_attempts)
-    failed = tried - (1 if motion.solved else 0)
-    reasons = {"motion failed": failed} if failed else {}
-    funnel.append(FunnelStage("motion planned", 1 if motion.solved else 0, reasons))
+    # Each solution's motion is verified at once: a trajectory the dense re-check refuses (a
+    # sliver of collision between the planner's checked states) sends the next solution in.
+    motion = solution = None
+    tried, rejected, verify_time, problems = 0, [], 0.0, []
+    for solution in search.solutions[:max_motion_attempts]:
+        tried += 1
+        motion = _motion(task, world, solution)
+        if not motion.solved:
+            continue
+        _fill(result_plan, task, robot, solution, motion)
+        t0 = time.perf_counter()
+        problems = verify(result_plan, robot, hand=hand, world=world)
+        verify_time += time.perf_counter() - t0
+        if not problems:
+            break
+        rejected.append("; ".join(problems))
+    planned = 1 if motion is not None and motion.solved else 0
+    failed = tried - planned - len(rejected) + (1 if problems else 0)
+    reasons = {"motion failed": failed} if failed > 0 else {}
+    if rejected:
+        reasons["verification failed"] = len(rejected)
+    funnel.append(FunnelStage("motion planned", 1 if planned and not problems else 0, reasons))
     timings["motion"] = timings.get("motion", 0.0) + progress.done(
         "motion",
         f"{motion.status} after {tried} solution(s), trajectory {motion.duration:.2f} s"
-        + ("" if motion.solved else f", failed at '{motion.failed_segment}'"),
-    )
-    _fill(result_plan, task, robot, solution, motion)
-    if not motion.solved:
+        + ("" if motion.solved else f", failed at '{motion.failed_segment}'")
+        + (f"; {len(rejected)} refused by verify" if rejected else ""),
+    ) - verify_time
+    if not motion.solved and not rejected:
+        _fill(result_plan, task, robot, solution, motion)
         result_plan.status = Status.infeasible
         result_plan.message = (
             f"no motion for the best {tried} assembly poses (last failure: segment "
             f"'{motion.failed_segment}', {motion.status})"
         )
         return result_plan
-
+    timings["verify"] = timings.get("verify", 0.0) + verify_time
     progress.start("verify", "dense re-check of the trajectory")
-    problems = verify(result_plan, robot, hand=hand, world=world)
-    timings["verify"] = timings.get("verify", 0.0) + progress.done(
-        "verify", "ok" if not problems else "; ".join(problems)
-    )
-    result_plan.status = Status.success if not problems else Status.infeasible
-    result_plan.message = "" if not problems else "verification failed: " + "; ".join(problems)
+    progress.done("verify", "ok" if not problems else "; ".join(problems))
+    if not motion.solved or problems:
+        result_plan.status = Status.infeasible
+        result_plan.message = "verification failed: " + rejected[-1]
+        return result_plan
+    result_plan.status = Status.success
+    result_plan.message = ""
     return result_plan
 
 
@@ -424,7 +444,8 @@ def keyframes(task: Task, solution):
     )
 
 
-def _motion(task: Task, world: World, search, attempts: int):
+def _motion(task: Task, world: World, solution):
+    """The assembly motion of one search solution (the task's planner settings)."""
     from .motion import AssemblyMotionTask, plan_assembly_motion
 
     mtask = AssemblyMotionTask(
@@ -432,19 +453,15 @@ def _motion(task: Task, world: World, search, attempts: int):
         scene=world.scene(),
         planner=task.planner.name,
         seed=task.seed,
+        range=task.planner.range,
+        goal_bias=task.planner.goal_bias,
+        shortcut_attempts=task.planner.shortcut_attempts,
         segment_time_budget=task.planner.time_budget,
         # 0.005 rad per joint between checked states moves the hand at most ~3 mm at full
         # reach: the 2 cm default can step over a finger grazing a part.
         resolution=0.005,
     )
-    motion = solution = None
-    tried = 0
-    for solution in search.solutions[:attempts]:
-        tried += 1
-        motion = plan_assembly_motion(mtask, keyframes(task, solution))
-        if motion.solved:
-            break
-    return motion, solution, tried
+    return plan_assembly_motion(mtask, keyframes(task, solution))
 
 
 # ---------------------------------------------------------------------------- the Plan

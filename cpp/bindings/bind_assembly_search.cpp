@@ -1,7 +1,6 @@
 // Bindings of the assembly-pose search: the candidate filters and _core.AssemblySearch, which
 // owns its collision scenes and shares (or builds) its IK solvers, so that repeated searches
 // pay for them once.
-#include <pybind11/functional.h>
 #include <pybind11/stl.h>
 
 #include <memory>
@@ -13,6 +12,7 @@
 #include "convert.h"
 #include "dualasm/assembly/assembly_search.h"
 #include "dualasm/assembly/scene_assembly_collision.h"
+#include "signal_termination.h"
 
 namespace dualasm::bindings {
 
@@ -123,9 +123,8 @@ void bind_assembly_search(py::module_& m) {
       .def_readonly("passed", &FunnelStage::passed);
 
   py::class_<SearchResult>(m, "SearchResult", "Raw result of AssemblySearch.search.")
-      .def_property_readonly(
-          "status", [](const SearchResult& r) { return to_string(r.status); },
-          "\"solved\", \"infeasible\", \"timeout\" or \"cancelled\".")
+      .def_readonly("status", &SearchResult::status,
+                    "Status.success, .infeasible, .timeout or .cancelled.")
       .def_property_readonly("method", [](const SearchResult& r) { return to_string(r.method); })
       .def_readonly("solutions", &SearchResult::solutions, "Best score first.")
       .def_readonly("funnel", &SearchResult::funnel, "Stages in the order applied.")
@@ -235,46 +234,40 @@ void bind_assembly_search(py::module_& m) {
       .def(
           "search",
           [](const PyAssemblySearch& s, const std::string& method, std::uint64_t seed, int workers,
-             int max_solutions, double time_budget, const std::vector<int>& candidate_order,
-             int ik_max_attempts, bool side_constraint, bool symmetry_filter, bool workspace_test,
-             const std::array<double, 4>& weights) {
+             int max_solutions, const std::optional<Termination>& termination,
+             const std::vector<int>& candidate_order, int ik_max_attempts, bool side_constraint,
+             bool symmetry_filter, bool workspace_test, const std::array<double, 4>& weights) {
             SearchOptions o;
             o.method = search_method_from_string(method);
             o.seed = seed;
             o.workers = workers;
             o.max_solutions = max_solutions;
-            o.time_budget = time_budget;
             o.candidate_order = candidate_order;
             o.ik.max_attempts = ik_max_attempts;
             o.side_constraint = side_constraint;
             o.symmetry_filter = symmetry_filter;
             o.workspace_test = workspace_test;
             o.weights = {weights[0], weights[1], weights[2], weights[3]};
-            bool interrupted = false;
-            // Polled by the calling thread's worker only: Ctrl-C stops the search.
-            o.should_stop = [&interrupted] {
-              py::gil_scoped_acquire gil;
-              if (PyErr_CheckSignals() != 0) interrupted = true;
-              return interrupted;
-            };
+            SignalTermination guard(termination);  // the caller's, joined with Ctrl-C
             SearchResult r;
             {
               py::gil_scoped_release release;
-              r = s.search->search(o);
+              r = s.search->search(o, guard.get());
             }
-            if (interrupted) throw py::error_already_set();
+            guard.rethrow();
             return r;
           },
           py::arg("method"), py::kw_only(), py::arg("seed") = 0, py::arg("workers") = 1,
-          py::arg("max_solutions") = 0, py::arg("time_budget") = 0.0,
+          py::arg("max_solutions") = 0, py::arg("termination") = py::none(),
           py::arg("candidate_order") = std::vector<int>{}, py::arg("ik_max_attempts") = 7,
           py::arg("side_constraint") = true, py::arg("symmetry_filter") = true,
           py::arg("workspace_test") = true,
           py::arg("weights") = std::array<double, 4>{1.0, 1.0, 1.0, 0.5},
           "Run one search without the GIL (method 'method1' | 'method2' | 'exhaustive').\n"
-          "Deterministic for a seed and the same for any number of workers; time_budget in s\n"
-          "(0 = none); max_solutions 0 = all (exhaustive); candidate_order: candidate indices\n"
-          "to try, in order (empty = all). Ctrl-C raises KeyboardInterrupt.")
+          "Deterministic for a seed and the same for any number of workers. termination: a\n"
+          "Termination (None = none) ending the search with Status.timeout / .cancelled and\n"
+          "the solutions so far; max_solutions 0 = all (exhaustive); candidate_order:\n"
+          "candidate indices to try, in order (empty = all). Ctrl-C raises KeyboardInterrupt.")
       .def(
           "check_hand",
           [](const PyAssemblySearch& s, const std::string& arm, const py::handle& T, double width,

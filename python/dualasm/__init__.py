@@ -57,7 +57,6 @@ _LAZY = {
             "AssemblyTask",
             "CandidateSettings",
             "SearchResult",
-            "SearchStatus",
             "search_assembly",
         )
     },

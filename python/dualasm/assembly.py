@@ -7,7 +7,9 @@ the two parts meet, with one grasp per part and IK for both arms.
 * :class:`AssemblyTask` holds the parts, their grasps, how they fit (``T_A_B``, direction,
   retreat), where they lie on the table, which arm holds which, and the candidate settings.
 * :func:`search_assembly` runs the paper's Method 1, Method 2 or our exhaustive Method 3 in C++
-  (GIL released, candidates on worker threads) and returns a :class:`SearchResult`.
+  (GIL released, candidates on worker threads) and returns a :class:`SearchResult` whose
+  ``status`` is a :class:`dualasm.Status` (success, infeasible, timeout, cancelled). A
+  :class:`dualasm.Termination` (``termination=``) bounds it, candidate generation included.
 
 Frames: the world is the robot base (``WAIST``: x forward, y left, z up). Part A (the base part)
 takes the candidate pose ``T_world_A``; B is at ``T_world_A @ T_A_B`` when assembled and at
@@ -17,7 +19,6 @@ m, rad, s. The 12-D joint vector is ``[RARM_JOINT0..5, LARM_JOINT0..5]``.
 
 from __future__ import annotations
 
-import enum
 import json
 import time
 from collections.abc import Sequence
@@ -35,9 +36,7 @@ from .world import Table
 __all__ = [
     "AssemblyTask",
     "CandidateSettings",
-    "FunnelStage",
     "SearchResult",
-    "SearchStatus",
     "Solution",
     "Table",
     "icosphere_directions",
@@ -128,8 +127,8 @@ MAX_SPINS = 10_000
 MAX_CANDIDATES = 500_000
 
 
-class _OutOfTime(Exception):
-    """The search budget ran out while the candidates were generated."""
+class _Stopped(Exception):
+    """The termination fired while the candidates were generated."""
 
 
 def check_candidate_count(level: int, spins: int, field: str = "spins") -> None:
@@ -157,8 +156,10 @@ def icosphere_rotations(level: int = 1, spins: int = 8) -> np.ndarray:
     return _icosphere_rotations(level, spins, None)
 
 
-def _icosphere_rotations(level: int, spins: int, deadline: float | None) -> np.ndarray:
-    """icosphere_rotations; raises _OutOfTime once time.monotonic() passes ``deadline``."""
+def _icosphere_rotations(
+    level: int, spins: int, termination: _core.Termination | None
+) -> np.ndarray:
+    """icosphere_rotations; raises _Stopped once ``termination`` fires (checked per vertex)."""
     dirs = icosphere_directions(level)
     check_candidate_count(level, spins)
     spins = int(spins)
@@ -167,8 +168,8 @@ def _icosphere_rotations(level: int, spins: int, deadline: float | None) -> np.n
     sin = np.sin(angles)[:, None, None]
     one_minus_cos = (1 - np.cos(angles))[:, None, None]
     for i, d in enumerate(dirs):
-        if deadline is not None and time.monotonic() > deadline:
-            raise _OutOfTime
+        if termination is not None and termination.should_stop():
+            raise _Stopped
         a = d / np.linalg.norm(d)
         K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
         # _axis_angle(d, angle_k) for every k at once (the same operations, bit for bit), @ R0.
@@ -451,10 +452,10 @@ class AssemblyTask:
         """Candidate rotations R_world_A (K, 3, 3), see :func:`icosphere_rotations`."""
         return icosphere_rotations(self.candidates.level, self.candidates.spins)
 
-    def candidate_poses(self, *, _deadline: float | None = None) -> np.ndarray:
+    def candidate_poses(self, *, _termination: _core.Termination | None = None) -> np.ndarray:
         """Candidate assembly poses T_world_A (K, 4, 4): rotation k about the pair's centre,
         which sits at the assembly point."""
-        R = _icosphere_rotations(self.candidates.level, self.candidates.spins, _deadline)
+        R = _icosphere_rotations(self.candidates.level, self.candidates.spins, _termination)
         p = np.asarray(self.candidates.point, dtype=float)
         T = np.tile(np.eye(4), (len(R), 1, 1))
         T[:, :3, :3] = R
@@ -462,7 +463,7 @@ class AssemblyTask:
         return T
 
     # ------------------------------------------------------------------ engine
-    def engine(self, *, _deadline: float | None = None) -> _core.AssemblySearch:
+    def engine(self, *, _termination: _core.Termination | None = None) -> _core.AssemblySearch:
         """The C++ search for this task (collision scenes; the robot's own IK solvers, so no
         seed table is built again), built on first use and rebuilt when a setting changed."""
         c = self.candidates
@@ -471,9 +472,9 @@ class AssemblyTask:
             tuple(self.arm_for_A), self.approach_distance, self.open_width,
         )  # fmt: skip
         if self._engine is None or key != self._engine_key:
-            candidates = self.candidate_poses(_deadline=_deadline)
-            if _deadline is not None and time.monotonic() > _deadline:
-                raise _OutOfTime
+            candidates = self.candidate_poses(_termination=_termination)
+            if _termination is not None and _termination.should_stop():
+                raise _Stopped
             table = None
             if self.table is not None:
                 t = self.table
@@ -535,15 +536,6 @@ def _check_pose(T, what: str) -> np.ndarray:
 
 
 # ====================================================================== results
-class SearchStatus(enum.Enum):
-    """How a search ended."""
-
-    SOLVED = "solved"  #: at least one solution
-    INFEASIBLE = "infeasible"  #: every candidate examined, none feasible: see the funnel
-    TIMEOUT = "timeout"  #: the time budget ran out (solutions so far are kept)
-    CANCELLED = "cancelled"  #: interrupted
-
-
 @dataclass(frozen=True)
 class FunnelStage:
     """One filter: how many candidates it examined and let through.
@@ -601,13 +593,16 @@ class Solution:
 class SearchResult:
     """The answer of :func:`search_assembly`.
 
-    ``solutions``: best score first (one for Method 1 / 2). ``funnel``: the filter stages in
-    the order the method applies them. ``pairs_per_candidate``: [(candidate, arm_for_A,
-    feasible (right, left) grasp pairs found)] for each candidate examined. ``timings`` (s):
+    ``status``: :class:`dualasm.Status` (success: at least one solution; infeasible: every
+    candidate examined, none feasible, see the funnel; timeout / cancelled: the termination
+    fired, the solutions so far are kept). ``solutions``: best score first (one for Method 1
+    / 2). ``funnel``: the filter stages in the order the method applies them.
+    ``pairs_per_candidate``: [(candidate, arm_for_A, feasible (right, left) grasp pairs
+    found)] for each candidate examined. ``timings`` (s):
     ``wall``, and thread time in ``hand`` checks, ``ik`` and full ``state`` checks.
     """
 
-    status: SearchStatus
+    status: _core.Status
     method: str
     solutions: list[Solution]
     funnel: list[FunnelStage]
@@ -620,7 +615,7 @@ class SearchResult:
 
     @property
     def ok(self) -> bool:
-        return self.status == SearchStatus.SOLVED
+        return self.status == _core.Status.success
 
     @property
     def solution(self) -> Solution | None:
@@ -699,7 +694,7 @@ def search_assembly(
     seed: int = 0,
     workers: int = 1,
     max_solutions: int = 0,
-    time_budget: float = 0.0,
+    termination: _core.Termination | None = None,
     candidates: Sequence[int] | None = None,
     ik_max_attempts: int = 7,
     side_constraint: bool = True,
@@ -714,22 +709,25 @@ def search_assembly(
     then a double loop with IK) or "exhaustive" (every feasible (candidate, right grasp, left
     grasp), ranked by score). ``candidates``: indices into ``task.candidate_poses()`` to try,
     in order (default all). ``max_solutions`` (exhaustive): stop once the first candidates hold
-    that many (0 = all). ``time_budget`` s (0 = none). ``weights``: (grasp, joint margin,
-    manipulability, separation) of the score. The result is the same for any ``workers``
-    and deterministic for a ``seed``; an infeasible task returns ``SearchStatus.INFEASIBLE``
-    with the funnel, not an exception.
+    that many (0 = all). ``termination``: a :class:`dualasm.Termination` (time budget and
+    stop flag; None = none) that ends the search, candidate generation included, with
+    ``Status.timeout`` / ``Status.cancelled`` and the solutions so far; Ctrl-C raises
+    KeyboardInterrupt. ``weights``: (grasp, joint margin, manipulability, separation) of the
+    score. The result is the same for any ``workers`` and deterministic for a ``seed``; an
+    infeasible task returns ``Status.infeasible`` with the funnel, not an exception.
     """
     if method not in METHODS:
         raise _core.InputError(f"method must be one of {METHODS}, got {method!r}")
-    time_budget = float(time_budget)
-    if not np.isfinite(time_budget) or time_budget < 0:
-        raise _core.InputError(f"time_budget must be >= 0 s (0 = none), got {time_budget}")
+    if termination is not None and not isinstance(termination, _core.Termination):
+        raise _core.InputError(
+            f"termination must be a dualasm.Termination or None, got {type(termination).__name__}"
+        )
     started = time.monotonic()
-    try:  # generating the candidates is part of the budget
-        engine = task.engine(_deadline=started + time_budget if time_budget > 0 else None)
-    except _OutOfTime:
+    try:  # generating the candidates is part of the termination's budget
+        engine = task.engine(_termination=termination)
+    except _Stopped:
         return SearchResult(
-            status=SearchStatus.TIMEOUT,
+            status=termination.reason,
             method=method,
             solutions=[],
             funnel=[FunnelStage("candidates", "both", 0, 0)],
@@ -738,17 +736,13 @@ def search_assembly(
             timings={"wall": time.monotonic() - started, "hand": 0.0, "ik": 0.0, "state": 0.0},
             ik_calls=0,
         )
-    if time_budget > 0:
-        # What generation left; when nothing, the engine stops before its first candidate and
-        # reports a timeout with the funnel.
-        time_budget = max(time_budget - (time.monotonic() - started), 1e-9)
     order = [] if candidates is None else [int(c) for c in candidates]
     raw = engine.search(
         method,
         seed=int(seed),
         workers=int(workers),
         max_solutions=int(max_solutions),
-        time_budget=time_budget,
+        termination=termination,
         candidate_order=order,
         ik_max_attempts=int(ik_max_attempts),
         side_constraint=bool(side_constraint),
@@ -757,7 +751,7 @@ def search_assembly(
         weights=tuple(float(w) for w in weights),
     )
     return SearchResult(
-        status=SearchStatus(raw.status),
+        status=raw.status,
         method=method,
         solutions=[_solution(task, s) for s in raw.solutions],
         funnel=[FunnelStage(f.name, f.arm, int(f.tested), int(f.passed)) for f in raw.funnel],

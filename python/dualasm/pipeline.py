@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ._core import Status, Termination
 from .plan import AssemblyPose, FunnelStage, Grasp, Part, Plan, PlanStatus, Segment, SegmentName
 from .plan import Trajectory as PlanTrajectory
 from .robot import ARMS, Robot
@@ -200,17 +201,17 @@ def plan(
         funnel.append(FunnelStage(f"{s.name} ({s.arm})", int(s.passed), reasons))
     timings["search"] = progress.done(
         "search", f"{len(search.solutions)} solutions, {search.candidates_examined} "
-        f"orientations examined, status {search.status.value}"
+        f"orientations examined, status {search.status}"
     )  # fmt: skip
     if not search.solutions:
         emptied = search.emptied_stage
         result_plan.status = (
-            PlanStatus.TIMEOUT if search.status.value == "timeout" else PlanStatus.INFEASIBLE
+            PlanStatus.TIMEOUT if search.status == Status.timeout else PlanStatus.INFEASIBLE
         )
         result_plan.message = "no assembly pose: " + (
             f"stage '{emptied.name}' ({emptied.arm}) let none of {emptied.tested} through"
             if emptied
-            else f"search ended with status {search.status.value}"
+            else f"search ended with status {search.status}"
         )
         return result_plan
 
@@ -307,7 +308,7 @@ def _search(task: Task, world: World, grasp_sets: dict):
         seed=task.seed,
         workers=task.search.workers,
         max_solutions=task.search.max_solutions,
-        time_budget=task.search.budget,
+        termination=Termination(task.search.budget),
     )
     return search_task, result
 

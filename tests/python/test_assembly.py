@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+import _thread
+import signal
+import threading
+import time
+
 import numpy as np
 import pytest
 
@@ -10,7 +15,6 @@ from dualasm import _core
 from dualasm.assembly import (
     AssemblyTask,
     CandidateSettings,
-    SearchStatus,
     icosphere_directions,
     icosphere_rotations,
     search_assembly,
@@ -126,7 +130,7 @@ def test_filters_never_remove_a_solution_that_satisfies_them(small_task):
     c = small_task.candidates
     free = search_assembly(small_task, "exhaustive", side_constraint=False, symmetry_filter=False)
     kept = search_assembly(small_task, "exhaustive")
-    assert free.status == SearchStatus.SOLVED
+    assert free.status == _core.Status.success
     expect = set()
     for s in free.solutions:
         T = {"A": s.T_world_A, "B": s.T_world_B}
@@ -145,7 +149,7 @@ def test_filters_never_remove_a_solution_that_satisfies_them(small_task):
 # ---------------------------------------------------------------------------------- verification
 def test_every_solution_verifies_independently(task, exhaustive, verify_scene):
     robot = task.robot
-    assert exhaustive.status == SearchStatus.SOLVED
+    assert exhaustive.status == _core.Status.success
     assert exhaustive.solutions
     grasps = {"A": task.grasps_A, "B": task.grasps_B}
     for s in exhaustive.solutions:
@@ -197,7 +201,7 @@ def test_first_solutions_of_all_methods_lie_in_the_exhaustive_set(task, exhausti
     full = triples(exhaustive)
     for method in ("method1", "method2"):
         r = search_assembly(task, method)
-        assert r.status in (SearchStatus.SOLVED, SearchStatus.INFEASIBLE)
+        assert r.status in (_core.Status.success, _core.Status.infeasible)
         assert triples(r) <= full, method
         if r.ok:
             assert len(r.solutions) == 1
@@ -374,7 +378,7 @@ def test_parts_too_large_to_grasp_are_infeasible_with_the_grasp_stage_empty(task
         table=task.table, robot=task.robot, hand=task.hand, allowed=task.allowed,
     )  # fmt: skip
     r = search_assembly(t, "exhaustive")
-    assert r.status == SearchStatus.INFEASIBLE and not r.solutions
+    assert r.status == _core.Status.infeasible and not r.solutions
     assert r.stage("grasps", "right").tested == 0
     assert r.stage("solutions").passed == 0
 
@@ -388,15 +392,67 @@ def test_assembly_point_out_of_reach_is_infeasible_at_the_reach_stage(task):
     )  # fmt: skip
     for method in ("method1", "method2", "exhaustive"):
         r = search_assembly(far, method)
-        assert r.status == SearchStatus.INFEASIBLE, method
+        assert r.status == _core.Status.infeasible, method
         emptied = r.emptied_stage
         assert emptied is not None and emptied.name == "assembly_reach", r.funnel_table()
 
 
 def test_time_budget_returns_timeout(task):
-    r = search_assembly(task, "exhaustive", time_budget=1e-4)
-    assert r.status == SearchStatus.TIMEOUT
+    r = search_assembly(task, "exhaustive", termination=_core.Termination(1e-4))
+    assert r.status == _core.Status.timeout
     assert r.candidates_examined < 336
+
+
+def test_a_cancelled_termination_returns_cancelled_without_an_exception(task):
+    stop = _core.Termination()
+    stop.cancel()
+    r = search_assembly(task, "exhaustive", termination=stop)
+    assert r.status == _core.Status.cancelled and str(r.status) == "cancelled"
+    assert r.candidates_examined == 0 and not r.solutions
+
+
+@pytest.fixture(scope="module")
+def long_task(task) -> AssemblyTask:
+    """Level 2 x 8 spins: 1296 rotations, seconds of exhaustive search on one worker."""
+    return AssemblyTask(
+        task.mesh_A, task.mesh_B, task.grasps_A, task.grasps_B, task.T_A_B,
+        T_world_A_table=task.T_world_A_table, T_world_B_table=task.T_world_B_table,
+        table=task.table, robot=task.robot, hand=task.hand, allowed=task.allowed,
+        candidates=CandidateSettings(level=2, spins=8),
+    )  # fmt: skip
+
+
+def test_cancel_from_another_thread_ends_the_search_as_cancelled(long_task):
+    stop = _core.Termination()
+    long_task.engine()  # built before the timer starts
+    timer = threading.Timer(0.3, stop.cancel)
+    timer.start()
+    try:
+        r = search_assembly(long_task, "exhaustive", termination=stop)
+    finally:
+        timer.cancel()
+    assert r.status == _core.Status.cancelled
+    assert 0 < r.candidates_examined < 1296
+
+
+def test_ctrl_c_raises_keyboard_interrupt_from_the_search(long_task):
+    long_task.engine()
+    # Python's own SIGINT handler, as at a terminal (a shell starts background jobs with
+    # SIGINT ignored, and then interrupt_main does nothing).
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    timer = threading.Timer(0.3, _thread.interrupt_main)
+    raised = False
+    try:
+        timer.start()
+        t0 = time.monotonic()
+        try:
+            search_assembly(long_task, "exhaustive", workers=2)
+        except KeyboardInterrupt:
+            raised = True
+    finally:
+        timer.cancel()
+        signal.signal(signal.SIGINT, previous)
+    assert raised, f"the search ended after {time.monotonic() - t0:.2f} s without Ctrl-C"
 
 
 @pytest.mark.parametrize("level", [0, 1, 2, 3])

@@ -285,7 +285,8 @@ print("no KeyboardInterrupt", flush=True)
 
 SEARCH = """
 import time, dualasm
-from dualasm.assembly import AssemblyTask, CandidateSettings, SearchStatus, search_assembly
+from dualasm import _core
+from dualasm.assembly import AssemblyTask, CandidateSettings, search_assembly
 def task(spins, level=1):
     settings = CandidateSettings(level=level, spins=spins)
     return AssemblyTask.from_sample("peg_hole", candidates=settings)
@@ -303,7 +304,7 @@ t = task({spins}, {level})
 t0 = time.monotonic()
 @expect(dualasm.InputError, "spins", "{spins}")
 def _():
-    search_assembly(t, time_budget=10)
+    search_assembly(t, termination=_core.Termination(10))
 assert time.monotonic() - t0 < 1.0
 print("OK")
 """,
@@ -337,10 +338,10 @@ def test_search_budget_covers_candidate_generation(budget):
         + f"""
 t = task(10000)  # 420,000 candidates, the most accepted
 t0 = time.monotonic()
-r = search_assembly(t, time_budget={budget})
+r = search_assembly(t, termination=_core.Termination({budget}))
 wall = time.monotonic() - t0
 print(r.status, r.candidates_examined, round(wall, 3), r.funnel[:2])
-assert r.status == SearchStatus.TIMEOUT, r.status
+assert r.status == _core.Status.timeout, r.status
 assert r.funnel and r.funnel[0].name == "candidates"
 assert wall < {budget} + 1.0, wall
 print("OK")

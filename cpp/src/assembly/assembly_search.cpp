@@ -155,14 +155,15 @@ double inverse_condition(IkWorkspace& ws, const Vector6& q) {
 class Run {
  public:
   Run(const AssemblySearch& search, const RobotModel& model, std::array<const IkSolver*, 2> ik,
-      const AssemblyCollision& col, const SearchOptions& opt)
+      const AssemblyCollision& col, const SearchOptions& opt, const Termination& termination)
       : p_(search.problem()),
         model_(model),
         ik_(ik),
         col_(col),
         opt_(opt),
+        term_(termination),
         wrist_{search.wrist_bound(Arm::Right), search.wrist_bound(Arm::Left)} {
-    start_ = Clock::now();  // the per-candidate set-up below is part of the time budget
+    start_ = Clock::now();
     if (opt.candidate_order.empty()) {
       order_.resize(p_.candidates.size());
       for (std::size_t i = 0; i < order_.size(); ++i) order_[i] = static_cast<int>(i);
@@ -206,7 +207,7 @@ class Run {
           for (int g = 0; g < static_cast<int>(p_.grasps[part].size()); ++g)
             items_.push_back({arm, part, g});
         }
-      parallel([&](Worker& wk, bool) { warm_up(wk); });
+      parallel([&](Worker& wk, bool main_thread) { warm_up(wk, main_thread); });
     }
     parallel([&](Worker& wk, bool main_thread) { loop(wk, main_thread); });
     return collect(w);
@@ -216,23 +217,17 @@ class Run {
   // ------------------------------------------------------------------ scheduling
   bool stopping() const { return stop_.load(std::memory_order_relaxed); }
 
+  /// Only the calling thread asks the termination itself: its stop check may need that
+  /// thread (a binding's Ctrl-C check); the others read the deadline. The first reason wins.
   void poll(bool main_thread) {
-    if (opt_.time_budget > 0 &&
-        std::chrono::duration<double>(Clock::now() - start_).count() > opt_.time_budget) {
-      timed_out_.store(true);
-      stop_.store(true);
-    }
-    // should_stop may take a lock (Python's GIL): ask it at most every 10 ms.
-    if (main_thread && opt_.should_stop) {
-      const auto now = Clock::now();
-      if (now - last_poll_ >= std::chrono::milliseconds(10)) {
-        last_poll_ = now;
-        if (opt_.should_stop()) {
-          cancelled_.store(true);
-          stop_.store(true);
-        }
-      }
-    }
+    if (stopping()) return;
+    const Status why = main_thread                        ? term_.reason()
+                       : Clock::now() >= term_.deadline() ? Status::Timeout
+                                                          : Status::Success;
+    if (why == Status::Success) return;
+    int none = static_cast<int>(Status::Success);
+    reason_.compare_exchange_strong(none, static_cast<int>(why));
+    stop_.store(true);
   }
 
   void loop(Worker& w, bool main_thread) {
@@ -371,8 +366,9 @@ class Run {
   /// Exhaustive: all the per-grasp table work of the search first, spread over the workers
   /// (the same entries the candidates would compute lazily: a grasp gets table IK iff its
   /// table hand check and reach test pass), so that no worker waits on another's call_once.
-  void warm_up(Worker& w) {
+  void warm_up(Worker& w, bool main_thread) {
     for (;;) {
+      poll(main_thread);
       if (stopping()) return;
       const int i = next_item_.fetch_add(1);
       if (i >= static_cast<int>(items_.size())) return;
@@ -825,12 +821,10 @@ class Run {
       r.ik_calls += wk.ik_calls;
     }
     r.wall_time = std::chrono::duration<double>(Clock::now() - start_).count();
-    if (cancelled_.load())
-      r.status = SearchStatus::Cancelled;
-    else if (timed_out_.load())
-      r.status = SearchStatus::Timeout;
+    if (stop_.load())
+      r.status = static_cast<Status>(reason_.load());
     else
-      r.status = r.solutions.empty() ? SearchStatus::Infeasible : SearchStatus::Solved;
+      r.status = r.solutions.empty() ? Status::Infeasible : Status::Success;
     return r;
   }
 
@@ -839,6 +833,7 @@ class Run {
   std::array<const IkSolver*, 2> ik_;
   const AssemblyCollision& col_;
   const SearchOptions& opt_;
+  const Termination& term_;
   std::array<WristBound, 2> wrist_;
   std::vector<int> order_;  // candidate indices in the order tried
   int total_ = 0;
@@ -858,8 +853,9 @@ class Run {
   std::vector<std::array<int, 3>> items_;  // warm_up's (arm, part, grasp) work items
   std::atomic<int> next_item_{0};
   std::atomic<int> limit_{0};
-  std::atomic<bool> stop_{false}, timed_out_{false}, cancelled_{false};
-  Clock::time_point start_, last_poll_;
+  std::atomic<bool> stop_{false};
+  std::atomic<int> reason_{static_cast<int>(Status::Success)};  // why stop_ was set
+  Clock::time_point start_;
 };
 
 }  // namespace
@@ -924,19 +920,6 @@ const char* to_string(SearchMethod m) {
   }
 }
 
-const char* to_string(SearchStatus s) {
-  switch (s) {
-    case SearchStatus::Solved:
-      return "solved";
-    case SearchStatus::Infeasible:
-      return "infeasible";
-    case SearchStatus::Timeout:
-      return "timeout";
-    default:
-      return "cancelled";
-  }
-}
-
 AssemblySearch::AssemblySearch(const RobotModel& model, const IkSolver& ik_right,
                                const IkSolver& ik_left, const AssemblyCollision& collision,
                                AssemblyProblem problem)
@@ -950,15 +933,13 @@ AssemblySearch::AssemblySearch(const RobotModel& model, const IkSolver& ik_right
   for (int a = 0; a < 2; ++a) wrist_[a] = arm_wrist_bound(model, Arm(a));
 }
 
-SearchResult AssemblySearch::search(const SearchOptions& options) const {
+SearchResult AssemblySearch::search(const SearchOptions& options,
+                                    const Termination& termination) const {
   if (options.workers < 1)
     throw InputError("workers must be ≥ 1, got " + std::to_string(options.workers));
   if (options.max_solutions < 0)
     throw InputError("max_solutions must be ≥ 0 (0 = all), got " +
                      std::to_string(options.max_solutions));
-  if (!std::isfinite(options.time_budget) || options.time_budget < 0)
-    throw InputError("time_budget must be ≥ 0 s (0 = none), got " +
-                     std::to_string(options.time_budget));
   if (options.ik.max_attempts < 1) throw InputError("ik.max_attempts must be ≥ 1");
   const int n = static_cast<int>(problem_.candidates.size());
   for (std::size_t i = 0; i < options.candidate_order.size(); ++i) {
@@ -967,13 +948,14 @@ SearchResult AssemblySearch::search(const SearchOptions& options) const {
       throw InputError("candidate_order[" + std::to_string(i) + "] = " + std::to_string(c) +
                        " is not a candidate index (0.." + std::to_string(n - 1) + ")");
   }
-  Run run(*this, *model_, ik_, *collision_, options);
+  Run run(*this, *model_, ik_, *collision_, options, termination);
   return run.run();
 }
 
 std::array<double, 4> AssemblySearch::score_terms(const AssemblySolution& s) const {
   SearchOptions o;
-  Run run(*this, *model_, ik_, *collision_, o);
+  const Termination never;
+  Run run(*this, *model_, ik_, *collision_, o, never);
   Worker w;
   for (int a = 0; a < 2; ++a) w.ws[a] = ik_[a]->make_workspace();
   return run.terms(w, s);

@@ -14,16 +14,17 @@
 // The search is immutable after construction and reentrant: search() may be called from
 // several threads. Every cached value (IK per arm, grasp and pose; hand checks; full-state
 // checks) is a pure function of its key, so the answer for a seed does not depend on the
-// number of workers or on their timing (a time budget or cancellation aside).
+// number of workers or on their timing (a termination that fires aside).
 #include <Eigen/Geometry>
 #include <array>
 #include <cstdint>
-#include <functional>
 #include <string>
 #include <vector>
 
 #include "dualasm/assembly/assembly_collision.h"
 #include "dualasm/assembly/assembly_problem.h"
+#include "dualasm/core/status.h"
+#include "dualasm/core/termination.h"
 #include "dualasm/kinematics/ik_solver.h"
 
 namespace dualasm {
@@ -32,15 +33,6 @@ enum class SearchMethod { Method1, Method2, Exhaustive };
 /// "method1" | "method2" | "exhaustive"; anything else throws InputError.
 SearchMethod search_method_from_string(const std::string& name);
 const char* to_string(SearchMethod method);
-
-/// How a search ended (cf. OMPL's PlannerStatus).
-enum class SearchStatus {
-  Solved,      ///< at least one solution; every candidate it promised to look at was examined
-  Infeasible,  ///< all candidates examined, no solution: the funnel shows where they died
-  Timeout,     ///< the time budget ran out; solutions found so far are returned
-  Cancelled,   ///< should_stop() returned true (e.g. Ctrl-C); solutions so far are returned
-};
-const char* to_string(SearchStatus status);
 
 /// Weights of the solution score (each term is in [0, 1]; higher is better).
 struct ScoreWeights {
@@ -57,7 +49,6 @@ struct SearchOptions {
   /// Exhaustive: stop once the first candidates (in order) hold this many solutions, and
   /// return the best max_solutions of them; 0 = all. Method 1 / 2 return one solution.
   int max_solutions = 0;
-  double time_budget = 0.0;  ///< s, 0 = none
   /// IK per target. The search uses max_attempts as the budget and keeps `timeout` as a
   /// safety net only (results must not depend on timing): leave it large. 7 attempts = the
   /// seed and the 6 nearest seed-table entries: on the sample assemblies 64 attempts find no
@@ -77,8 +68,6 @@ struct SearchOptions {
   /// arm's link offsets from the first arm joint (exact bounds: no reachable pose is lost).
   bool workspace_test = true;
   ScoreWeights weights;
-  /// Polled now and then from the calling thread's workers; return true to stop (Ctrl-C).
-  std::function<bool()> should_stop;
 };
 
 /// One feasible assembly: candidate, grasps and the eight arm configurations.
@@ -114,7 +103,10 @@ struct CandidateStat {
 };
 
 struct SearchResult {
-  SearchStatus status = SearchStatus::Infeasible;
+  /// Success: at least one solution, every candidate it promised to look at examined.
+  /// Infeasible: all examined, none feasible (the funnel shows where they died). Timeout /
+  /// Cancelled: the termination fired; the solutions found so far are returned.
+  Status status = Status::Infeasible;
   SearchMethod method = SearchMethod::Exhaustive;
   std::vector<AssemblySolution> solutions;  ///< best score first (Method 1 / 2: just one)
   /// The filter stages in the order the method applies them. Counts cover the candidates up
@@ -166,8 +158,12 @@ class AssemblySearch {
 
   const AssemblyProblem& problem() const { return problem_; }
 
-  /// Run one search. Infeasible is a status, not an exception.
-  SearchResult search(const SearchOptions& options) const;
+  /// Run one search until done or until `termination` fires (Status::Timeout /
+  /// Status::Cancelled, with the solutions so far). Infeasible is a status, not an exception.
+  /// Only the calling thread (worker 0) polls `termination` itself (a binding's stop check
+  /// may need the main thread); the other workers read its deadline and a shared stop flag.
+  SearchResult search(const SearchOptions& options,
+                      const Termination& termination = Termination()) const;
 
   /// Score terms of a configuration set (see ScoreWeights), for tests and re-ranking.
   std::array<double, 4> score_terms(const AssemblySolution& s) const;

@@ -399,7 +399,7 @@ def main():
         ok = "ok" if mean <= tgt else "MISSED"
         paper = PAPER[name][0 if m == "method1" else 1]
         print(
-            f"{name:<5} {m:<8} {ms(mean)} / {ms(med)} {r.status.value:>10} "
+            f"{name:<5} {m:<8} {ms(mean)} / {ms(med)} {str(r.status):>10} "
             f"{ms(pm)} / {ms(pmd)}      {pm / mean:5.1f}x {tgt * 1e3:5.0f} ms {ok:<6} "
             f"{paper:7.2f} s" + ("  *" if m in notes else "")
         )
@@ -474,7 +474,7 @@ def main():
         print(
             f"  {m}: {len(solved[m])} orientations solvable on their own, 1 pair each by "
             f"design; over {over} it stops at candidate "
-            f"{r.solution.candidate if r.ok else '-'} ({r.status.value}, "
+            f"{r.solution.candidate if r.ok else '-'} ({r.status}, "
             f"{r.candidates_examined} examined)"
         )
     # Method 2's choice per orientation: how many right / left grasps pass the hand checks.

@@ -31,7 +31,7 @@ def has(module: str) -> bool:
 EXPECTED = {
     "assembly.py": [
         rf"^\(i\)\s+method1\s+{NUM} /\s+{NUM}\s+\w+\s+{NUM} /\s+{NUM}\s+{NUM}x",
-        rf"^\(ii\)\s+method2\s+{NUM} /\s+{NUM}\s+solved\s+{NUM} /\s+{NUM}\s+{NUM}x",
+        rf"^\(ii\)\s+method2\s+{NUM} /\s+{NUM}\s+success\s+{NUM} /\s+{NUM}\s+{NUM}x",
         r"answers of the Python loop == the C\+\+ search",
         r"^\(iii\) Method 3 \(exhaustive\), .* \d+ triples",
         rf"^  2 workers\s+{NUM} /\s+{NUM} ms .*Python loop / this:\s+{NUM}x",

@@ -30,6 +30,7 @@ import numpy as np
 from . import _core
 from ._paths import data_dir
 from .hand import Hand, as_hand
+from .plan import FunnelStage
 from .robot import Robot
 from .world import Table
 
@@ -536,20 +537,6 @@ def _check_pose(T, what: str) -> np.ndarray:
 
 
 # ====================================================================== results
-@dataclass(frozen=True)
-class FunnelStage:
-    """One filter: how many candidates it examined and let through.
-
-    A candidate is an orientation (``arm`` "both", stages "candidates", "side"), an
-    (orientation, grasp) of one arm, or an (orientation, right grasp, left grasp) pair.
-    """
-
-    name: str
-    arm: str
-    tested: int
-    passed: int
-
-
 @dataclass
 class Solution:
     """One feasible assembly.
@@ -596,10 +583,13 @@ class SearchResult:
     ``status``: :class:`dualasm.Status` (success: at least one solution; infeasible: every
     candidate examined, none feasible, see the funnel; timeout / cancelled: the termination
     fired, the solutions so far are kept). ``solutions``: best score first (one for Method 1
-    / 2). ``funnel``: the filter stages in the order the method applies them.
-    ``pairs_per_candidate``: [(candidate, arm_for_A, feasible (right, left) grasp pairs
-    found)] for each candidate examined. ``timings`` (s):
-    ``wall``, and thread time in ``hand`` checks, ``ik`` and full ``state`` checks.
+    / 2). ``funnel``: the filter stages in the order the method applies them, as
+    :class:`dualasm.plan.FunnelStage` records (stage name, ``count`` = passed, ``arm``
+    "right" / "left" / "both", ``tested``); a candidate is an orientation (arm "both",
+    stages "candidates", "side"), an (orientation, grasp) of one arm, or an (orientation,
+    right grasp, left grasp) pair. ``pairs_per_candidate``: [(candidate, arm_for_A, feasible
+    (right, left) grasp pairs found)] for each candidate examined. ``timings`` (s): ``wall``,
+    and thread time in ``hand`` checks, ``ik`` and full ``state`` checks.
     """
 
     status: _core.Status
@@ -643,6 +633,12 @@ class SearchResult:
         for s in self.funnel:
             lines.append(f"{s.name:<18} {s.arm:<6} {s.tested:>9} {s.passed:>9}")
         return "\n".join(lines)
+
+
+def _funnel_stage(raw) -> FunnelStage:
+    """The one funnel record (:class:`dualasm.plan.FunnelStage`) of a C++ stage: ``passed``
+    candidates of ``tested`` got through."""
+    return FunnelStage(raw.name, int(raw.passed), arm=raw.arm, tested=int(raw.tested))
 
 
 def _solution(task: AssemblyTask, raw) -> Solution:
@@ -730,7 +726,7 @@ def search_assembly(
             status=termination.reason,
             method=method,
             solutions=[],
-            funnel=[FunnelStage("candidates", "both", 0, 0)],
+            funnel=[FunnelStage("candidates", 0, arm="both", tested=0)],
             pairs_per_candidate=[],
             candidates_examined=0,
             timings={"wall": time.monotonic() - started, "hand": 0.0, "ik": 0.0, "state": 0.0},
@@ -754,7 +750,7 @@ def search_assembly(
         status=raw.status,
         method=method,
         solutions=[_solution(task, s) for s in raw.solutions],
-        funnel=[FunnelStage(f.name, f.arm, int(f.tested), int(f.passed)) for f in raw.funnel],
+        funnel=[_funnel_stage(f) for f in raw.funnel],
         pairs_per_candidate=[tuple(p) for p in raw.pairs_per_candidate],
         candidates_examined=int(raw.candidates_examined),
         timings={

@@ -11,6 +11,10 @@
 // (reach sphere, wrist bound) before IK, and per candidate the pose-only pair tests before the
 // assembly IK of the grasps in a surviving pair. Its funnel lists the stages in that order.
 //
+// Inside, each method is a strategy (cpp/src/assembly/search_method1.cpp, search_method2.cpp,
+// search_exhaustive.cpp) over one shared core (search_core.h: the candidate loop, the stages
+// with their caches, the pair checks and the score).
+//
 // The search is immutable after construction and reentrant: search() may be called from
 // several threads. Every cached value (IK per arm, grasp and pose; hand checks; full-state
 // checks) is a pure function of its key, so the answer for a seed does not depend on the

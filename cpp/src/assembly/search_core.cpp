@@ -445,8 +445,8 @@ std::size_t SearchCore::pair_slot(const Cand& k, const std::array<int, 2>& g) co
   return static_cast<std::size_t>(gA) * p_.grasps[1].size() + gB;
 }
 
-bool SearchCore::pair_states_ok(Worker& w, Cand& k, int gr, int gl, AssemblySolution* sol) {
-  Counters& c = *k.cnt;
+/// What each arm holds at (pre-)assembly and grasp: its part, jaw at the grasp's width.
+std::array<ArmHolding, 2> SearchCore::holding(const Cand& k, int gr, int gl) const {
   const std::array<int, 2> g = {gr, gl};
   std::array<ArmHolding, 2> hold;
   for (int a = 0; a < 2; ++a) {
@@ -454,60 +454,70 @@ bool SearchCore::pair_states_ok(Worker& w, Cand& k, int gr, int gl, AssemblySolu
     hold[a].T_tcp_part = grasp(k, a, g[a]).T_part_tcp.inverse();
     hold[a].width = grasp(k, a, g[a]).width;
   }
+  return hold;
+}
+
+bool SearchCore::pair_assembly_ok(Worker& w, Cand& k, int gr, int gl) {
+  // Pre-assembly first (cheaper: the parts are apart). The two held parts keep their relative
+  // pose (T_A_B, or B retreated) in every candidate: it is tested once (parts_apart), and left
+  // out of the per-candidate checks.
   const GraspEval& er = k.eval[0][gr];
   const GraspEval& el = k.eval[1][gl];
-  {
-    // Pre-assembly first (cheaper: the parts are apart). The two held parts keep their
-    // relative pose (T_A_B, or B retreated) in every candidate: it is tested once
-    // (parts_apart), and left out of the per-candidate checks.
-    Vector12 qa, qp;
-    qa << er.q_asm, el.q_asm;
-    qp << er.q_preasm, el.q_preasm;
-    const std::array<bool, 2>& apart = parts_apart();
-    const bool ok =
-        apart[0] && apart[1] && timed(w.t_state, [&] {
-          return col_.state_valid_parts_apart(qp, hold) && col_.state_valid_parts_apart(qa, hold);
-        });
-    c.pair[kStateAssembly].add(ok);
-    if (!ok) return false;
+  const std::array<ArmHolding, 2> hold = holding(k, gr, gl);
+  Vector12 qa, qp;
+  qa << er.q_asm, el.q_asm;
+  qp << er.q_preasm, el.q_preasm;
+  const std::array<bool, 2>& apart = parts_apart();
+  const bool ok =
+      apart[0] && apart[1] && timed(w.t_state, [&] {
+        return col_.state_valid_parts_apart(qp, hold) && col_.state_valid_parts_apart(qa, hold);
+      });
+  k.cnt->pair[kStateAssembly].add(ok);
+  return ok;
+}
+
+bool SearchCore::pair_table_ok(Worker& w, Cand& k, int gr, int gl) {
+  auto& slot = pair_table_[assignment(k)][pair_slot(k, {gr, gl})];
+  std::int8_t v = slot.load();
+  if (v < 0) {
+    const TableEntry& tr = table_[0][k.part[0]][gr];
+    const TableEntry& tl = table_[1][k.part[1]][gl];
+    const std::array<ArmHolding, 2> hold = holding(k, gr, gl);
+    Vector12 qg, qpre;
+    qg << tr.q_grasp, tl.q_grasp;
+    qpre << tr.q_pregrasp, tl.q_pregrasp;
+    std::array<ArmHolding, 2> empty;
+    empty[0].width = empty[1].width = p_.open_width;
+    const bool ok = timed(w.t_state, [&] {
+      return col_.state_valid(qg, hold, true) && col_.state_valid(qpre, empty, false);
+    });
+    v = ok ? 1 : 0;
+    slot.store(v);
   }
+  k.cnt->pair[kStateTable].add(v > 0);
+  return v > 0;
+}
+
+void SearchCore::fill_solution(Worker& w, const Cand& k, int gr, int gl,
+                               AssemblySolution& sol) const {
   const TableEntry& tr = table_[0][k.part[0]][gr];
   const TableEntry& tl = table_[1][k.part[1]][gl];
-  {
-    auto& slot = pair_table_[assignment(k)][pair_slot(k, g)];
-    std::int8_t v = slot.load();
-    if (v < 0) {
-      Vector12 qg, qpre;
-      qg << tr.q_grasp, tl.q_grasp;
-      qpre << tr.q_pregrasp, tl.q_pregrasp;
-      std::array<ArmHolding, 2> empty;
-      empty[0].width = empty[1].width = p_.open_width;
-      const bool ok = timed(w.t_state, [&] {
-        return col_.state_valid(qg, hold, true) && col_.state_valid(qpre, empty, false);
-      });
-      v = ok ? 1 : 0;
-      slot.store(v);
-    }
-    c.pair[kStateTable].add(v > 0);
-    if (v == 0) return false;
-  }
-  if (sol) {
-    sol->candidate = k.orientation;
-    sol->arm_for_A = k.arm_for_A;
-    sol->T_world_A = k.poses.T_world_assembly[0];
-    sol->T_world_B = k.poses.T_world_assembly[1];
-    sol->part = k.part;
-    sol->grasp = g;
-    sol->q_pregrasp = {tr.q_pregrasp, tl.q_pregrasp};
-    sol->q_grasp = {tr.q_grasp, tl.q_grasp};
-    sol->q_preassembly = {er.q_preasm, el.q_preasm};
-    sol->q_assembly = {er.q_asm, el.q_asm};
-    sol->score_terms = terms(w, *sol);
-    const ScoreWeights& sw = opt_.weights;
-    sol->score = sw.grasp * sol->score_terms[0] + sw.joint_margin * sol->score_terms[1] +
-                 sw.manipulability * sol->score_terms[2] + sw.separation * sol->score_terms[3];
-  }
-  return true;
+  const GraspEval& er = k.eval[0][gr];
+  const GraspEval& el = k.eval[1][gl];
+  sol.candidate = k.orientation;
+  sol.arm_for_A = k.arm_for_A;
+  sol.T_world_A = k.poses.T_world_assembly[0];
+  sol.T_world_B = k.poses.T_world_assembly[1];
+  sol.part = k.part;
+  sol.grasp = {gr, gl};
+  sol.q_pregrasp = {tr.q_pregrasp, tl.q_pregrasp};
+  sol.q_grasp = {tr.q_grasp, tl.q_grasp};
+  sol.q_preassembly = {er.q_preasm, el.q_preasm};
+  sol.q_assembly = {er.q_asm, el.q_asm};
+  sol.score_terms = terms(w, sol);
+  const ScoreWeights& sw = opt_.weights;
+  sol.score = sw.grasp * sol.score_terms[0] + sw.joint_margin * sol.score_terms[1] +
+              sw.manipulability * sol.score_terms[2] + sw.separation * sol.score_terms[3];
 }
 
 // ---------------------------------------------------------------------------------- score

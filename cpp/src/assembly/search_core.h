@@ -168,14 +168,24 @@ class SearchCore {
   static bool asm_ik_failed(const GraspEval& e) { return e.asm_ik == 0 || e.preasm_ik == 0; }
 
   // ------------------------------------------------------------------ pairs
-  /// Both arms' chains passed: all pair checks. Fills `sol` when feasible.
+  /// Both arms' chains passed: all pair checks (poses, then full states at assembly, then at
+  /// the table). Fills `sol` when feasible.
   bool pair_ok(Worker& w, Cand& k, int gr, int gl, AssemblySolution* sol) {
-    return pair_poses_ok(w, k, gr, gl) && pair_states_ok(w, k, gr, gl, sol);
+    if (!pair_poses_ok(w, k, gr, gl) || !pair_assembly_ok(w, k, gr, gl) ||
+        !pair_table_ok(w, k, gr, gl))
+      return false;
+    fill_solution(w, k, gr, gl, *sol);
+    return true;
   }
   /// The pair tests that need only the TCP poses (no IK): symmetry, hand vs hand.
   bool pair_poses_ok(Worker& w, Cand& k, int gr, int gl);
-  /// The full-state pair tests (both arms' IK passed, pair_poses_ok too). Fills `sol`.
-  bool pair_states_ok(Worker& w, Cand& k, int gr, int gl, AssemblySolution* sol);
+  /// The full states at pre-grasp and grasp (both arms' table IK passed): the same for every
+  /// candidate, so asked once per grasp pair and arm assignment.
+  bool pair_table_ok(Worker& w, Cand& k, int gr, int gl);
+  /// The full states at pre-assembly and assembly (both arms' assembly IK passed).
+  bool pair_assembly_ok(Worker& w, Cand& k, int gr, int gl);
+  /// The solution of a pair that passed every check, with its score.
+  void fill_solution(Worker& w, const Cand& k, int gr, int gl, AssemblySolution& sol) const;
 
   /// Score terms of a solution (see ScoreWeights).
   std::array<double, 4> terms(Worker& w, const AssemblySolution& s) const;
@@ -202,6 +212,7 @@ class SearchCore {
   IkResult solve(Worker& w, int arm, const Eigen::Isometry3d& T, const Vector6& seed_q,
                  std::uint64_t seed) const;
   bool hand_vs_table(Worker& w, int arm, const Eigen::Isometry3d& T, double width) const;
+  std::array<ArmHolding, 2> holding(const Cand& k, int gr, int gl) const;
   const std::array<bool, 2>& parts_apart();
   int assignment(const Cand& k) const { return k.arm_for_A == p_.arm_for_A[0] ? 0 : 1; }
   std::size_t pair_slot(const Cand& k, const std::array<int, 2>& g) const;

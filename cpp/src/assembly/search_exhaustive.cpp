@@ -7,9 +7,12 @@
 // - per candidate and arm, each grasp's chain (the table work is cached, so after the first
 //   candidates it only costs the candidate's hand checks and reach test);
 // - then each (right, left) pair of the lists gets the pose-only tests (symmetry, hands vs
-//   hands: no IK) first, and only a grasp in a pair that passes them gets its assembly and
-//   pre-assembly IK (once per candidate); a pair whose grasp's IK already failed here is not
-//   examined again.
+//   hands: no IK) first, then the full states at pre-grasp and grasp (candidate independent:
+//   asked once per grasp pair for the whole search), and only a grasp in a pair that passes
+//   them gets its assembly and pre-assembly IK (once per candidate), then the pair its full
+//   states there; a pair whose grasp's IK already failed here is not examined again. The
+//   pairs that fail at the table (a third of those that reach it on the bundled tasks) so
+//   cost neither IK nor full-state checks at the assembly.
 #include "search_core.h"
 
 namespace dualasm::search_detail {
@@ -52,11 +55,12 @@ class Exhaustive final : public SearchStrategy {
         if (core.abandon(k, w)) return false;
         if (SearchCore::asm_ik_failed(k.eval[0][gr])) break;
         if (SearchCore::asm_ik_failed(k.eval[1][gl])) continue;
-        if (!core.pair_poses_ok(w, k, gr, gl)) continue;
+        if (!core.pair_poses_ok(w, k, gr, gl) || !core.pair_table_ok(w, k, gr, gl)) continue;
         if (!asm_chain(core, w, k, 0, gr)) break;
         if (!asm_chain(core, w, k, 1, gl)) continue;
-        AssemblySolution s;
-        if (core.pair_states_ok(w, k, gr, gl, &s)) out.push_back(std::move(s));
+        if (!core.pair_assembly_ok(w, k, gr, gl)) continue;
+        out.emplace_back();
+        core.fill_solution(w, k, gr, gl, out.back());
       }
     return true;
   }
@@ -65,8 +69,9 @@ class Exhaustive final : public SearchStrategy {
               std::vector<FunnelStage>& out) const override {
     SearchCore::push_arm_stages(sum, std::begin(kArmOrder), std::end(kArmOrder), out);
     core.push_pair_stages(sum, kPairs, kStateAssembly, out);
+    core.push_pair_stages(sum, kStateTable, kPairStageCount, out);
     SearchCore::push_arm_stages(sum, std::begin(kIkOrder), std::end(kIkOrder), out);
-    core.push_pair_stages(sum, kStateAssembly, kPairStageCount, out);
+    core.push_pair_stages(sum, kStateAssembly, kStateTable, out);
   }
 
  private:

@@ -8,8 +8,9 @@
 // does not depend on the candidate once per search (per grasp: the table hand checks, table IK,
 // the hand vs the other part at assembly and pre-assembly, which move rigidly together; per
 // grasp pair: hands vs hands; per search: the two parts vs each other), the workspace test
-// (reach sphere, wrist bound) before IK, and per candidate the pose-only pair tests before the
-// assembly IK of the grasps in a surviving pair. Its funnel lists the stages in that order.
+// (reach sphere, wrist bound) before IK, and per candidate the pose-only pair tests and the
+// pair's full states at the table (cached per grasp pair) before the assembly IK of the
+// grasps in a surviving pair. Its funnel lists the stages in that order.
 //
 // Inside, each method is a strategy (cpp/src/assembly/search_method1.cpp, search_method2.cpp,
 // search_exhaustive.cpp) over one shared core (search_core.h: the candidate loop, the stages

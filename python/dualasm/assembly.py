@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -39,6 +39,7 @@ __all__ = [
     "CandidateSettings",
     "SearchResult",
     "Solution",
+    "Solutions",
     "Table",
     "icosphere_directions",
     "icosphere_rotations",
@@ -576,6 +577,40 @@ class Solution:
         }  # fmt: skip
 
 
+class Solutions(Sequence):
+    """A search's solutions, best first: a read-only sequence of :class:`Solution`, each built
+    from the C++ answer on first access (an exhaustive search may hold thousands; a plan
+    reads the best few)."""
+
+    def __init__(self, task: AssemblyTask, raw: Sequence):
+        self._task = task
+        self._raw = raw
+        self._made: dict[int, Solution] = {}
+
+    def __len__(self) -> int:
+        return len(self._raw)
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return [self[j] for j in range(*i.indices(len(self)))]
+        n = len(self._raw)
+        k = int(i) + n if int(i) < 0 else int(i)
+        if not 0 <= k < n:
+            raise IndexError(f"solution {i} of {n}")
+        if k not in self._made:
+            self._made[k] = _solution(self._task, self._raw[k])
+        return self._made[k]
+
+    def __iter__(self) -> Iterator[Solution]:
+        return (self[k] for k in range(len(self)))
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, Sequence) and list(self) == list(other)
+
+    def __repr__(self) -> str:
+        return f"Solutions({len(self)})"
+
+
 @dataclass
 class SearchResult:
     """The answer of :func:`search_assembly`.
@@ -594,7 +629,7 @@ class SearchResult:
 
     status: _core.Status
     method: str
-    solutions: list[Solution]
+    solutions: Sequence[Solution]
     funnel: list[FunnelStage]
     pairs_per_candidate: list[tuple[int, str, int]]
     candidates_examined: int
@@ -749,7 +784,7 @@ def search_assembly(
     return SearchResult(
         status=raw.status,
         method=method,
-        solutions=[_solution(task, s) for s in raw.solutions],
+        solutions=Solutions(task, raw.solutions),
         funnel=[_funnel_stage(f) for f in raw.funnel],
         pairs_per_candidate=[tuple(p) for p in raw.pairs_per_candidate],
         candidates_examined=int(raw.candidates_examined),

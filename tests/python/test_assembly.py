@@ -218,6 +218,17 @@ def test_first_solutions_of_all_methods_lie_in_the_exhaustive_set(task, exhausti
     assert scores == sorted(scores, reverse=True)
 
 
+def test_solutions_are_a_sequence_built_on_access(exhaustive):
+    sols = exhaustive.solutions
+    n = len(sols)
+    assert n > 3 and bool(sols)
+    assert sols[-1] is sols[n - 1] and sols[0] is exhaustive.solution  # built once, then kept
+    assert [s.candidate for s in sols[:3]] == [s.candidate for s in list(sols)[:3]]
+    assert sum(1 for _ in sols) == n
+    with pytest.raises(IndexError):
+        sols[n]
+
+
 def test_the_workspace_test_removes_only_poses_without_ik(task, exhaustive):
     # The reach sphere and the wrist bound are necessary conditions for IK: switching them
     # off changes the IK work, never an answer.

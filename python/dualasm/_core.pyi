@@ -1080,9 +1080,9 @@ class SearchResult:
         Best score first.
         """
     @property
-    def status(self) -> str:
+    def status(self) -> Status:
         """
-        "solved", "infeasible", "timeout" or "cancelled".
+        Status.success, .infeasible, .timeout or .cancelled.
         """
     @property
     def time_hand(self) -> float:
@@ -1138,12 +1138,13 @@ class AssemblySearch:
         The search's own part-vs-part query: whether A and B touch with B at T_A_B (4,4)
         in A's frame (asked once per search for assembly and pre-assembly).
         """
-    def search(self, method: str, *, seed: typing.SupportsInt | typing.SupportsIndex = 0, workers: typing.SupportsInt | typing.SupportsIndex = 1, max_solutions: typing.SupportsInt | typing.SupportsIndex = 0, time_budget: typing.SupportsFloat | typing.SupportsIndex = 0.0, candidate_order: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex] = [], ik_max_attempts: typing.SupportsInt | typing.SupportsIndex = 7, side_constraint: bool = True, symmetry_filter: bool = True, workspace_test: bool = True, weights: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(4)"] = [1.0, 1.0, 1.0, 0.5]) -> SearchResult:
+    def search(self, method: str, *, seed: typing.SupportsInt | typing.SupportsIndex = 0, workers: typing.SupportsInt | typing.SupportsIndex = 1, max_solutions: typing.SupportsInt | typing.SupportsIndex = 0, termination: Termination | None = None, candidate_order: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex] = [], ik_max_attempts: typing.SupportsInt | typing.SupportsIndex = 7, side_constraint: bool = True, symmetry_filter: bool = True, workspace_test: bool = True, weights: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(4)"] = [1.0, 1.0, 1.0, 0.5]) -> SearchResult:
         """
         Run one search without the GIL (method 'method1' | 'method2' | 'exhaustive').
-        Deterministic for a seed and the same for any number of workers; time_budget in s
-        (0 = none); max_solutions 0 = all (exhaustive); candidate_order: candidate indices
-        to try, in order (empty = all). Ctrl-C raises KeyboardInterrupt.
+        Deterministic for a seed and the same for any number of workers. termination: a
+        Termination (None = none) ending the search with Status.timeout / .cancelled and
+        the solutions so far; max_solutions 0 = all (exhaustive); candidate_order:
+        candidate indices to try, in order (empty = all). Ctrl-C raises KeyboardInterrupt.
         """
     def state_valid(self, q12: typing.Any, held: typing.Any, *, held_on_table: bool = False) -> bool:
         """
@@ -1230,12 +1231,13 @@ def path_length(path: typing.Any) -> float:
     """
     Sum of the 12-D segment lengths (rad) of a path (N, 12).
     """
-def plan_assembly_motion(model: RobotModel, ik_right: IkSolver | None, ik_left: IkSolver | None, validators: collections.abc.Mapping[str, StateValidator], *, q_home: typing.Any, q_pregrasp: typing.Any, q_grasp: typing.Any, q_preassembly: typing.Any, q_assembly: typing.Any, parts: tuple[str | None, str | None], gripper_open: typing.Any, gripper_closed: typing.Any, q_lift: typing.Any = None, termination: Termination | None = None, planner: str = 'rrt', seed: typing.SupportsInt | typing.SupportsIndex = 0, segment_time_budget: typing.SupportsFloat | typing.SupportsIndex = 5.0, resolution: typing.SupportsFloat | typing.SupportsIndex = 0.02, velocity_scale: typing.SupportsFloat | typing.SupportsIndex = 1.0, acceleration_limits: typing.Any = ..., dt: typing.SupportsFloat | typing.SupportsIndex = 0.01, gripper_time: typing.SupportsFloat | typing.SupportsIndex = 0.5, line_step: typing.SupportsFloat | typing.SupportsIndex = 0.005, lift_height: typing.SupportsFloat | typing.SupportsIndex = 0.05, release: bool = False, retreat_distance: typing.SupportsFloat | typing.SupportsIndex = 0.05) -> AssemblyMotionResult:
+def plan_assembly_motion(model: RobotModel, ik_right: IkSolver | None, ik_left: IkSolver | None, validators: collections.abc.Mapping[str, StateValidator], *, q_home: typing.Any, q_pregrasp: typing.Any, q_grasp: typing.Any, q_preassembly: typing.Any, q_assembly: typing.Any, parts: tuple[str | None, str | None], gripper_open: typing.Any, gripper_closed: typing.Any, q_lift: typing.Any = None, termination: Termination | None = None, planner: str = 'rrt', seed: typing.SupportsInt | typing.SupportsIndex = 0, range: typing.SupportsFloat | typing.SupportsIndex = 0.0, goal_bias: typing.SupportsFloat | typing.SupportsIndex = 0.3, shortcut_attempts: typing.SupportsInt | typing.SupportsIndex = 500, segment_time_budget: typing.SupportsFloat | typing.SupportsIndex = 5.0, resolution: typing.SupportsFloat | typing.SupportsIndex = 0.02, velocity_scale: typing.SupportsFloat | typing.SupportsIndex = 1.0, acceleration_limits: typing.Any = ..., dt: typing.SupportsFloat | typing.SupportsIndex = 0.01, gripper_time: typing.SupportsFloat | typing.SupportsIndex = 0.5, line_step: typing.SupportsFloat | typing.SupportsIndex = 0.005, lift_height: typing.SupportsFloat | typing.SupportsIndex = 0.05, release: bool = False, retreat_distance: typing.SupportsFloat | typing.SupportsIndex = 0.05) -> AssemblyMotionResult:
     """
     The assembly motion of a search solution, GIL released: to_pregrasp (12-D plan),
     approach (lines), close, lift (lines), transfer (12-D plan), insert (lines), and with
     release: release, retreat. validators {segment name: StateValidator} for every moving
-    segment; keyframes q_* (12,) rad (q_lift None: straight up by lift_height m); parts
+    segment; planner / seed / range (rad, 0 = OMPL's) / goal_bias / shortcut_attempts: the
+    12-D segments' planner (the k-th uses seed + k); keyframes q_* (12,) rad (q_lift None: straight up by lift_height m); parts
     (right, left) names (None: that hand takes nothing); jaw widths (2,) m. Each 12-D
     segment gets segment_time_budget s within `termination` (None: no budget; Ctrl-C
     still stops it). Every segment is timed from rest to rest within velocity_scale x the

@@ -7,7 +7,9 @@ the two parts meet, with one grasp per part and IK for both arms.
 * :class:`AssemblyTask` holds the parts, their grasps, how they fit (``T_A_B``, direction,
   retreat), where they lie on the table, which arm holds which, and the candidate settings.
 * :func:`search_assembly` runs the paper's Method 1, Method 2 or our exhaustive Method 3 in C++
-  (GIL released, candidates on worker threads) and returns a :class:`SearchResult`.
+  (GIL released, candidates on worker threads) and returns a :class:`SearchResult` whose
+  ``status`` is a :class:`dualasm.Status` (success, infeasible, timeout, cancelled). A
+  :class:`dualasm.Termination` (``termination=``) bounds it, candidate generation included.
 
 Frames: the world is the robot base (``WAIST``: x forward, y left, z up). Part A (the base part)
 takes the candidate pose ``T_world_A``; B is at ``T_world_A @ T_A_B`` when assembled and at
@@ -17,10 +19,9 @@ m, rad, s. The 12-D joint vector is ``[RARM_JOINT0..5, LARM_JOINT0..5]``.
 
 from __future__ import annotations
 
-import enum
 import json
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -29,16 +30,16 @@ import numpy as np
 from . import _core
 from ._paths import data_dir
 from .hand import Hand, as_hand
+from .plan import FunnelStage
 from .robot import Robot
 from .world import Table
 
 __all__ = [
     "AssemblyTask",
     "CandidateSettings",
-    "FunnelStage",
     "SearchResult",
-    "SearchStatus",
     "Solution",
+    "Solutions",
     "Table",
     "icosphere_directions",
     "icosphere_rotations",
@@ -128,8 +129,8 @@ MAX_SPINS = 10_000
 MAX_CANDIDATES = 500_000
 
 
-class _OutOfTime(Exception):
-    """The search budget ran out while the candidates were generated."""
+class _Stopped(Exception):
+    """The termination fired while the candidates were generated."""
 
 
 def check_candidate_count(level: int, spins: int, field: str = "spins") -> None:
@@ -157,8 +158,10 @@ def icosphere_rotations(level: int = 1, spins: int = 8) -> np.ndarray:
     return _icosphere_rotations(level, spins, None)
 
 
-def _icosphere_rotations(level: int, spins: int, deadline: float | None) -> np.ndarray:
-    """icosphere_rotations; raises _OutOfTime once time.monotonic() passes ``deadline``."""
+def _icosphere_rotations(
+    level: int, spins: int, termination: _core.Termination | None
+) -> np.ndarray:
+    """icosphere_rotations; raises _Stopped once ``termination`` fires (checked per vertex)."""
     dirs = icosphere_directions(level)
     check_candidate_count(level, spins)
     spins = int(spins)
@@ -167,8 +170,8 @@ def _icosphere_rotations(level: int, spins: int, deadline: float | None) -> np.n
     sin = np.sin(angles)[:, None, None]
     one_minus_cos = (1 - np.cos(angles))[:, None, None]
     for i, d in enumerate(dirs):
-        if deadline is not None and time.monotonic() > deadline:
-            raise _OutOfTime
+        if termination is not None and termination.should_stop():
+            raise _Stopped
         a = d / np.linalg.norm(d)
         K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
         # _axis_angle(d, angle_k) for every k at once (the same operations, bit for bit), @ R0.
@@ -451,10 +454,10 @@ class AssemblyTask:
         """Candidate rotations R_world_A (K, 3, 3), see :func:`icosphere_rotations`."""
         return icosphere_rotations(self.candidates.level, self.candidates.spins)
 
-    def candidate_poses(self, *, _deadline: float | None = None) -> np.ndarray:
+    def candidate_poses(self, *, _termination: _core.Termination | None = None) -> np.ndarray:
         """Candidate assembly poses T_world_A (K, 4, 4): rotation k about the pair's centre,
         which sits at the assembly point."""
-        R = _icosphere_rotations(self.candidates.level, self.candidates.spins, _deadline)
+        R = _icosphere_rotations(self.candidates.level, self.candidates.spins, _termination)
         p = np.asarray(self.candidates.point, dtype=float)
         T = np.tile(np.eye(4), (len(R), 1, 1))
         T[:, :3, :3] = R
@@ -462,7 +465,7 @@ class AssemblyTask:
         return T
 
     # ------------------------------------------------------------------ engine
-    def engine(self, *, _deadline: float | None = None) -> _core.AssemblySearch:
+    def engine(self, *, _termination: _core.Termination | None = None) -> _core.AssemblySearch:
         """The C++ search for this task (collision scenes; the robot's own IK solvers, so no
         seed table is built again), built on first use and rebuilt when a setting changed."""
         c = self.candidates
@@ -471,9 +474,9 @@ class AssemblyTask:
             tuple(self.arm_for_A), self.approach_distance, self.open_width,
         )  # fmt: skip
         if self._engine is None or key != self._engine_key:
-            candidates = self.candidate_poses(_deadline=_deadline)
-            if _deadline is not None and time.monotonic() > _deadline:
-                raise _OutOfTime
+            candidates = self.candidate_poses(_termination=_termination)
+            if _termination is not None and _termination.should_stop():
+                raise _Stopped
             table = None
             if self.table is not None:
                 t = self.table
@@ -535,29 +538,6 @@ def _check_pose(T, what: str) -> np.ndarray:
 
 
 # ====================================================================== results
-class SearchStatus(enum.Enum):
-    """How a search ended."""
-
-    SOLVED = "solved"  #: at least one solution
-    INFEASIBLE = "infeasible"  #: every candidate examined, none feasible: see the funnel
-    TIMEOUT = "timeout"  #: the time budget ran out (solutions so far are kept)
-    CANCELLED = "cancelled"  #: interrupted
-
-
-@dataclass(frozen=True)
-class FunnelStage:
-    """One filter: how many candidates it examined and let through.
-
-    A candidate is an orientation (``arm`` "both", stages "candidates", "side"), an
-    (orientation, grasp) of one arm, or an (orientation, right grasp, left grasp) pair.
-    """
-
-    name: str
-    arm: str
-    tested: int
-    passed: int
-
-
 @dataclass
 class Solution:
     """One feasible assembly.
@@ -597,19 +577,59 @@ class Solution:
         }  # fmt: skip
 
 
+class Solutions(Sequence):
+    """A search's solutions, best first: a read-only sequence of :class:`Solution`, each built
+    from the C++ answer on first access (an exhaustive search may hold thousands; a plan
+    reads the best few)."""
+
+    def __init__(self, task: AssemblyTask, raw: Sequence):
+        self._task = task
+        self._raw = raw
+        self._made: dict[int, Solution] = {}
+
+    def __len__(self) -> int:
+        return len(self._raw)
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return [self[j] for j in range(*i.indices(len(self)))]
+        n = len(self._raw)
+        k = int(i) + n if int(i) < 0 else int(i)
+        if not 0 <= k < n:
+            raise IndexError(f"solution {i} of {n}")
+        if k not in self._made:
+            self._made[k] = _solution(self._task, self._raw[k])
+        return self._made[k]
+
+    def __iter__(self) -> Iterator[Solution]:
+        return (self[k] for k in range(len(self)))
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, Sequence) and list(self) == list(other)
+
+    def __repr__(self) -> str:
+        return f"Solutions({len(self)})"
+
+
 @dataclass
 class SearchResult:
     """The answer of :func:`search_assembly`.
 
-    ``solutions``: best score first (one for Method 1 / 2). ``funnel``: the filter stages in
-    the order the method applies them. ``pairs_per_candidate``: [(candidate, arm_for_A,
-    feasible (right, left) grasp pairs found)] for each candidate examined. ``timings`` (s):
-    ``wall``, and thread time in ``hand`` checks, ``ik`` and full ``state`` checks.
+    ``status``: :class:`dualasm.Status` (success: at least one solution; infeasible: every
+    candidate examined, none feasible, see the funnel; timeout / cancelled: the termination
+    fired, the solutions so far are kept). ``solutions``: best score first (one for Method 1
+    / 2). ``funnel``: the filter stages in the order the method applies them, as
+    :class:`dualasm.plan.FunnelStage` records (stage name, ``count`` = passed, ``arm``
+    "right" / "left" / "both", ``tested``); a candidate is an orientation (arm "both",
+    stages "candidates", "side"), an (orientation, grasp) of one arm, or an (orientation,
+    right grasp, left grasp) pair. ``pairs_per_candidate``: [(candidate, arm_for_A, feasible
+    (right, left) grasp pairs found)] for each candidate examined. ``timings`` (s): ``wall``,
+    and thread time in ``hand`` checks, ``ik`` and full ``state`` checks.
     """
 
-    status: SearchStatus
+    status: _core.Status
     method: str
-    solutions: list[Solution]
+    solutions: Sequence[Solution]
     funnel: list[FunnelStage]
     pairs_per_candidate: list[tuple[int, str, int]]
     candidates_examined: int
@@ -620,7 +640,7 @@ class SearchResult:
 
     @property
     def ok(self) -> bool:
-        return self.status == SearchStatus.SOLVED
+        return self.status == _core.Status.success
 
     @property
     def solution(self) -> Solution | None:
@@ -648,6 +668,12 @@ class SearchResult:
         for s in self.funnel:
             lines.append(f"{s.name:<18} {s.arm:<6} {s.tested:>9} {s.passed:>9}")
         return "\n".join(lines)
+
+
+def _funnel_stage(raw) -> FunnelStage:
+    """The one funnel record (:class:`dualasm.plan.FunnelStage`) of a C++ stage: ``passed``
+    candidates of ``tested`` got through."""
+    return FunnelStage(raw.name, int(raw.passed), arm=raw.arm, tested=int(raw.tested))
 
 
 def _solution(task: AssemblyTask, raw) -> Solution:
@@ -699,7 +725,7 @@ def search_assembly(
     seed: int = 0,
     workers: int = 1,
     max_solutions: int = 0,
-    time_budget: float = 0.0,
+    termination: _core.Termination | None = None,
     candidates: Sequence[int] | None = None,
     ik_max_attempts: int = 7,
     side_constraint: bool = True,
@@ -714,41 +740,40 @@ def search_assembly(
     then a double loop with IK) or "exhaustive" (every feasible (candidate, right grasp, left
     grasp), ranked by score). ``candidates``: indices into ``task.candidate_poses()`` to try,
     in order (default all). ``max_solutions`` (exhaustive): stop once the first candidates hold
-    that many (0 = all). ``time_budget`` s (0 = none). ``weights``: (grasp, joint margin,
-    manipulability, separation) of the score. The result is the same for any ``workers``
-    and deterministic for a ``seed``; an infeasible task returns ``SearchStatus.INFEASIBLE``
-    with the funnel, not an exception.
+    that many (0 = all). ``termination``: a :class:`dualasm.Termination` (time budget and
+    stop flag; None = none) that ends the search, candidate generation included, with
+    ``Status.timeout`` / ``Status.cancelled`` and the solutions so far; Ctrl-C raises
+    KeyboardInterrupt. ``weights``: (grasp, joint margin, manipulability, separation) of the
+    score. The result is the same for any ``workers`` and deterministic for a ``seed``; an
+    infeasible task returns ``Status.infeasible`` with the funnel, not an exception.
     """
     if method not in METHODS:
         raise _core.InputError(f"method must be one of {METHODS}, got {method!r}")
-    time_budget = float(time_budget)
-    if not np.isfinite(time_budget) or time_budget < 0:
-        raise _core.InputError(f"time_budget must be >= 0 s (0 = none), got {time_budget}")
+    if termination is not None and not isinstance(termination, _core.Termination):
+        raise _core.InputError(
+            f"termination must be a dualasm.Termination or None, got {type(termination).__name__}"
+        )
     started = time.monotonic()
-    try:  # generating the candidates is part of the budget
-        engine = task.engine(_deadline=started + time_budget if time_budget > 0 else None)
-    except _OutOfTime:
+    try:  # generating the candidates is part of the termination's budget
+        engine = task.engine(_termination=termination)
+    except _Stopped:
         return SearchResult(
-            status=SearchStatus.TIMEOUT,
+            status=termination.reason,
             method=method,
             solutions=[],
-            funnel=[FunnelStage("candidates", "both", 0, 0)],
+            funnel=[FunnelStage("candidates", 0, arm="both", tested=0)],
             pairs_per_candidate=[],
             candidates_examined=0,
             timings={"wall": time.monotonic() - started, "hand": 0.0, "ik": 0.0, "state": 0.0},
             ik_calls=0,
         )
-    if time_budget > 0:
-        # What generation left; when nothing, the engine stops before its first candidate and
-        # reports a timeout with the funnel.
-        time_budget = max(time_budget - (time.monotonic() - started), 1e-9)
     order = [] if candidates is None else [int(c) for c in candidates]
     raw = engine.search(
         method,
         seed=int(seed),
         workers=int(workers),
         max_solutions=int(max_solutions),
-        time_budget=time_budget,
+        termination=termination,
         candidate_order=order,
         ik_max_attempts=int(ik_max_attempts),
         side_constraint=bool(side_constraint),
@@ -757,10 +782,10 @@ def search_assembly(
         weights=tuple(float(w) for w in weights),
     )
     return SearchResult(
-        status=SearchStatus(raw.status),
+        status=raw.status,
         method=method,
-        solutions=[_solution(task, s) for s in raw.solutions],
-        funnel=[FunnelStage(f.name, f.arm, int(f.tested), int(f.passed)) for f in raw.funnel],
+        solutions=Solutions(task, raw.solutions),
+        funnel=[_funnel_stage(f) for f in raw.funnel],
         pairs_per_candidate=[tuple(p) for p in raw.pairs_per_candidate],
         candidates_examined=int(raw.candidates_examined),
         timings={

@@ -237,17 +237,17 @@ def _plan_placed(task, world, grasp_sets, result_plan, progress, max_motion_atte
         funnel.append(FunnelStage(f"{s.name} ({s.arm})", int(s.passed), reasons))
     timings["search"] = timings.get("search", 0.0) + progress.done(
         "search", f"{len(search.solutions)} solutions, {search.candidates_examined} "
-        f"orientations examined, status {search.status.value}"
+        f"orientations examined, status {search.status}"
     )  # fmt: skip
     if not search.solutions:
         emptied = search.emptied_stage
         result_plan.status = (
-            Status.timeout if search.status.value == "timeout" else Status.infeasible
+            Status.timeout if search.status == Status.timeout else Status.infeasible
         )
         result_plan.message = "no assembly pose: " + (
             f"stage '{emptied.name}' ({emptied.arm}) let none of {emptied.tested} through"
             if emptied
-            else f"search ended with status {search.status.value}"
+            else f"search ended with status {search.status}"
         )
         return result_plan
 
@@ -415,7 +415,7 @@ def _search(task: Task, world: World, grasp_sets: dict):
         seed=task.seed,
         workers=task.search.workers,
         max_solutions=task.search.max_solutions,
-        time_budget=task.search.time_budget,
+        termination=Termination(task.search.time_budget),
     )
     return search_task, result
 

@@ -150,8 +150,15 @@ def plan(
     progress: Progress | Callable | None = None,
     max_motion_attempts: int = 5,
     world: World | None = None,
+    termination: Termination | None = None,
 ) -> Plan:
     """Plan ``task`` end to end and return the :class:`Plan` (not yet saved).
+
+    ``termination`` (a :class:`dualasm.Termination`, default none) bounds the whole plan:
+    each stage runs within it and its own budget from the task (``grasps.time_budget`` per
+    part, ``search.time_budget``, ``planner.time_budget`` per 12-D segment); when it fires
+    the plan ends with status ``timeout`` or ``cancelled`` (``termination.cancel()`` from
+    another thread). Ctrl-C raises KeyboardInterrupt as ever.
 
     ``grasp_db``: a :class:`dualasm.GraspDB` or a path (default: the user's cache DB);
     grasp sets are loaded from it and planned only on a miss. The motion is tried for the
@@ -164,6 +171,7 @@ def plan(
     if not isinstance(task, Task):
         task = load_task(task)
     progress = progress if isinstance(progress, Progress) else Progress("quiet")
+    termination = Termination() if termination is None else termination
     timings: dict[str, float] = {}
     funnel: list[FunnelStage] = []
 
@@ -177,7 +185,7 @@ def plan(
 
     base, other = task.assembly.base, task.assembly.other
     progress.start("grasps", f"{base}, {other}")
-    grasp_sets = _grasp_sets(world, grasp_db, task)
+    grasp_sets = _grasp_sets(world, grasp_db, task, termination)
     for name in (base, other):
         gs = grasp_sets[name]
         funnel.append(FunnelStage(f"grasps {name}", len(gs.widths), _grasp_reasons(gs)))
@@ -213,7 +221,8 @@ def plan(
                 progress.done("placement", f"skipped: {_after_field(e)}")
                 continue
             progress.done("placement", "on the table")
-        _plan_placed(task, placed, grasp_sets, result_plan, progress, max_motion_attempts)
+        _plan_placed(task, placed, grasp_sets, result_plan, progress, max_motion_attempts,
+                     termination)  # fmt: skip
         if not choice or result_plan.ok or result_plan.status in (Status.timeout, Status.cancelled):
             break
         failed.append(f"{_placement_name(placed, choice)}: {result_plan.message}")
@@ -222,7 +231,9 @@ def plan(
     return result_plan
 
 
-def _plan_placed(task, world, grasp_sets, result_plan, progress, max_motion_attempts) -> Plan:
+def _plan_placed(
+    task, world, grasp_sets, result_plan, progress, max_motion_attempts, termination
+) -> Plan:
     """Search, motion and verify with the parts where ``world`` has them; fills in and
     returns ``result_plan`` (its funnel and timings grow)."""
     robot, hand = world.robot, world.hand
@@ -230,7 +241,7 @@ def _plan_placed(task, world, grasp_sets, result_plan, progress, max_motion_atte
 
     progress.start("search", f"{task.search.method}, level {task.search.level} × "
                    f"{task.search.spins} spins")  # fmt: skip
-    search_task, search = _search(task, world, grasp_sets)
+    search_task, search = _search(task, world, grasp_sets, termination)
     for s in search.funnel:
         rejected = int(s.tested - s.passed)
         reasons = {"rejected": rejected} if rejected > 0 else {}
@@ -242,7 +253,9 @@ def _plan_placed(task, world, grasp_sets, result_plan, progress, max_motion_atte
     if not search.solutions:
         emptied = search.emptied_stage
         result_plan.status = (
-            Status.timeout if search.status == Status.timeout else Status.infeasible
+            getattr(Status, search.status.label)
+            if search.status in (Status.timeout, Status.cancelled)
+            else Status.infeasible
         )
         result_plan.message = "no assembly pose: " + (
             f"stage '{emptied.name}' ({emptied.arm}) let none of {emptied.tested} through"
@@ -258,7 +271,9 @@ def _plan_placed(task, world, grasp_sets, result_plan, progress, max_motion_atte
     tried, rejected, verify_time, problems = 0, [], 0.0, []
     for solution in search.solutions[:max_motion_attempts]:
         tried += 1
-        motion = _motion(task, world, solution)
+        motion = _motion(task, world, solution, termination)
+        if motion.status in (Status.timeout, Status.cancelled) and termination.should_stop():
+            break  # the whole plan's termination fired: no next solution
         if not motion.solved:
             continue
         _fill(result_plan, task, robot, solution, motion)
@@ -274,14 +289,25 @@ def _plan_placed(task, world, grasp_sets, result_plan, progress, max_motion_atte
     if rejected:
         reasons["verification failed"] = len(rejected)
     funnel.append(FunnelStage("motion planned", 1 if planned and not problems else 0, reasons))
-    timings["motion"] = timings.get("motion", 0.0) + progress.done(
-        "motion",
-        f"{motion.status} after {tried} solution(s), trajectory {motion.duration:.2f} s"
-        + ("" if motion.solved else f", failed at '{motion.failed_segment}'")
-        + (f"; {len(rejected)} refused by verify" if rejected else ""),
-    ) - verify_time
+    timings["motion"] = (
+        timings.get("motion", 0.0)
+        + progress.done(
+            "motion",
+            f"{motion.status} after {tried} solution(s), trajectory {motion.duration:.2f} s"
+            + ("" if motion.solved else f", failed at '{motion.failed_segment}'")
+            + (f"; {len(rejected)} refused by verify" if rejected else ""),
+        )
+        - verify_time
+    )
     if not motion.solved and not rejected:
         _fill(result_plan, task, robot, solution, motion)
+        if termination.should_stop():  # the plan's own termination, not a segment's budget
+            result_plan.status = getattr(Status, termination.reason.label)
+            result_plan.message = (
+                f"{termination.reason.label} during the motion of assembly pose {tried} "
+                f"(segment '{motion.failed_segment}')"
+            )
+            return result_plan
         result_plan.status = Status.infeasible
         result_plan.message = (
             f"no motion for the best {tried} assembly poses (last failure: segment "
@@ -340,7 +366,7 @@ def _record_placements(result_plan: Plan, failed: list[str], tried_of: int) -> N
 
 
 # ---------------------------------------------------------------------------- stages
-def _grasp_sets(world: World, grasp_db, task: Task | None = None) -> dict:
+def _grasp_sets(world: World, grasp_db, task: Task | None = None, termination=None) -> dict:
     """Each part's grasp set, from the DB or planned with the task's ``[grasps]`` settings
     and seed (defaults without a task), each planning within ``grasps.time_budget``."""
     from .grasps import GraspDB
@@ -351,7 +377,10 @@ def _grasp_sets(world: World, grasp_db, task: Task | None = None) -> dict:
     db = grasp_db if isinstance(grasp_db, GraspDB) else GraspDB(grasp_db)
     return {
         name: db.get_or_plan(
-            part, hand=world.hand, settings=settings, termination=Termination(spec.time_budget)
+            part,
+            hand=world.hand,
+            settings=settings,
+            termination=_within(termination, spec.time_budget),
         )
         for name, part in world.parts.items()
     }
@@ -385,7 +414,12 @@ def _grasp_reasons(gs) -> dict:
     return {k: int(v) for k, v in reasons.items() if int(v) > 0}
 
 
-def _search(task: Task, world: World, grasp_sets: dict):
+def _within(termination: Termination | None, seconds: float) -> Termination:
+    """A stage's termination: its own budget (s), within the plan's when there is one."""
+    return Termination(seconds) if termination is None else termination.within(seconds)
+
+
+def _search(task: Task, world: World, grasp_sets: dict, termination=None):
     from .assembly import AssemblyTask, CandidateSettings, search_assembly
 
     a = task.assembly
@@ -415,7 +449,7 @@ def _search(task: Task, world: World, grasp_sets: dict):
         seed=task.seed,
         workers=task.search.workers,
         max_solutions=task.search.max_solutions,
-        termination=Termination(task.search.time_budget),
+        termination=_within(termination, task.search.time_budget),
     )
     return search_task, result
 
@@ -444,7 +478,7 @@ def keyframes(task: Task, solution):
     )
 
 
-def _motion(task: Task, world: World, solution):
+def _motion(task: Task, world: World, solution, termination=None):
     """The assembly motion of one search solution (the task's planner settings)."""
     from .motion import AssemblyMotionTask, plan_assembly_motion
 
@@ -461,7 +495,7 @@ def _motion(task: Task, world: World, solution):
         # reach: the 2 cm default can step over a finger grazing a part.
         resolution=0.005,
     )
-    return plan_assembly_motion(mtask, keyframes(task, solution))
+    return plan_assembly_motion(mtask, keyframes(task, solution), termination=termination)
 
 
 # ---------------------------------------------------------------------------- the Plan

@@ -50,7 +50,7 @@ target_include_directories(dualasm_core SYSTEM PUBLIC
 target_include_directories(dualasm_core SYSTEM PRIVATE ${urdfdom_INCLUDE_DIRS} ${TINYXML_INCLUDE_DIR})
 target_link_libraries(dualasm_core
   PUBLIC Eigen3::Eigen ${orocos_kdl_LIBRARIES} fcl ${OMPL_LIBRARIES} Threads::Threads
-  PRIVATE ${urdfdom_LIBRARIES} ${TINYXML_LIBRARY} assimp::assimp)
+  PRIVATE ${urdfdom_LIBRARIES} ${TINYXML_LIBRARY} assimp::assimp nlohmann_json::nlohmann_json)
 target_compile_options(dualasm_core PRIVATE -Wall -Wextra)
 dualasm_sanitize(dualasm_core)
 target_compile_definitions(dualasm_core PUBLIC DUALASM_VERSION="${PROJECT_VERSION}")

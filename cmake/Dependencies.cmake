@@ -16,6 +16,8 @@ find_library(TINYXML_LIBRARY tinyxml)
 if(NOT TINYXML_INCLUDE_DIR OR NOT TINYXML_LIBRARY)
   list(APPEND _dualasm_missing libtinyxml-dev)
 endif()
+# JSON for Modern C++ (header only, used privately): the hand.json reader.
+_dualasm_require(nlohmann_json nlohmann-json3-dev 3.2)
 _dualasm_require(fcl libfcl-dev)
 _dualasm_require(ompl "libompl-dev;libboost-serialization-dev;libboost-filesystem-dev;libboost-system-dev")
 _dualasm_require(assimp libassimp-dev)

@@ -12,7 +12,8 @@ mode=runtime
 # To build and run the C++ core.
 APT_RUNTIME=(build-essential pkg-config
   libeigen3-dev liborocos-kdl-dev liburdfdom-dev libtinyxml-dev libconsole-bridge-dev libfcl-dev
-  libompl-dev libassimp-dev libboost-serialization-dev libboost-filesystem-dev libboost-system-dev)
+  libompl-dev libassimp-dev nlohmann-json3-dev
+  libboost-serialization-dev libboost-filesystem-dev libboost-system-dev)
 # For ctest, lint and the reference renderers / browser tests.
 APT_TEST=(libgtest-dev clang-format
   libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri chromium chromium-driver)

@@ -4,7 +4,7 @@ Units are SI (m, rad, s); poses are (4, 4) float64 homogeneous transforms named
 ``T_<to>_<from>``; the 12-D joint vector is ``[RARM_JOINT0..5, LARM_JOINT0..5]``.
 """
 
-from ._core import InputError, MeshError, UrdfError, __version__
+from ._core import HandError, InputError, MeshError, SrdfError, UrdfError, __version__
 from .mesh import MeshWarning, TriangleMesh, load_mesh
 from .plan import Plan, PlanStatus
 from .robot import Robot
@@ -71,6 +71,7 @@ _LAZY = {
 
 __all__ = [
     "Hand",
+    "HandError",
     "InputError",
     "MeshError",
     "MeshWarning",
@@ -78,6 +79,7 @@ __all__ = [
     "PlanStatus",
     "Robot",
     "Scene",
+    "SrdfError",
     "Task",
     "TaskError",
     "TriangleMesh",

@@ -6,13 +6,132 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AssemblySearch', 'AssemblySolution', 'CallbackValidator', 'ClampedCubicSpline', 'Clearance', 'CollisionMesh', 'CollisionScene', 'FunnelStage', 'HandModel', 'HeldParts', 'IkSolver', 'InputError', 'MeshDiagnostics', 'MeshError', 'MotionPlanResult', 'MotionPlanner', 'PlanStatus', 'Rasterizer', 'RobotModel', 'SceneValidator', 'SearchResult', 'StateValidator', 'StraightLinePlanner', 'StraightLineResult', 'TimedPath', 'TriangleMesh', 'UrdfError', 'assembly_ik_seed', 'chord_length_parameters', 'densify_path', 'ik_seed_tables_built', 'kdl_ik_batch', 'load_mesh', 'mesh_cache_size', 'path_length', 'side_ok', 'symmetry_ok', 'time_optimal_trajectory']
+__all__: list[str] = ['AssemblySearch', 'AssemblySolution', 'CallbackValidator', 'ClampedCubicSpline', 'Clearance', 'CollisionMesh', 'CollisionScene', 'FunnelStage', 'HandDescription', 'HandError', 'HandModel', 'HandPiece', 'HeldParts', 'IkSolver', 'InputError', 'MeshDiagnostics', 'MeshError', 'MotionPlanResult', 'MotionPlanner', 'PlanStatus', 'Rasterizer', 'RobotModel', 'SceneValidator', 'SearchResult', 'SrdfError', 'StateValidator', 'Status', 'StraightLinePlanner', 'StraightLineResult', 'Termination', 'TimedPath', 'TriangleMesh', 'UrdfError', 'assembly_ik_seed', 'chord_length_parameters', 'densify_path', 'ik_seed_tables_built', 'kdl_ik_batch', 'load_mesh', 'mesh_cache_size', 'path_length', 'read_hand_json', 'side_ok', 'symmetry_ok', 'time_optimal_trajectory']
 class InputError(ValueError):
     pass
 class UrdfError(InputError):
     pass
+class SrdfError(UrdfError):
+    pass
 class MeshError(InputError):
     pass
+class HandError(InputError):
+    pass
+class Status:
+    """
+    Outcome of every long call: a motion query, a straight line, the assembly
+    search and a whole plan (cf. OMPL's PlannerStatus). str() is the name
+    plan.json stores.
+    
+    Members:
+    
+      success : A solution (a valid path, a solved search, a plan).
+    
+      infeasible : No solution as posed; everything was examined.
+    
+      timeout : The termination's time budget ran out.
+    
+      cancelled : The termination's stop flag fired (Ctrl-C).
+    
+      invalid_start : A motion's start is invalid.
+    
+      invalid_goal : A motion's goal is invalid.
+    """
+    __members__: typing.ClassVar[dict[str, Status]]
+    cancelled: typing.ClassVar[Status]
+    infeasible: typing.ClassVar[Status]
+    invalid_goal: typing.ClassVar[Status]
+    invalid_start: typing.ClassVar[Status]
+    success: typing.ClassVar[Status]
+    timeout: typing.ClassVar[Status]
+    @staticmethod
+    def parse(label: str) -> Status:
+        """
+        The Status of a label ('success', ...); unknown labels raise InputError.
+        """
+    @typing.overload
+    def __eq__(self, other: Status) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: Status) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @typing.overload
+    def __str__(self) -> str:
+        ...
+    @typing.overload
+    def __str__(self) -> str:
+        ...
+    @property
+    def label(self) -> str:
+        """
+        The name stored in plan.json: 'success', 'timeout', ...
+        """
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class Termination:
+    """
+    When a long call must stop: a time budget (s) and a stop flag in one
+    object (cf. OMPL's PlannerTerminationCondition). Pass it as
+    termination= to any long call; copies share the flag, so cancel()
+    from another thread ends the call with Status.cancelled.
+    """
+    def __init__(self, time_budget: typing.SupportsFloat | typing.SupportsIndex = ...) -> None:
+        """
+        Fires time_budget s from now (inf = never by itself).
+        """
+    def __repr__(self) -> str:
+        ...
+    def cancel(self) -> None:
+        """
+        Set the stop flag (thread safe).
+        """
+    def should_stop(self) -> bool:
+        """
+        True once out of time or cancelled.
+        """
+    def within(self, time_budget: typing.SupportsFloat | typing.SupportsIndex) -> Termination:
+        """
+        A child that also fires time_budget s from now; cancelling it leaves this one.
+        """
+    @property
+    def cancelled(self) -> bool:
+        """
+        The stop flag is set.
+        """
+    @property
+    def reason(self) -> Status:
+        """
+        Status.success while running, else timeout or cancelled.
+        """
+    @property
+    def remaining(self) -> float:
+        """
+        s left of the budget (inf without one).
+        """
 class RobotModel:
     """
     Immutable robot model parsed from a URDF: links, joints, collision geometry and one
@@ -214,16 +333,103 @@ class CollisionMesh:
     @property
     def diagnostics(self) -> MeshDiagnostics:
         ...
+class HandPiece:
+    """
+    One rigid piece of a hand, in the TCP frame with the jaw closed.
+    """
+    def __repr__(self) -> str:
+        ...
+    @property
+    def mesh(self) -> TriangleMesh:
+        """
+        TriangleMesh in the TCP frame, m.
+        """
+    @property
+    def mesh_path(self) -> str:
+        """
+        The mesh file read ("" if none).
+        """
+    @property
+    def moves(self) -> int:
+        """
+        0: fixed; +1 / -1: translated by +-width/2 along y with the jaw.
+        """
+    @property
+    def name(self) -> str:
+        """
+        The piece's name (distinct within a hand).
+        """
+    @property
+    def rotate_z_180(self) -> bool:
+        """
+        Turned 180 deg about z before the translation.
+        """
+class HandDescription:
+    """
+    What a hand.json describes, validated (read_hand_json): jaw range and pad size in m, the
+    pieces with their meshes loaded (no collision model is built).
+    """
+    @property
+    def info(self) -> typing.Any:
+        """
+        Every field of the file, as a dict (other fields than the ones read are informational).
+        """
+    @property
+    def json(self) -> str:
+        """
+        The whole file as compact JSON text.
+        """
+    @property
+    def max_width(self) -> float:
+        """
+        Largest jaw opening, m.
+        """
+    @property
+    def min_width(self) -> float:
+        """
+        Smallest jaw opening, m.
+        """
+    @property
+    def name(self) -> str:
+        """
+        The hand's name.
+        """
+    @property
+    def pad_length(self) -> float:
+        """
+        Pad size along TCP z, m.
+        """
+    @property
+    def pad_width(self) -> float:
+        """
+        Pad size along TCP x, m.
+        """
+    @property
+    def pieces(self) -> list[HandPiece]:
+        """
+        The pieces (>= 1, distinct names).
+        """
+    @property
+    def source(self) -> str:
+        """
+        The file read.
+        """
 class HandModel:
     """
     A parallel-jaw hand: rigid pieces in the TCP frame (origin between the fingertip pads,
     +z approach palm -> fingertips, fingers close along ±y), posed by the jaw width.
     """
+    @typing.overload
     def __init__(self, name: str, pieces: list, max_width: typing.SupportsFloat | typing.SupportsIndex) -> None:
         """
         pieces: [(name, mesh, moves, rotate_z_180)], each mesh (TriangleMesh or (V, F)) in
         the TCP frame with the jaw closed; piece pose at jaw width w: Trans(0, moves*w/2, 0)
         * (RotZ(pi) if rotate_z_180). max_width: the jaw opening in m.
+        """
+    @typing.overload
+    def __init__(self, description: HandDescription) -> None:
+        """
+        The collision model of a HandDescription (read_hand_json).
         """
     def piece_mesh(self, index: typing.SupportsInt | typing.SupportsIndex) -> TriangleMesh:
         """
@@ -332,6 +538,11 @@ class CollisionScene:
     def colliding_pairs(self, q12: typing.Any, held: HeldParts | None = None) -> list[tuple[str, str]]:
         """
         Every colliding body pair [(a, b)] of q12 (12,) rad; empty when valid.
+        """
+    def colliding_pairs_batch(self, Q: typing.Any, held: collections.abc.Sequence[HeldParts], *, workers: typing.SupportsInt | typing.SupportsIndex = 1) -> list[list[tuple[str, str]]]:
+        """
+        colliding_pairs for each row of Q (N, 12) rad, held[i] (HeldParts) its hands' state
+        (N entries, or one for all rows): [[(a, b)]] per row. GIL released.
         """
     def is_valid(self, q12: typing.Any, held: HeldParts | None = None) -> bool:
         """
@@ -1014,6 +1225,12 @@ def mesh_cache_size() -> int:
 def path_length(path: typing.Any) -> float:
     """
     Sum of the 12-D segment lengths (rad) of a path (N, 12).
+    """
+def read_hand_json(path: str) -> HandDescription:
+    """
+    Read a hand.json and the piece meshes it names (each distinct mesh once, in m).
+    Raises HandError (an InputError) naming the file and the field on bad input, MeshError
+    for a mesh that cannot be loaded.
     """
 def side_ok(arm: str, p_world: typing.Any, margin: typing.SupportsFloat | typing.SupportsIndex) -> bool:
     """

@@ -2,7 +2,7 @@
 
 The grasp planner, the grasp database, :class:`dualasm.Scene`, the assembly search and the
 motion planner all take this :class:`Hand`. It is read from a ``hand.json``
-(``meshes/robotiq_2f85/hand.json``)::
+(``meshes/robotiq_2f85/hand.json``) by the C++ reader (``dualasm/io/hand_json.h``)::
 
     {"name": str, "unit": "m", "max_width": m, "min_width": m (optional, 0),
      "pad": {"length": m, "width": m},
@@ -109,31 +109,33 @@ class Hand:
 
     @classmethod
     def from_json(cls, path: str | PathLike) -> Hand:
-        """Read a ``hand.json`` (see the module doc) and the piece meshes it names.
-        Raises :class:`dualasm.InputError` naming the file and field on bad input (a
-        :class:`dualasm.MeshError` for an unreadable mesh); warns with
+        """Read a ``hand.json`` (see the module doc) and the piece meshes it names, with the
+        C++ reader (:func:`_core.read_hand_json`, the one reader of the format). Raises
+        :class:`dualasm.HandError` (an :class:`dualasm.InputError`) naming the file and field
+        on bad input (a :class:`dualasm.MeshError` for an unreadable mesh); warns with
         :class:`dualasm.MeshWarning` on open or degenerate piece meshes."""
-        path = Path(path)
-        desc = _read_json(path)
-        where = f'hand file "{path}"'
-        for key in ("name", "max_width", "pad", "pieces"):
-            if key not in desc:
-                raise InputError(f'{where} has no "{key}"')
-        unit = desc.get("unit", "m")
-        if unit != "m":
-            raise InputError(f'{where}: "unit" must be "m", got {unit!r}')
-        pad = desc["pad"]
-        if not isinstance(pad, Mapping) or not {"length", "width"} <= pad.keys():
-            raise InputError(f'{where}: "pad" must be {{"length": m, "width": m}}, got {pad!r}')
+        path = str(Path(path))
+        try:
+            desc = _core.read_hand_json(path)
+        except UnicodeDecodeError as e:  # the message quotes bytes that are not UTF-8
+            raise _core.HandError(e.object.decode("utf-8", "backslashreplace")) from None
+        pieces, warned = [], set()
+        for i, p in enumerate(desc.pieces):
+            if p.mesh_path not in warned:  # a mesh named by two pieces is one file
+                warned.add(p.mesh_path)
+                where = f'hand file "{path}" pieces[{i}].mesh "{p.mesh_path}"'
+                warn_if_unclean(p.mesh, where, 3)
+            vertices, faces = p.mesh.vertices, p.mesh.faces
+            pieces.append(HandPiece(p.name, vertices, faces, p.moves, p.rotate_z_180, p.mesh_path))
         return cls(
-            name=_text(desc["name"], where, '"name"'),
-            max_width=_number(desc["max_width"], where, '"max_width"'),
-            min_width=_number(desc.get("min_width", 0.0), where, '"min_width"'),
-            pad_length=_number(pad["length"], where, '"pad.length"'),
-            pad_width=_number(pad["width"], where, '"pad.width"'),
-            pieces=_read_pieces(desc["pieces"], path),
-            source=str(path),
-            info=desc,
+            name=desc.name,
+            max_width=desc.max_width,
+            min_width=desc.min_width,
+            pad_length=desc.pad_length,
+            pad_width=desc.pad_width,
+            pieces=tuple(pieces),
+            source=path,
+            info=desc.info,
         )
 
     @classmethod
@@ -267,59 +269,6 @@ def _check_hand(hand: Hand, where: str) -> None:
     names = [p.name for p in hand.pieces]
     if len(set(names)) != len(names):
         raise InputError(f"{where}: piece names must be distinct, got {names}")
-
-
-def _read_json(path: Path) -> dict:
-    try:
-        desc = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError(f'hand file "{path}" does not exist') from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise InputError(f'hand file "{path}" is not readable JSON: {e}') from None
-    if not isinstance(desc, dict):
-        raise InputError(f'hand file "{path}" must hold a JSON object, got {type(desc).__name__}')
-    return desc
-
-
-def _read_pieces(entries, path: Path) -> tuple[HandPiece, ...]:
-    where = f'hand file "{path}"'
-    if not isinstance(entries, list) or not entries:
-        raise InputError(f'{where}: "pieces" must be a non-empty list')
-    loaded: dict[Path, _core.TriangleMesh] = {}  # a mesh named by two pieces is read once
-    pieces = []
-    for i, p in enumerate(entries):
-        field_name = f"pieces[{i}]"
-        if not isinstance(p, Mapping):
-            raise InputError(f"{where}: {field_name} must be an object, got {p!r}")
-        for key in ("name", "mesh", "moves"):
-            if key not in p:
-                raise InputError(f'{where}: {field_name} has no "{key}"')
-        mesh_path = path.parent / str(p["mesh"])
-        if not mesh_path.is_file():
-            raise InputError(f"{where}: {field_name}.mesh not found: {mesh_path}")
-        if mesh_path not in loaded:
-            loaded[mesh_path] = _core.load_mesh(str(mesh_path), 1.0)
-            warn_if_unclean(loaded[mesh_path], f'{where} {field_name}.mesh "{mesh_path}"', 4)
-        rot = p.get("rotate_z_180", False)
-        if not isinstance(rot, bool):
-            raise InputError(f"{where}: {field_name}.rotate_z_180 must be true or false")
-        m = loaded[mesh_path]
-        name = _text(p["name"], where, f"{field_name}.name")
-        moves = _moves(p["moves"], f"{where}: {field_name}")
-        pieces.append(HandPiece(name, m.vertices, m.faces, moves, rot, str(mesh_path)))
-    return tuple(pieces)
-
-
-def _number(value, where: str, what: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InputError(f"{where}: {what} must be a number (m), got {value!r}")
-    return float(value)
-
-
-def _text(value, where: str, what: str) -> str:
-    if not isinstance(value, str) or not value:
-        raise InputError(f"{where}: {what} must be a non-empty string, got {value!r}")
-    return value
 
 
 def _moves(value, what) -> int:

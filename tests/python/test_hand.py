@@ -171,3 +171,44 @@ def test_missing_and_broken_files(tmp_path):
     (tmp_path / "list.json").write_text("[]")
     with pytest.raises(dualasm.InputError, match="must hold a JSON object"):
         Hand.from_json(tmp_path / "list.json")
+
+
+def test_cpp_reader_matches_an_independent_parse(hand):
+    """The C++ hand.json reader (the one reader) against json.load of the same file."""
+    src = Path(hand.source)
+    desc = json.loads(src.read_text())
+    read = dualasm._core.read_hand_json(str(src))
+    assert (read.name, read.max_width, read.min_width) == (
+        desc["name"],
+        desc["max_width"],
+        desc.get("min_width", 0.0),
+    )
+    assert (read.pad_length, read.pad_width) == (desc["pad"]["length"], desc["pad"]["width"])
+    assert read.info == desc and hand.info == desc
+    expected = [
+        (p["name"], str(src.parent / p["mesh"]), p["moves"], p.get("rotate_z_180", False))
+        for p in desc["pieces"]
+    ]
+    got = [(p.name, p.mesh_path, p.moves, p.rotate_z_180) for p in read.pieces]
+    assert got == expected
+    for piece, entry in zip(read.pieces, desc["pieces"]):
+        mesh = dualasm.load_mesh(src.parent / entry["mesh"])
+        np.testing.assert_array_equal(piece.mesh.vertices, mesh.vertices)
+        np.testing.assert_array_equal(piece.mesh.faces, mesh.faces)
+    model = dualasm._core.HandModel(read)
+    for w in (0.0, 0.05):
+        np.testing.assert_array_equal(model.piece_poses(w), hand.piece_poses(w))
+
+
+def test_hand_json_errors_are_hand_errors(hand_json):
+    with pytest.raises(dualasm.HandError, match='"unit" must be "m"'):
+        Hand.from_json(hand_json(unit="mm"))
+    assert issubclass(dualasm.HandError, dualasm.InputError)
+
+
+def test_hand_json_that_is_not_utf8(tmp_path):
+    path = tmp_path / "hand.json"
+    path.write_bytes(b'{"name": "h\xff"}')
+    with pytest.raises(dualasm.HandError, match="not readable JSON") as err:
+        Hand.from_json(path)
+    assert str(path) in str(err.value)

@@ -4,6 +4,7 @@
 #include <sstream>
 
 #include "dualasm/core/errors.h"
+#include "dualasm/io/hand_json.h"
 
 namespace dualasm {
 
@@ -23,6 +24,9 @@ HandModel::HandModel(std::string name, std::vector<HandPiece> pieces, double max
         MeshCache::global().get(p.mesh, "hand \"" + name_ + "\" piece \"" + p.name + "\""));
   }
 }
+
+HandModel::HandModel(const HandDescription& description)
+    : HandModel(description.name, description.pieces, description.max_width) {}
 
 Eigen::Isometry3d HandModel::piece_pose(std::size_t i, double width) const {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();

@@ -20,13 +20,19 @@ struct HandPiece {
   int moves = 0;
   /// Rotated 180° about z before the translation (one finger mesh used for both sides).
   bool rotate_z_180 = false;
+  /// The file the mesh was read from ("" when built in memory); informational.
+  std::string mesh_path;
 };
+
+struct HandDescription;  // dualasm/io/hand_json.h
 
 class HandModel {
  public:
   /// Throws InputError on no pieces, `moves` outside {-1, 0, 1}, or max_width not > 0; MeshError
   /// naming the piece on a bad mesh.
   HandModel(std::string name, std::vector<HandPiece> pieces, double max_width);
+  /// The collision model of a hand description (read_hand_json): its name, pieces, max_width.
+  explicit HandModel(const HandDescription& description);
 
   const std::string& name() const { return name_; }
   double max_width() const { return max_width_; }

@@ -23,4 +23,16 @@ class MeshError : public InputError {
   using InputError::InputError;
 };
 
+/// A hand description (hand.json) that cannot be read or does not describe a usable hand.
+class HandError : public InputError {
+ public:
+  using InputError::InputError;
+};
+
+/// An SRDF that cannot be read or does not fit its robot (a UrdfError: it describes the robot).
+class SrdfError : public UrdfError {
+ public:
+  using UrdfError::UrdfError;
+};
+
 }  // namespace dualasm

@@ -7,6 +7,7 @@ namespace dualasm::bindings {
 void bind_errors(py::module_& m);
 void bind_termination(py::module_& m);
 void bind_robot_model(py::module_& m);
+void bind_srdf(py::module_& m);
 void bind_ik_solver(py::module_& m);
 void bind_mesh(py::module_& m);
 void bind_hand(py::module_& m);
@@ -26,6 +27,7 @@ PYBIND11_MODULE(_core, m) {
   bind_errors(m);
   bind_termination(m);
   bind_robot_model(m);
+  bind_srdf(m);
   bind_ik_solver(m);
   bind_mesh(m);
   bind_hand(m);

@@ -6,7 +6,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AssemblySearch', 'AssemblySolution', 'CallbackValidator', 'ClampedCubicSpline', 'Clearance', 'CollisionMesh', 'CollisionScene', 'FunnelStage', 'HandDescription', 'HandError', 'HandModel', 'HandPiece', 'HeldParts', 'IkSolver', 'InputError', 'MeshDiagnostics', 'MeshError', 'MotionPlanResult', 'MotionPlanner', 'PlanStatus', 'Rasterizer', 'RobotModel', 'SceneValidator', 'SearchResult', 'SrdfError', 'StateValidator', 'Status', 'StraightLinePlanner', 'StraightLineResult', 'Termination', 'TimedPath', 'TriangleMesh', 'UrdfError', 'assembly_ik_seed', 'chord_length_parameters', 'densify_path', 'ik_seed_tables_built', 'kdl_ik_batch', 'load_mesh', 'mesh_cache_size', 'path_length', 'read_hand_json', 'side_ok', 'symmetry_ok', 'time_optimal_trajectory']
+__all__: list[str] = ['AssemblySearch', 'AssemblySolution', 'CallbackValidator', 'ClampedCubicSpline', 'Clearance', 'CollisionMesh', 'CollisionScene', 'DisabledCollision', 'FunnelStage', 'GroupState', 'HandDescription', 'HandError', 'HandModel', 'HandPiece', 'HeldParts', 'IkSolver', 'InputError', 'MeshDiagnostics', 'MeshError', 'MotionPlanResult', 'MotionPlanner', 'PlanStatus', 'Rasterizer', 'RobotModel', 'SceneValidator', 'SearchResult', 'Srdf', 'SrdfError', 'StateValidator', 'Status', 'StraightLinePlanner', 'StraightLineResult', 'Termination', 'TimedPath', 'TriangleMesh', 'UrdfError', 'assembly_ik_seed', 'chord_length_parameters', 'densify_path', 'ik_seed_tables_built', 'kdl_ik_batch', 'load_mesh', 'mesh_cache_size', 'path_length', 'read_hand_json', 'read_srdf_file', 'read_srdf_string', 'side_ok', 'symmetry_ok', 'time_optimal_trajectory']
 class InputError(ValueError):
     pass
 class UrdfError(InputError):
@@ -202,6 +202,78 @@ class RobotModel:
     def source(self) -> str:
         """
         The URDF file it was read from.
+        """
+class DisabledCollision:
+    """
+    A link pair the collision scene skips (<disable_collisions>).
+    """
+    def __iter__(self) -> collections.abc.Iterator:
+        ...
+    def __repr__(self) -> str:
+        ...
+    @property
+    def link1(self) -> str:
+        """
+        One link of the pair.
+        """
+    @property
+    def link2(self) -> str:
+        """
+        The other link.
+        """
+    @property
+    def reason(self) -> str:
+        """
+        As written ("Always", ...).
+        """
+class GroupState:
+    """
+    A named joint configuration (<group_state>).
+    """
+    def __repr__(self) -> str:
+        ...
+    @property
+    def group(self) -> str:
+        """
+        The group it sets.
+        """
+    @property
+    def joints(self) -> dict:
+        """
+        {joint name: value (rad or m)}, in file order.
+        """
+    @property
+    def name(self) -> str:
+        """
+        The state's name ("initial", ...).
+        """
+class Srdf:
+    """
+    An SRDF checked against its robot: disabled link pairs and group states.
+    """
+    def group_state(self, name: str) -> typing.Any:
+        """
+        The group state called name, or None.
+        """
+    @property
+    def disabled_collisions(self) -> list[DisabledCollision]:
+        """
+        Link pairs the collision scene skips, in file order.
+        """
+    @property
+    def group_states(self) -> list[GroupState]:
+        """
+        Named joint configurations, in file order.
+        """
+    @property
+    def robot_name(self) -> str:
+        """
+        The <robot name=...> attribute.
+        """
+    @property
+    def source(self) -> str:
+        """
+        The file read.
         """
 class IkSolver:
     """
@@ -1231,6 +1303,16 @@ def read_hand_json(path: str) -> HandDescription:
     Read a hand.json and the piece meshes it names (each distinct mesh once, in m).
     Raises HandError (an InputError) naming the file and the field on bad input, MeshError
     for a mesh that cannot be loaded.
+    """
+def read_srdf_file(path: str, model: RobotModel) -> Srdf:
+    """
+    Read an SRDF for `model`. Raises SrdfError (a UrdfError) naming the file and element on
+    malformed XML, a root other than <robot>, a missing attribute, or a link or joint the
+    URDF lacks.
+    """
+def read_srdf_string(xml: str, model: RobotModel, source: str = '<string>') -> Srdf:
+    """
+    read_srdf_file for SRDF text; source names it.
     """
 def side_ok(arm: str, p_world: typing.Any, margin: typing.SupportsFloat | typing.SupportsIndex) -> bool:
     """

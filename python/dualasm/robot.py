@@ -5,8 +5,6 @@ from __future__ import annotations
 import os
 from collections.abc import Iterable, Mapping
 from os import PathLike
-from pathlib import Path
-from xml.etree import ElementTree
 
 import numpy as np
 
@@ -22,21 +20,15 @@ _NEXTAGE_INITIAL_DEG = {
 }
 
 
-def read_srdf_disabled(path: Path) -> list[tuple[str, str]]:
-    """The ``<disable_collisions link1= link2=/>`` pairs of an SRDF file ([] if absent)."""
-    if not path.is_file():
-        return []
+def read_srdf(path: str | PathLike, model: _core.RobotModel) -> _core.Srdf:
+    """The SRDF at ``path`` read by the C++ reader (:func:`_core.read_srdf_file`) and checked
+    against ``model``: its disabled link pairs and group states. Raises
+    :class:`dualasm.SrdfError` (a :class:`dualasm.UrdfError`) naming the file and element on
+    malformed XML or a link or joint the URDF lacks."""
     try:
-        root = ElementTree.parse(path).getroot()
-    except ElementTree.ParseError as e:
-        raise _core.UrdfError(f"{path}: not a valid SRDF: {e}") from None
-    pairs = []
-    for i, el in enumerate(root.iter("disable_collisions")):
-        a, b = el.get("link1"), el.get("link2")
-        if not a or not b:
-            raise _core.UrdfError(f"{path}: <disable_collisions> #{i} needs link1 and link2")
-        pairs.append((a, b))
-    return pairs
+        return _core.read_srdf_file(os.fsdecode(os.fspath(path)), model)
+    except UnicodeDecodeError as e:  # the message quotes text that is not UTF-8 (see from_urdf)
+        raise _core.SrdfError(e.object.decode("utf-8", "backslashreplace")) from None
 
 
 def _check_arm(arm: str) -> str:
@@ -59,8 +51,11 @@ class Robot:
         initial_pose=None,
         ik_table_size: int = 20000,
         disabled_collisions: Iterable[tuple[str, str]] = (),
+        srdf: _core.Srdf | None = None,
     ):
         self.model = model
+        #: The SRDF read with the robot (:func:`read_srdf`), or None.
+        self.srdf = srdf
         #: Link pairs never checked against each other (from an SRDF), e.g. pairs whose
         #: collision primitives overlap in every configuration.
         self.disabled_collisions = [tuple(p) for p in disabled_collisions]
@@ -82,9 +77,9 @@ class Robot:
             str(path),
             held_joints={"CHEST_JOINT0": chest, "HEAD_JOINT0": head[0], "HEAD_JOINT1": head[1]},
         )
+        srdf = read_srdf(path.with_suffix(".srdf"), model)
         q0 = np.deg2rad(_NEXTAGE_INITIAL_DEG["right"] + _NEXTAGE_INITIAL_DEG["left"])
-        srdf = path.with_suffix(".srdf")
-        return cls(model, initial_pose=q0, disabled_collisions=read_srdf_disabled(srdf))
+        return cls._with_srdf(model, srdf, q0)
 
     @classmethod
     def from_urdf(
@@ -104,8 +99,8 @@ class Robot:
         mesh URIs; ``held_joints`` fixes non-arm joints (rad or m). Raises
         :class:`dualasm.UrdfError` naming the file and element on malformed input.
         ``srdf``: an SRDF whose ``<disable_collisions link1= link2=/>`` pairs the collision
-        scene skips. A URDF path that is a directory or not a regular file, or a path
-        holding a NUL byte, is a :class:`dualasm.UrdfError` too.
+        scene skips (read by :func:`read_srdf`). A URDF path that is a directory or not a
+        regular file, or a path holding a NUL byte, is a :class:`dualasm.UrdfError` too.
         """
         from .mesh import check_file_path
 
@@ -128,8 +123,15 @@ class Robot:
             # The core's UrdfError quotes the offending text, which pybind11 cannot turn into
             # a str when the file is not UTF-8: the same error, the bytes escaped.
             raise _core.UrdfError(e.object.decode("utf-8", "backslashreplace")) from None
-        disabled = read_srdf_disabled(Path(srdf)) if srdf is not None else []
-        return cls(model, initial_pose=initial_pose, disabled_collisions=disabled)
+        return cls._with_srdf(
+            model, read_srdf(srdf, model) if srdf is not None else None, initial_pose
+        )
+
+    @classmethod
+    def _with_srdf(cls, model, srdf: _core.Srdf | None, initial_pose) -> Robot:
+        """The robot of ``model`` with the SRDF's disabled pairs (``initial_pose`` None: zeros)."""
+        disabled = [] if srdf is None else [(d.link1, d.link2) for d in srdf.disabled_collisions]
+        return cls(model, initial_pose=initial_pose, disabled_collisions=disabled, srdf=srdf)
 
     # ----------------------------------------------------------------- description
     @property

@@ -1,14 +1,17 @@
-"""Write urdf/nextage_open_2f85.srdf: link pairs whose collision primitives always overlap.
+"""Write urdf/nextage_open_2f85.srdf: link pairs whose collision primitives always overlap,
+and Nextage's factory initial pose as the group state "initial".
 
 The MoveIt Setup Assistant's rule: a pair found in collision in (almost) every random
 configuration cannot be told apart by these primitives, so it is disabled with reason
-"Always". Pairs are sampled with dualasm's own scene (seeded, deterministic).
+"Always". Pairs are sampled with dualasm's own scene (seeded, deterministic). The initial pose
+(`dualasm::initial_pose`, `Robot.initial_pose`) is the one Nextage's controller starts from.
 Usage: python tools/make_srdf.py [--samples 2000] [--threshold 0.99]
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 from collections import Counter
 from pathlib import Path
 
@@ -18,6 +21,12 @@ import dualasm
 
 REPO = Path(__file__).resolve().parents[1]
 URDF = REPO / "urdf" / "nextage_open_2f85.urdf"
+
+# Nextage Open's factory initial pose (degrees), from its controller: [JOINT0..5] per arm.
+FACTORY_INITIAL_DEG = {
+    "RARM": [-0.6, 0.0, -100.0, 15.2, 9.4, 3.2],
+    "LARM": [0.6, 0.0, -100.0, -15.2, 9.4, -3.2],
+}
 
 
 def always_colliding(samples: int, threshold: float, seed: int = 0) -> list[tuple[str, str, float]]:
@@ -37,6 +46,23 @@ def always_colliding(samples: int, threshold: float, seed: int = 0) -> list[tupl
     )
 
 
+def initial_pose_lines() -> list[str]:
+    """The group "arms" (both arms' 12 joints) and its group state "initial" (rad, written
+    with repr so that reading it back gives the same doubles as math.radians)."""
+    joints = [
+        (f"{arm}_JOINT{i}", deg)
+        for arm, q in FACTORY_INITIAL_DEG.items()
+        for i, deg in enumerate(q)
+    ]
+    lines = ['  <group name="arms">']
+    lines += [f'    <joint name="{name}"/>' for name, _ in joints]
+    lines += ["  </group>", "  <!-- Nextage's factory initial pose. -->"]
+    lines.append('  <group_state name="initial" group="arms">')
+    lines += [f'    <joint name="{n}" value="{math.radians(d)!r}"/>' for n, d in joints]
+    lines.append("  </group_state>")
+    return lines
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--samples", type=int, default=2000)
@@ -53,6 +79,7 @@ def main() -> None:
     for a, b, rate in pairs:
         lines.append(f'  <disable_collisions link1="{a}" link2="{b}" reason="Always"/>')
         print(f"{a} - {b}: in collision in {rate:.1%} of the samples")
+    lines += initial_pose_lines()
     lines.append("</robot>")
     (URDF.with_suffix(".srdf")).write_text("\n".join(lines) + "\n")
     print(f"wrote {URDF.with_suffix('.srdf')}")

@@ -1,3 +1,4 @@
+#include <pybind11/eigen.h>
 #include <pybind11/stl.h>
 
 #include "convert.h"
@@ -55,6 +56,22 @@ void bind_srdf(py::module_& m) {
         "URDF lacks.");
   m.def("read_srdf_string", &read_srdf_string, py::arg("xml"), py::arg("model"),
         py::arg("source") = "<string>", "read_srdf_file for SRDF text; source names it.");
+  m.def(
+      "group_state_q12",
+      [](const GroupState& state, const RobotModel& model, const std::string& source) {
+        return Eigen::VectorXd(group_state_q12(state, model, source));
+      },
+      py::arg("state"), py::arg("model"), py::arg("source") = "<srdf>",
+      "q12 (12,) rad of a group state: its 12 arm joint values. SrdfError if one is missing\n"
+      "or outside the URDF limits.");
+  m.def(
+      "initial_pose",
+      [](const RobotModel& model, const Srdf* srdf) {
+        return Eigen::VectorXd(initial_pose(model, srdf));
+      },
+      py::arg("model"), py::arg("srdf") = nullptr,
+      "The robot's initial pose q12 (12,) rad: the SRDF's group state \"initial\" when it has\n"
+      "one, else the URDF's zero configuration.");
 }
 
 }  // namespace dualasm::bindings

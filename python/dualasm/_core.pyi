@@ -6,7 +6,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AssemblySearch', 'AssemblySolution', 'CallbackValidator', 'ClampedCubicSpline', 'Clearance', 'CollisionMesh', 'CollisionScene', 'DisabledCollision', 'FunnelStage', 'GroupState', 'HandDescription', 'HandError', 'HandModel', 'HandPiece', 'HeldParts', 'IkSolver', 'InputError', 'MeshDiagnostics', 'MeshError', 'MotionPlanResult', 'MotionPlanner', 'PlanStatus', 'Rasterizer', 'RobotModel', 'SceneValidator', 'SearchResult', 'Srdf', 'SrdfError', 'StateValidator', 'Status', 'StraightLinePlanner', 'StraightLineResult', 'Termination', 'TimedPath', 'TriangleMesh', 'UrdfError', 'assembly_ik_seed', 'chord_length_parameters', 'densify_path', 'ik_seed_tables_built', 'kdl_ik_batch', 'load_mesh', 'mesh_cache_size', 'path_length', 'read_hand_json', 'read_srdf_file', 'read_srdf_string', 'side_ok', 'symmetry_ok', 'time_optimal_trajectory']
+__all__: list[str] = ['AssemblySearch', 'AssemblySolution', 'CallbackValidator', 'ClampedCubicSpline', 'Clearance', 'CollisionMesh', 'CollisionScene', 'DisabledCollision', 'FunnelStage', 'GroupState', 'HandDescription', 'HandError', 'HandModel', 'HandPiece', 'HeldParts', 'IkSolver', 'InputError', 'MeshDiagnostics', 'MeshError', 'MotionPlanResult', 'MotionPlanner', 'PlanStatus', 'Rasterizer', 'RobotModel', 'SceneValidator', 'SearchResult', 'Srdf', 'SrdfError', 'StateValidator', 'Status', 'StraightLinePlanner', 'StraightLineResult', 'Termination', 'TimedPath', 'TriangleMesh', 'UrdfError', 'assembly_ik_seed', 'chord_length_parameters', 'densify_path', 'group_state_q12', 'ik_seed_tables_built', 'initial_pose', 'kdl_ik_batch', 'load_mesh', 'mesh_cache_size', 'path_length', 'read_hand_json', 'read_srdf_file', 'read_srdf_string', 'side_ok', 'symmetry_ok', 'time_optimal_trajectory']
 class InputError(ValueError):
     pass
 class UrdfError(InputError):
@@ -1273,10 +1273,20 @@ def densify_path(path: typing.Any, resolution: typing.SupportsFloat | typing.Sup
     """
     The path (N, 12) with states inserted so no joint moves more than resolution rad.
     """
+def group_state_q12(state: GroupState, model: RobotModel, source: str = '<srdf>') -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+    """
+    q12 (12,) rad of a group state: its 12 arm joint values. SrdfError if one is missing
+    or outside the URDF limits.
+    """
 def ik_seed_tables_built() -> int:
     """
     IK seed tables built in this process so far (diagnostic: planners built from a Robot
     share its solvers' tables instead of building their own).
+    """
+def initial_pose(model: RobotModel, srdf: Srdf = None) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+    """
+    The robot's initial pose q12 (12,) rad: the SRDF's group state "initial" when it has
+    one, else the URDF's zero configuration.
     """
 def kdl_ik_batch(model: RobotModel, arm: str, T_world_tcp: typing.Any, q_seed: typing.Any, *, method: str = 'nr_jl', position_tolerance: typing.SupportsFloat | typing.SupportsIndex = 1e-05, rotation_tolerance: typing.SupportsFloat | typing.SupportsIndex = 0.0001) -> tuple[numpy.typing.NDArray[numpy.float64], numpy.typing.NDArray[numpy.bool], numpy.typing.NDArray[numpy.float64]]:
     """

@@ -13,12 +13,6 @@ from ._paths import data_dir
 
 ARMS = ("right", "left")
 
-# Nextage Open's factory initial pose (degrees), from its controller: [JOINT0..5].
-_NEXTAGE_INITIAL_DEG = {
-    "right": [-0.6, 0.0, -100.0, 15.2, 9.4, 3.2],
-    "left": [0.6, 0.0, -100.0, -15.2, 9.4, -3.2],
-}
-
 
 def read_srdf(path: str | PathLike, model: _core.RobotModel) -> _core.Srdf:
     """The SRDF at ``path`` read by the C++ reader (:func:`_core.read_srdf_file`) and checked
@@ -70,7 +64,8 @@ class Robot:
         """The bundled Nextage Open with a Robotiq 2F-85 on each wrist.
 
         ``chest`` (rad) holds CHEST_JOINT0, ``head`` (rad) holds HEAD_JOINT0/1.
-        ``initial_pose`` is the factory initial pose (12,), rad.
+        ``initial_pose`` is the factory initial pose (12,), rad: the group state "initial"
+        of ``urdf/nextage_open_2f85.srdf``.
         """
         path = data_dir() / "urdf" / "nextage_open_2f85.urdf"
         model = _core.RobotModel.from_urdf_file(
@@ -78,8 +73,7 @@ class Robot:
             held_joints={"CHEST_JOINT0": chest, "HEAD_JOINT0": head[0], "HEAD_JOINT1": head[1]},
         )
         srdf = read_srdf(path.with_suffix(".srdf"), model)
-        q0 = np.deg2rad(_NEXTAGE_INITIAL_DEG["right"] + _NEXTAGE_INITIAL_DEG["left"])
-        return cls._with_srdf(model, srdf, q0)
+        return cls._with_srdf(model, srdf, None)
 
     @classmethod
     def from_urdf(
@@ -99,8 +93,10 @@ class Robot:
         mesh URIs; ``held_joints`` fixes non-arm joints (rad or m). Raises
         :class:`dualasm.UrdfError` naming the file and element on malformed input.
         ``srdf``: an SRDF whose ``<disable_collisions link1= link2=/>`` pairs the collision
-        scene skips (read by :func:`read_srdf`). A URDF path that is a directory or not a
-        regular file, or a path holding a NUL byte, is a :class:`dualasm.UrdfError` too.
+        scene skips; ``initial_pose`` (12,) rad defaults to its group state "initial", else to
+        the URDF's zero configuration (``_core.initial_pose``). A URDF path that is a directory
+        or not a regular file, or a path holding a NUL byte, is a :class:`dualasm.UrdfError`
+        too.
         """
         from .mesh import check_file_path
 
@@ -129,9 +125,11 @@ class Robot:
 
     @classmethod
     def _with_srdf(cls, model, srdf: _core.Srdf | None, initial_pose) -> Robot:
-        """The robot of ``model`` with the SRDF's disabled pairs (``initial_pose`` None: zeros)."""
+        """The robot of ``model`` with the SRDF's disabled pairs; ``initial_pose`` None means
+        the C++ default (the SRDF's "initial" group state, else zeros)."""
+        q0 = _core.initial_pose(model, srdf) if initial_pose is None else initial_pose
         disabled = [] if srdf is None else [(d.link1, d.link2) for d in srdf.disabled_collisions]
-        return cls(model, initial_pose=initial_pose, disabled_collisions=disabled, srdf=srdf)
+        return cls(model, initial_pose=q0, disabled_collisions=disabled, srdf=srdf)
 
     # ----------------------------------------------------------------- description
     @property

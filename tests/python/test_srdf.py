@@ -1,11 +1,12 @@
 """The SRDF reader (C++, dualasm/io/srdf.h) against an independent parse with xml.etree, and its
-errors."""
+errors; the initial pose it gives."""
 
 from __future__ import annotations
 
 from pathlib import Path
 from xml.etree import ElementTree
 
+import numpy as np
 import pytest
 
 import dualasm
@@ -37,6 +38,7 @@ def test_bundled_srdf_matches_an_independent_parse(robot):
         for e in root.iter("group_state")
     }
     assert {s.name: (s.group, s.joints) for s in srdf.group_states} == states
+    assert srdf.group_state("initial").joints == states["initial"][1]
     assert srdf.group_state("nothing") is None
 
 
@@ -44,6 +46,27 @@ def test_robot_uses_the_srdf(robot):
     assert robot.srdf is not None and robot.srdf.source == str(SRDF)
     assert robot.disabled_collisions == [(d.link1, d.link2) for d in robot.srdf.disabled_collisions]
     assert len(robot.disabled_collisions) == 2
+
+
+def test_initial_pose_is_the_factory_pose(robot):
+    # Nextage's controller starts from these (degrees), [right JOINT0..5, left JOINT0..5].
+    deg = [-0.6, 0, -100, 15.2, 9.4, 3.2, 0.6, 0, -100, -15.2, 9.4, -3.2]
+    np.testing.assert_array_equal(robot.initial_pose, np.deg2rad(deg))
+    np.testing.assert_array_equal(_core.initial_pose(robot.model, robot.srdf), robot.initial_pose)
+    np.testing.assert_array_equal(_core.initial_pose(robot.model), np.zeros(12))
+
+
+def test_from_urdf_takes_the_initial_pose_from_its_srdf(robot):
+    with_srdf = Robot.from_urdf(URDF, srdf=SRDF)
+    np.testing.assert_array_equal(with_srdf.initial_pose, robot.initial_pose)
+    assert with_srdf.disabled_collisions == robot.disabled_collisions
+    bare = Robot.from_urdf(URDF)
+    assert bare.srdf is None and bare.disabled_collisions == []
+    np.testing.assert_array_equal(bare.initial_pose, np.zeros(12))
+    given = np.full(12, 0.1)
+    np.testing.assert_array_equal(
+        Robot.from_urdf(URDF, srdf=SRDF, initial_pose=given).initial_pose, given
+    )
 
 
 def _write(tmp_path, body: str) -> Path:
@@ -65,6 +88,11 @@ def _write(tmp_path, body: str) -> Path:
         (
             '<group_state name="s" group="g"><joint name="RARM_JOINT0" value="x"/></group_state>',
             "value must be one finite number",
+        ),
+        (
+            '<group_state name="initial" group="g"><joint name="RARM_JOINT0" value="0"/>'
+            "</group_state>",
+            'gives no value for arm joint "RARM_JOINT1"',
         ),
     ],
 )

@@ -162,4 +162,39 @@ Srdf read_srdf_file(const std::string& path, const RobotModel& model) {
   return read_srdf_string(text.str(), model, path);
 }
 
+Vector12 group_state_q12(const GroupState& state, const RobotModel& model,
+                         const std::string& source) {
+  const std::string where = source + ": group state " + in_quotes(state.name);
+  std::map<std::string, double> values(state.joints.begin(), state.joints.end());
+  Vector12 q;
+  for (Arm arm : {Arm::Right, Arm::Left}) {
+    const auto& names = model.joint_names(arm);
+    for (int i = 0; i < kArmDof; ++i) {
+      const auto it = values.find(names[i]);
+      if (it == values.end())
+        throw SrdfError(where + " gives no value for arm joint " + in_quotes(names[i]) +
+                        " (a pose needs all 12: " + model.joint_names(Arm::Right).front() + ".." +
+                        model.joint_names(Arm::Right).back() + ", " +
+                        model.joint_names(Arm::Left).front() + ".." +
+                        model.joint_names(Arm::Left).back() + ")");
+      const double lo = model.lower_limits(arm)[i], hi = model.upper_limits(arm)[i];
+      if (it->second < lo || it->second > hi) {
+        std::ostringstream msg;
+        msg << where << ": " << names[i] << " = " << it->second << " is outside the URDF limits ["
+            << lo << ", " << hi << "]";
+        throw SrdfError(msg.str());
+      }
+      q[arm_offset(arm) + i] = it->second;
+    }
+  }
+  return q;
+}
+
+Vector12 initial_pose(const RobotModel& model, const Srdf* srdf) {
+  if (srdf)
+    if (const GroupState* state = srdf->group_state(kInitialGroupState))
+      return group_state_q12(*state, model, srdf->source);
+  return Vector12::Zero();
+}
+
 }  // namespace dualasm

@@ -1,7 +1,8 @@
-// The SRDF reader: the bundled Nextage SRDF read to its values, and bad
+// The SRDF reader and the initial pose: the bundled Nextage SRDF read to its values, and bad
 // SRDFs rejected with an SrdfError naming the source and the element.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <string>
 
 #include "dualasm/core/errors.h"
@@ -56,27 +57,35 @@ TEST(Srdf, BundledNextage) {
   EXPECT_EQ(s.disabled_collisions[0].link2, "LARM_JOINT1_Link");
   EXPECT_EQ(s.disabled_collisions[0].reason, "Always");
   EXPECT_EQ(s.disabled_collisions[1].link2, "RARM_JOINT1_Link");
-  EXPECT_TRUE(s.group_states.empty());
-  EXPECT_EQ(s.group_state("initial"), nullptr);
+  ASSERT_EQ(s.group_states.size(), 1u);
+  ASSERT_NE(s.group_state("initial"), nullptr);
+  EXPECT_EQ(s.group_state("initial")->group, "arms");
+  EXPECT_EQ(s.group_state("initial")->joints.size(), 12u);
+  EXPECT_EQ(s.group_state("home"), nullptr);
 }
 
-TEST(Srdf, GroupStateJointsInFileOrder) {
-  // Values are kept in file order, with their joints; a held joint (the chest) is accepted.
+TEST(Srdf, InitialPoseIsNextagesFactoryPose) {
+  // The controller's factory pose in degrees, [right JOINT0..5, left JOINT0..5].
+  const double deg[12] = {-0.6, 0, -100, 15.2, 9.4, 3.2, 0.6, 0, -100, -15.2, 9.4, -3.2};
+  const Srdf s = read_srdf_file(kUrdfDir + "/nextage_open_2f85.srdf", nextage());
+  const Vector12 q = initial_pose(nextage(), &s);
+  for (int i = 0; i < 12; ++i) EXPECT_NEAR(q[i], deg[i] * M_PI / 180.0, 1e-15) << i;
+  EXPECT_TRUE(initial_pose(nextage()).isZero());  // no SRDF: the URDF's zero
+  const Srdf none = read_srdf_string(srdf(""), nextage());
+  EXPECT_TRUE(initial_pose(nextage(), &none).isZero());  // an SRDF without "initial"
+}
+
+TEST(Srdf, GroupStateOrderAndHeldJoints) {
+  // Values go to their joints whatever the file order; a held joint (the chest) is accepted and
+  // is not part of q12.
   std::string state = "<group_state name=\"initial\" group=\"arms\">";
   for (int i = 11; i >= 0; --i)
     state += "<joint name=\"" + std::string(i < 6 ? "RARM" : "LARM") + "_JOINT" +
              std::to_string(i % 6) + "\" value=\"" + std::to_string(-0.01 * i) + "\"/>";
   state += "<joint name=\"CHEST_JOINT0\" value=\"0.5\"/></group_state>";
   const Srdf s = read_srdf_string(srdf(state), nextage());
-  ASSERT_EQ(s.group_states.size(), 1u);
-  const GroupState& g = s.group_states[0];
-  EXPECT_EQ(g.name, "initial");
-  EXPECT_EQ(g.group, "arms");
-  ASSERT_EQ(g.joints.size(), 13u);
-  EXPECT_EQ(g.joints[0].first, "LARM_JOINT5");
-  EXPECT_NEAR(g.joints[0].second, -0.11, 1e-12);
-  EXPECT_EQ(g.joints[12].first, "CHEST_JOINT0");
-  EXPECT_EQ(g.joints[12].second, 0.5);
+  const Vector12 q = initial_pose(nextage(), &s);
+  for (int i = 0; i < 12; ++i) EXPECT_NEAR(q[i], -0.01 * i, 1e-12);  // within every limit
 }
 
 TEST(Srdf, MalformedXml) {
@@ -121,6 +130,24 @@ TEST(Srdf, FixedJointIsRejected) {
   ASSERT_FALSE(fixed.empty());
   expect_srdf_error(srdf(all_arm_joints("a", "0", "<joint name=\"" + fixed + "\" value=\"0\"/>")),
                     "joint \"" + fixed + "\" is fixed in the URDF");
+}
+
+TEST(Srdf, InitialPoseNeedsAll12WithinLimits) {
+  const Srdf partial = read_srdf_string(
+      srdf("<group_state name=\"initial\" group=\"arms\"><joint name=\"RARM_JOINT0\" "
+           "value=\"0\"/></group_state>"),
+      nextage(), "test.srdf");
+  try {
+    initial_pose(nextage(), &partial);
+    ADD_FAILURE();
+  } catch (const SrdfError& e) {
+    EXPECT_NE(std::string(e.what()).find("test.srdf: group state \"initial\" gives no value for "
+                                         "arm joint \"RARM_JOINT1\""),
+              std::string::npos)
+        << e.what();
+  }
+  const Srdf outside = read_srdf_string(srdf(all_arm_joints("initial", "3.0")), nextage());
+  EXPECT_THROW(initial_pose(nextage(), &outside), SrdfError);  // JOINT0 limit is 2.84 rad
 }
 
 TEST(Srdf, FileErrors) {

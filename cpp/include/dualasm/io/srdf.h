@@ -12,9 +12,13 @@
 #include <utility>
 #include <vector>
 
+#include "dualasm/core/types.h"
 #include "dualasm/kinematics/robot_model.h"
 
 namespace dualasm {
+
+/// The group state a robot starts from (and returns to) when no other home is given.
+inline constexpr const char* kInitialGroupState = "initial";
 
 /// A link pair the collision scene skips (e.g. primitives that overlap in every configuration).
 struct DisabledCollision {
@@ -49,5 +53,15 @@ Srdf read_srdf_file(const std::string& path, const RobotModel& model);
 /// The same for SRDF text; `source` names it in error messages.
 Srdf read_srdf_string(const std::string& xml, const RobotModel& model,
                       const std::string& source = "<string>");
+
+/// q12 = [right 6, left 6] (rad) of a group state: its values of the 12 arm joints. Throws
+/// SrdfError naming the state when it leaves an arm joint out or puts one outside the URDF's
+/// limits. Values of other joints (chest, head: held by the model) are not part of q12.
+Vector12 group_state_q12(const GroupState& state, const RobotModel& model,
+                         const std::string& source = "<srdf>");
+
+/// The robot's initial pose q12 (rad): the SRDF's group state "initial" (kInitialGroupState)
+/// when `srdf` has one, else the URDF's zero configuration (every arm joint at 0).
+Vector12 initial_pose(const RobotModel& model, const Srdf* srdf = nullptr);
 
 }  // namespace dualasm

@@ -1,11 +1,13 @@
-// A cell controller's view of dualasm, without Python: load the bundled Nextage + 2F-85, build
-// the collision scene (table, hands), solve IK for two key TCP poses (both hands above the
-// parts' table positions, pointing down), plan a collision-free 12-D motion from the factory
-// initial pose to them and time it (TOPP-RA within the URDF velocity limits). Prints what it
-// did; exits non-zero if anything fails.
+// A cell controller's view of dualasm, without Python: load the bundled Nextage (URDF + SRDF)
+// and 2F-85 (hand.json), build the collision scene (table, hands), solve IK for two key TCP
+// poses (both hands above the parts' table positions, pointing down), plan a collision-free
+// 12-D motion from the initial pose (the SRDF's group state "initial") to them and time it
+// (TOPP-RA within the URDF velocity limits). Prints what it did; exits non-zero if anything
+// fails.
 #include <dualasm/collision/collision_scene.h>
 #include <dualasm/collision/hand_model.h>
-#include <dualasm/collision/triangle_mesh.h>
+#include <dualasm/io/hand_json.h>
+#include <dualasm/io/srdf.h>
 #include <dualasm/kinematics/ik_solver.h>
 #include <dualasm/kinematics/robot_model.h>
 #include <dualasm/planning/motion_planner.h>
@@ -14,10 +16,7 @@
 
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <memory>
-#include <regex>
-#include <sstream>
 #include <string>
 
 using namespace dualasm;
@@ -25,36 +24,6 @@ using namespace dualasm;
 namespace {
 
 const std::string kData = DUALASM_DATA_DIR;
-
-// The Robotiq 2F-85 as meshes/robotiq_2f85/hand.json describes it: a fixed coupling and palm,
-// and one finger mesh used for both jaws (the -y one turned 180 degrees about z).
-std::shared_ptr<const HandModel> robotiq_2f85() {
-  const std::string dir = kData + "/meshes/robotiq_2f85/";
-  std::vector<HandPiece> pieces = {
-      {"coupling", load_mesh(dir + "coupling.stl"), 0, false},
-      {"palm", load_mesh(dir + "palm.stl"), 0, false},
-      {"finger_pos", load_mesh(dir + "finger.stl"), +1, false},
-      {"finger_neg", load_mesh(dir + "finger.stl"), -1, true},
-  };
-  return std::make_shared<HandModel>("robotiq_2f85", std::move(pieces), 0.085);
-}
-
-// Link pairs the robot's SRDF disables (primitives that overlap in every configuration).
-void allow_srdf_pairs(CollisionScene& scene, const std::string& srdf_path) {
-  std::ifstream in(srdf_path);
-  std::stringstream text;
-  text << in.rdbuf();
-  const std::regex pair(R"re(<disable_collisions\s+link1="([^"]+)"\s+link2="([^"]+)")re");
-  const std::string s = text.str();
-  for (std::sregex_iterator it(s.begin(), s.end(), pair), end; it != end; ++it)
-    scene.allow((*it)[1], (*it)[2]);
-}
-
-Vector12 initial_pose() {
-  Vector12 q;  // Nextage's factory initial pose, degrees
-  q << -0.6, 0, -100, 15.2, 9.4, 3.2, 0.6, 0, -100, -15.2, 9.4, -3.2;
-  return q * M_PI / 180.0;
-}
 
 // TCP +z (approach) along world -z, the jaw closing along world y turned by `yaw` about z.
 // (yaw 0 puts JOINT5 beyond its limit for Nextage; pi/2 closes the jaw along world x.)
@@ -71,12 +40,17 @@ Eigen::Isometry3d pointing_down(double x, double y, double z, double yaw) {
 int main() {
   const std::string urdf = kData + "/urdf/nextage_open_2f85.urdf";
   auto robot = std::make_shared<const RobotModel>(RobotModel::from_urdf_file(urdf));
-  CollisionScene scene(robot, robotiq_2f85());
-  allow_srdf_pairs(scene, kData + "/urdf/nextage_open_2f85.srdf");
+  // The hand as its hand.json describes it, and the robot's semantic description: link pairs
+  // that never need checking and the named initial pose.
+  const HandDescription hand = read_hand_json(kData + "/meshes/robotiq_2f85/hand.json");
+  const Srdf srdf = read_srdf_file(kData + "/urdf/nextage_open_2f85.srdf", *robot);
+  CollisionScene scene(robot, std::make_shared<const HandModel>(hand));
+  for (const DisabledCollision& pair : srdf.disabled_collisions)
+    scene.allow(pair.link1, pair.link2);
   scene.set_table(-0.19, {0.8, 1.4}, {0.55, 0.0});
 
   // Key poses: 8 cm above where the sample parts lie, hands pointing down.
-  const Vector12 q_home = initial_pose();
+  const Vector12 q_home = initial_pose(*robot, &srdf);
   Vector12 q_goal;
   for (Arm arm : {Arm::Right, Arm::Left}) {
     const IkSolver ik(*robot, arm);

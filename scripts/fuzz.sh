@@ -15,7 +15,7 @@ VENV=${DUALASM_VENV:-.venv}
 seconds=${1:-60}
 shift || true
 harnesses=("$@")
-[ ${#harnesses[@]} -eq 0 ] && harnesses=(task mesh urdf plan grasp_db)
+[ ${#harnesses[@]} -eq 0 ] && harnesses=(task mesh urdf srdf hand plan grasp_db)
 work=build/fuzz
 mkdir -p "$work/findings" "$work/tmp"
 export TMPDIR="$PWD/$work/tmp"  # the harnesses' temporary folders (libFuzzer exits, no cleanup)

@@ -126,6 +126,32 @@ def plans() -> None:
     write("plan", "list.json", "[1, 2, 3]")
 
 
+def hands() -> None:
+    bundled = (REPO / "meshes" / "robotiq_2f85" / "hand.json").read_text()
+    write("hand", "robotiq_2f85.json", bundled)
+    desc = json.loads(bundled)
+    minimal = {k: desc[k] for k in ("name", "max_width", "pad")}
+    minimal["pieces"] = [{"name": "palm", "mesh": "palm.stl", "moves": 0}]
+    write("hand", "minimal.json", json.dumps(minimal))
+    write(
+        "hand",
+        "bad_moves.json",
+        json.dumps({**minimal, "pieces": [{**minimal["pieces"][0], "moves": 2}]}),
+    )
+    write("hand", "not_json.json", "{not json")
+
+
+def srdfs() -> None:
+    write("srdf", "nextage_open_2f85.srdf", (REPO / "urdf" / "nextage_open_2f85.srdf").read_text())
+    write("srdf", "empty_robot.srdf", '<robot name="x"/>')
+    write(
+        "srdf", "unknown_link.srdf", '<robot><disable_collisions link1="WAIST" link2="X"/></robot>'
+    )
+    write("srdf", "partial_initial.srdf",
+          '<robot><group_state name="initial" group="arms">'
+          '<joint name="RARM_JOINT0" value="0.1"/></group_state></robot>')  # fmt: skip
+
+
 def grasp_dbs() -> None:
     import tempfile
 
@@ -160,6 +186,8 @@ if __name__ == "__main__":
     urdfs()
     plans()
     grasp_dbs()
+    hands()
+    srdfs()
     for d in sorted(OUT.iterdir()):
         files = list(d.iterdir())
         print(f"{d.name}: {len(files)} files, {sum(f.stat().st_size for f in files)} bytes")

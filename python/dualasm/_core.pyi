@@ -6,12 +6,16 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AssemblyMotionResult', 'AssemblyMotionSegment', 'AssemblySearch', 'AssemblySolution', 'CallbackValidator', 'ClampedCubicSpline', 'Clearance', 'CollisionMesh', 'CollisionScene', 'FunnelStage', 'HandModel', 'HeldParts', 'IkSolver', 'InputError', 'MeshDiagnostics', 'MeshError', 'MotionPlanResult', 'MotionPlanner', 'Rasterizer', 'RobotModel', 'SceneValidator', 'SearchResult', 'StateValidator', 'Status', 'StraightLinePlanner', 'StraightLineResult', 'Termination', 'TimedPath', 'TriangleMesh', 'UrdfError', 'assembly_ik_seed', 'chord_length_parameters', 'densify_path', 'ik_seed_tables_built', 'kdl_ik_batch', 'load_mesh', 'mesh_cache_size', 'path_length', 'plan_assembly_motion', 'side_ok', 'symmetry_ok', 'time_optimal_trajectory', 'time_parameterize']
+__all__: list[str] = ['AssemblyMotionResult', 'AssemblyMotionSegment', 'AssemblySearch', 'AssemblySolution', 'CallbackValidator', 'ClampedCubicSpline', 'Clearance', 'CollisionMesh', 'CollisionScene', 'DisabledCollision', 'FunnelStage', 'GroupState', 'HandDescription', 'HandError', 'HandModel', 'HandPiece', 'HeldParts', 'IkSolver', 'InputError', 'MeshDiagnostics', 'MeshError', 'MotionPlanResult', 'MotionPlanner', 'Rasterizer', 'RobotModel', 'SceneValidator', 'SearchResult', 'Srdf', 'SrdfError', 'StateValidator', 'Status', 'StraightLinePlanner', 'StraightLineResult', 'Termination', 'TimedPath', 'TriangleMesh', 'UrdfError', 'assembly_ik_seed', 'chord_length_parameters', 'densify_path', 'group_state_q12', 'ik_seed_tables_built', 'initial_pose', 'kdl_ik_batch', 'load_mesh', 'mesh_cache_size', 'path_length', 'plan_assembly_motion', 'read_hand_json', 'read_srdf_file', 'read_srdf_string', 'side_ok', 'symmetry_ok', 'time_optimal_trajectory', 'time_parameterize']
 class InputError(ValueError):
     pass
 class UrdfError(InputError):
     pass
+class SrdfError(UrdfError):
+    pass
 class MeshError(InputError):
+    pass
+class HandError(InputError):
     pass
 class Status:
     """
@@ -201,6 +205,78 @@ class RobotModel:
         """
         The URDF file it was read from.
         """
+class DisabledCollision:
+    """
+    A link pair the collision scene skips (<disable_collisions>).
+    """
+    def __iter__(self) -> collections.abc.Iterator:
+        ...
+    def __repr__(self) -> str:
+        ...
+    @property
+    def link1(self) -> str:
+        """
+        One link of the pair.
+        """
+    @property
+    def link2(self) -> str:
+        """
+        The other link.
+        """
+    @property
+    def reason(self) -> str:
+        """
+        As written ("Always", ...).
+        """
+class GroupState:
+    """
+    A named joint configuration (<group_state>).
+    """
+    def __repr__(self) -> str:
+        ...
+    @property
+    def group(self) -> str:
+        """
+        The group it sets.
+        """
+    @property
+    def joints(self) -> dict:
+        """
+        {joint name: value (rad or m)}, in file order.
+        """
+    @property
+    def name(self) -> str:
+        """
+        The state's name ("initial", ...).
+        """
+class Srdf:
+    """
+    An SRDF checked against its robot: disabled link pairs and group states.
+    """
+    def group_state(self, name: str) -> typing.Any:
+        """
+        The group state called name, or None.
+        """
+    @property
+    def disabled_collisions(self) -> list[DisabledCollision]:
+        """
+        Link pairs the collision scene skips, in file order.
+        """
+    @property
+    def group_states(self) -> list[GroupState]:
+        """
+        Named joint configurations, in file order.
+        """
+    @property
+    def robot_name(self) -> str:
+        """
+        The <robot name=...> attribute.
+        """
+    @property
+    def source(self) -> str:
+        """
+        The file read.
+        """
 class IkSolver:
     """
     Inverse kinematics for one arm: damped least squares on KDL's FK and Jacobian, started
@@ -334,16 +410,103 @@ class CollisionMesh:
     @property
     def diagnostics(self) -> MeshDiagnostics:
         ...
+class HandPiece:
+    """
+    One rigid piece of a hand, in the TCP frame with the jaw closed.
+    """
+    def __repr__(self) -> str:
+        ...
+    @property
+    def mesh(self) -> TriangleMesh:
+        """
+        TriangleMesh in the TCP frame, m.
+        """
+    @property
+    def mesh_path(self) -> str:
+        """
+        The mesh file read ("" if none).
+        """
+    @property
+    def moves(self) -> int:
+        """
+        0: fixed; +1 / -1: translated by +-width/2 along y with the jaw.
+        """
+    @property
+    def name(self) -> str:
+        """
+        The piece's name (distinct within a hand).
+        """
+    @property
+    def rotate_z_180(self) -> bool:
+        """
+        Turned 180 deg about z before the translation.
+        """
+class HandDescription:
+    """
+    What a hand.json describes, validated (read_hand_json): jaw range and pad size in m, the
+    pieces with their meshes loaded (no collision model is built).
+    """
+    @property
+    def info(self) -> typing.Any:
+        """
+        Every field of the file, as a dict (other fields than the ones read are informational).
+        """
+    @property
+    def json(self) -> str:
+        """
+        The whole file as compact JSON text.
+        """
+    @property
+    def max_width(self) -> float:
+        """
+        Largest jaw opening, m.
+        """
+    @property
+    def min_width(self) -> float:
+        """
+        Smallest jaw opening, m.
+        """
+    @property
+    def name(self) -> str:
+        """
+        The hand's name.
+        """
+    @property
+    def pad_length(self) -> float:
+        """
+        Pad size along TCP z, m.
+        """
+    @property
+    def pad_width(self) -> float:
+        """
+        Pad size along TCP x, m.
+        """
+    @property
+    def pieces(self) -> list[HandPiece]:
+        """
+        The pieces (>= 1, distinct names).
+        """
+    @property
+    def source(self) -> str:
+        """
+        The file read.
+        """
 class HandModel:
     """
     A parallel-jaw hand: rigid pieces in the TCP frame (origin between the fingertip pads,
     +z approach palm -> fingertips, fingers close along ±y), posed by the jaw width.
     """
+    @typing.overload
     def __init__(self, name: str, pieces: list, max_width: typing.SupportsFloat | typing.SupportsIndex) -> None:
         """
         pieces: [(name, mesh, moves, rotate_z_180)], each mesh (TriangleMesh or (V, F)) in
         the TCP frame with the jaw closed; piece pose at jaw width w: Trans(0, moves*w/2, 0)
         * (RotZ(pi) if rotate_z_180). max_width: the jaw opening in m.
+        """
+    @typing.overload
+    def __init__(self, description: HandDescription) -> None:
+        """
+        The collision model of a HandDescription (read_hand_json).
         """
     def piece_mesh(self, index: typing.SupportsInt | typing.SupportsIndex) -> TriangleMesh:
         """
@@ -1206,10 +1369,20 @@ def densify_path(path: typing.Any, resolution: typing.SupportsFloat | typing.Sup
     """
     The path (N, 12) with states inserted so no joint moves more than resolution rad.
     """
+def group_state_q12(state: GroupState, model: RobotModel, source: str = '<srdf>') -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+    """
+    q12 (12,) rad of a group state: its 12 arm joint values. SrdfError if one is missing
+    or outside the URDF limits.
+    """
 def ik_seed_tables_built() -> int:
     """
     IK seed tables built in this process so far (diagnostic: planners built from a Robot
     share its solvers' tables instead of building their own).
+    """
+def initial_pose(model: RobotModel, srdf: Srdf = None) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+    """
+    The robot's initial pose q12 (12,) rad: the SRDF's group state "initial" when it has
+    one, else the URDF's zero configuration.
     """
 def kdl_ik_batch(model: RobotModel, arm: str, T_world_tcp: typing.Any, q_seed: typing.Any, *, method: str = 'nr_jl', position_tolerance: typing.SupportsFloat | typing.SupportsIndex = 1e-05, rotation_tolerance: typing.SupportsFloat | typing.SupportsIndex = 0.0001) -> tuple[numpy.typing.NDArray[numpy.float64], numpy.typing.NDArray[numpy.bool], numpy.typing.NDArray[numpy.float64]]:
     """
@@ -1242,6 +1415,22 @@ def plan_assembly_motion(model: RobotModel, ik_right: IkSolver | None, ik_left: 
     segment gets segment_time_budget s within `termination` (None: no budget; Ctrl-C
     still stops it). Every segment is timed from rest to rest within velocity_scale x the
     URDF velocity limits and acceleration_limits (12,) rad/s², sampled every dt s.
+    """
+def read_hand_json(path: str) -> HandDescription:
+    """
+    Read a hand.json and the piece meshes it names (each distinct mesh once, in m).
+    Raises HandError (an InputError) naming the file and the field on bad input, MeshError
+    for a mesh that cannot be loaded.
+    """
+def read_srdf_file(path: str, model: RobotModel) -> Srdf:
+    """
+    Read an SRDF for `model`. Raises SrdfError (a UrdfError) naming the file and element on
+    malformed XML, a root other than <robot>, a missing attribute, or a link or joint the
+    URDF lacks.
+    """
+def read_srdf_string(xml: str, model: RobotModel, source: str = '<string>') -> Srdf:
+    """
+    read_srdf_file for SRDF text; source names it.
     """
 def side_ok(arm: str, p_world: typing.Any, margin: typing.SupportsFloat | typing.SupportsIndex) -> bool:
     """

@@ -72,8 +72,7 @@ _LAZY = {
     "SegmentName": ("plan", "SegmentName"),
     "Table": ("world", "Table"),
     "World": ("world", "World"),
-    # The status of one motion query (solved, timeout, invalid start, ...); PlanStatus is the
-    # status of a whole Plan.
+    # The old name of a motion query's status: the one Status now.
     "MotionStatus": ("motion", "Status"),
 }
 

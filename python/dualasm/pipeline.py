@@ -48,8 +48,11 @@ class Progress:
         elif self.mode == "json":
             self.record({"event": "start", "stage": stage, "detail": detail})
 
-    def done(self, stage: str, summary: str, **fields) -> float:
+    def done(self, stage: str, summary: str, seconds: float | None = None, **fields) -> float:
+        """Report ``stage`` done; ``seconds``: its time when it was not one stretch since
+        :meth:`start` (verify runs inside the motion loop)."""
         dt = time.perf_counter() - self._t0.get(stage, time.perf_counter())
+        dt = dt if seconds is None else float(seconds)
         if self.mode == "human":
             print(f"      {stage:<7} {summary} ({dt:.2f} s)", file=self.stream)
         elif self.mode == "json":
@@ -316,7 +319,7 @@ def _plan_placed(
         return result_plan
     timings["verify"] = timings.get("verify", 0.0) + verify_time
     progress.start("verify", "dense re-check of the trajectory")
-    progress.done("verify", "ok" if not problems else "; ".join(problems))
+    progress.done("verify", "ok" if not problems else "; ".join(problems), seconds=verify_time)
     if not motion.solved or problems:
         result_plan.status = Status.infeasible
         result_plan.message = "verification failed: " + rejected[-1]

@@ -238,7 +238,7 @@ class World:
 
     def _world_com(self, name: str) -> np.ndarray:
         T = self.T_world_part[name]
-        return T[:3, :3] @ np.asarray(self.parts[name].center_mass, float) + T[:3, 3]
+        return T[:3, :3] @ _centroid(self.meshes[name]) + T[:3, 3]
 
     def _world_vertices(self, name: str) -> np.ndarray:
         T = self.T_world_part[name]
@@ -332,6 +332,20 @@ class World:
         return np.asarray(m.vertices), np.asarray(m.faces)
 
 
+def _centroid(mesh) -> np.ndarray:
+    """The centre of mass (3,) m of a closed mesh as a uniform solid (signed tetrahedra from
+    the origin); of its surface when it encloses no volume. numpy only: the placement check
+    runs in every plan, and importing trimesh for it costs more than the check."""
+    V = np.asarray(mesh.vertices, float)
+    F = np.asarray(mesh.faces)
+    a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    vol = np.einsum("ij,ij->i", a, np.cross(b, c)) / 6.0
+    if abs(vol.sum()) > 1e-15 * max(float(np.ptp(V)), 1e-300) ** 3:
+        return (vol[:, None] * (a + b + c)).sum(axis=0) / (4.0 * vol.sum())
+    area = np.linalg.norm(np.cross(b - a, c - a), axis=1)
+    return (area[:, None] * (a + b + c) / 3.0).sum(axis=0) / max(area.sum(), 1e-300)
+
+
 def _outside_support(com: np.ndarray, foot: np.ndarray, tolerance: float) -> float:
     """How far (m) the point ``com`` (2,) lies outside the convex hull of ``foot`` (N, 2):
     0 inside. A footprint thinner than ``tolerance`` (a cylinder on its side, a sphere) is
@@ -345,10 +359,36 @@ def _outside_support(com: np.ndarray, foot: np.ndarray, tolerance: float) -> flo
         across = float(abs((com - centre) @ vt[1])) if vt.shape[0] > 1 else 0.0
         beyond = max(along - float(u.max()), float(u.min()) - along, 0.0)
         return float(np.hypot(beyond, across))
-    from scipy.spatial import ConvexHull
+    hull = _hull_2d(foot)
+    edges = np.roll(hull, -1, axis=0) - hull  # counter-clockwise: inside is to the left
+    normals = np.column_stack([edges[:, 1], -edges[:, 0]])
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    return max(float(((com - hull) * normals).sum(axis=1).max()), 0.0)
 
-    eq = ConvexHull(foot).equations  # rows (n, d): n . p + d <= 0 inside
-    return max(float((eq[:, :2] @ com + eq[:, 2]).max()), 0.0)
+
+def _hull_2d(points: np.ndarray) -> np.ndarray:
+    """The convex hull (H, 2) of 2-D points, counter-clockwise (Andrew's monotone chain).
+    Written here rather than taken from scipy: importing scipy would cost every plan more
+    than this check (it runs on every part of every task)."""
+    pts = sorted(set(map(tuple, np.round(points, 12))))
+
+    def half(seq):
+        out: list = []
+        for p in seq:
+            while (
+                len(out) >= 2
+                and (
+                    (out[-1][0] - out[-2][0]) * (p[1] - out[-2][1])
+                    - (out[-1][1] - out[-2][1]) * (p[0] - out[-2][0])
+                )
+                <= 0
+            ):
+                out.pop()
+            out.append(p)
+        return out
+
+    lower, upper = half(pts), half(reversed(pts))
+    return np.array(lower[:-1] + upper[:-1], dtype=float)
 
 
 def _task_error():

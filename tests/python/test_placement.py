@@ -116,3 +116,24 @@ def test_a_plan_with_automatic_placements_records_the_one_used(tmp_path):
     # A task without automatic placements writes no placement record (plan.json as before).
     plain = dualasm.plan(load_task(PEG_HOLE), grasp_db=tmp_path / "g.sqlite")
     assert "placement" not in json.loads(plain.to_json())["parts"]["block"]
+
+
+def test_the_support_hull_matches_scipys():
+    from scipy.spatial import ConvexHull
+
+    from dualasm.world import _centroid, _hull_2d, _outside_support
+
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        pts = rng.normal(size=(int(rng.integers(3, 60)), 2))
+        ours = _hull_2d(pts)
+        ref = pts[ConvexHull(pts).vertices]
+        assert sorted(map(tuple, np.round(ours, 9))) == sorted(map(tuple, np.round(ref, 9)))
+        p = rng.normal(size=2) * 2
+        eq = ConvexHull(pts).equations
+        assert _outside_support(p, pts, 1e-9) == pytest.approx(
+            max(0.0, (eq[:, :2] @ p + eq[:, 2]).max())
+        )
+    box = trimesh.creation.box((0.05, 0.03, 0.02))
+    box.apply_translation((0.1, -0.2, 0.3))
+    np.testing.assert_allclose(_centroid(box), box.center_mass, atol=1e-12)

@@ -43,7 +43,9 @@ def test_bundled_srdf_matches_an_independent_parse(robot):
 
 
 def test_robot_uses_the_srdf(robot):
-    assert robot.srdf is not None and robot.srdf.source == str(SRDF)
+    assert robot.srdf is not None
+    # The bundled SRDF: the repo's in an editable install, the package's copy in a wheel.
+    assert Path(robot.srdf.source).read_bytes() == SRDF.read_bytes()
     assert robot.disabled_collisions == [(d.link1, d.link2) for d in robot.srdf.disabled_collisions]
     assert len(robot.disabled_collisions) == 2
 

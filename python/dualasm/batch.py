@@ -243,8 +243,7 @@ def run_batch(
 def _run(todo, out, table, workers, pictures, grasp_db, progress, skipped: int) -> None:
     attempts: Counter = Counter()
     pending = list(todo)
-    counts = {"done": 0, "failed": 0, "skipped": skipped, "total": len(todo) + skipped}
-    t0, durations = time.monotonic(), []
+    tally = _Tally(len(todo), skipped)
     while pending:
         with cf.ProcessPoolExecutor(max_workers=min(workers, len(pending))) as pool:
             futures = {pool.submit(plan_one, t, str(out), pictures, grasp_db): t for t in pending}
@@ -265,10 +264,7 @@ def _run(todo, out, table, workers, pictures, grasp_db, progress, skipped: int) 
                         result = TaskResult(task.id, "failed", f"{type(e).__name__}: {e}", 0.0)
                     result = TaskResult(result.id, result.status, result.message,
                                         result.seconds, attempts[task.id])  # fmt: skip
-                    table.record(task, result)
-                    counts["done" if result.status != "failed" else "failed"] += 1
-                    durations.append(result.seconds)
-                    progress(_progress_record(counts, durations, workers, t0, result))
+                    tally.finish(task, result, table, progress)
             except KeyboardInterrupt:
                 pool.shutdown(wait=False, cancel_futures=True)
                 raise
@@ -296,8 +292,7 @@ class _RayEngine:
         ray = self.ray
         remote = ray.remote(max_retries=RETRIES, num_cpus=1)(plan_one)
         refs = {remote.remote(t, str(out), pictures, grasp_db): t for t in todo}
-        counts = {"done": 0, "failed": 0, "skipped": skipped, "total": len(todo) + skipped}
-        t0, durations = time.monotonic(), []
+        tally = _Tally(len(todo), skipped)
         try:
             while refs:
                 ready, _ = ray.wait(list(refs), num_returns=1)
@@ -308,10 +303,7 @@ class _RayEngine:
                     why = str(e).strip().splitlines()[0][:300]
                     result = TaskResult(task.id, "failed", f"{type(e).__name__}: {why}", 0.0,
                                         1 + RETRIES)  # fmt: skip
-                table.record(task, result)
-                counts["done" if result.status != "failed" else "failed"] += 1
-                durations.append(result.seconds)
-                progress(_progress_record(counts, durations, workers, t0, result))
+                tally.finish(task, result, table, progress)
         except KeyboardInterrupt:
             for ref in refs:
                 ray.cancel(ref, force=True)
@@ -320,12 +312,23 @@ class _RayEngine:
             ray.shutdown()
 
 
-def _progress_record(counts, durations, workers, t0, result) -> dict:
-    finished = counts["done"] + counts["failed"] + counts["skipped"]
-    left = counts["total"] - finished
-    per_task = (time.monotonic() - t0) / max(counts["done"] + counts["failed"], 1)
-    return {"event": "task", "id": result.id, "status": result.status, "seconds": result.seconds,
-            **counts, "remaining": left, "eta_s": round(left * per_task, 1)}  # fmt: skip
+class _Tally:
+    """Tasks done / failed / skipped of one run, for the progress records (both engines)."""
+
+    def __init__(self, todo: int, skipped: int):
+        self.counts = {"done": 0, "failed": 0, "skipped": skipped, "total": todo + skipped}
+        self.t0 = time.monotonic()
+
+    def finish(self, task: BatchTask, result: TaskResult, table, progress) -> None:
+        """Record ``result`` (one transaction) and report it."""
+        table.record(task, result)
+        c = self.counts
+        c["done" if result.status != "failed" else "failed"] += 1
+        left = c["total"] - c["done"] - c["failed"] - c["skipped"]
+        per_task = (time.monotonic() - self.t0) / max(c["done"] + c["failed"], 1)
+        progress({"event": "task", "id": result.id, "status": result.status,
+                  "seconds": result.seconds, **c, "remaining": left,
+                  "eta_s": round(left * per_task, 1)})  # fmt: skip
 
 
 def plan_one(task: BatchTask, out_dir: str, pictures: bool, grasp_db) -> TaskResult:

@@ -136,13 +136,15 @@ def test_round_trip_is_bit_exact_and_fast(db, hand):
     ).fetchone()
     assert len(blob) == 128 and kind == "real"
     assert np.frombuffer(blob, "<f8").reshape(4, 4).tobytes() == gs.poses[7].tobytes()
-    times = []
-    for _ in range(7):
-        t0 = time.perf_counter()
+    # Loading is two queries whatever the set's size (the 10 ms target itself is measured
+    # by bench/grasps.py, not asserted here: a shared CI machine makes timings noisy).
+    statements = []
+    db._conn.set_trace_callback(statements.append)
+    try:
         db.load(set_id)
-        times.append(time.perf_counter() - t0)
-    # Target: loading a stored set <= 10 ms. Best of 7 (the machine may be shared).
-    assert min(times) < 0.010
+    finally:
+        db._conn.set_trace_callback(None)
+    assert len([q for q in statements if q.lstrip().upper().startswith("SELECT")]) == 2
 
 
 def test_lookup_key_is_mesh_hand_and_settings(db, hand):

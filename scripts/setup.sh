@@ -15,7 +15,7 @@ APT_RUNTIME=(build-essential pkg-config
   libompl-dev libassimp-dev nlohmann-json3-dev
   libboost-serialization-dev libboost-filesystem-dev libboost-system-dev)
 # For ctest, lint and the reference renderers / browser tests.
-APT_TEST=(libgtest-dev clang-format
+APT_TEST=(libgtest-dev clang-format postgresql
   libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri chromium chromium-driver)
 
 VENV=${DUALASM_VENV:-.venv}

@@ -8,6 +8,7 @@ cd "$(dirname "$0")/.."
 scripts/setup.sh --test
 VENV=${DUALASM_VENV:-.venv}
 export PATH="$PWD/$VENV/bin:$PATH"
+export DUALASM_REQUIRE_POSTGRES=1  # the PostgreSQL tests must run here, not skip
 echo "== lint"
 scripts/lint.sh
 echo "== ctest"

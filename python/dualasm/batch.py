@@ -43,6 +43,8 @@ from .task import TaskError, load_task, task_from_dict, tomllib
 RESULTS = "results.sqlite"
 #: How often a task whose worker process died is run again before it is recorded as failed.
 RETRIES = 1
+#: Waits (s) before planning a task again when a PostgreSQL grasp DB does not connect.
+DB_RETRY_WAITS = (1.0, 3.0, 10.0, 20.0)
 
 
 @dataclass(frozen=True)
@@ -167,40 +169,99 @@ def _slug(text: str) -> str:
 
 # ---------------------------------------------------------------------------- results
 class ResultsTable:
-    """``results.sqlite``: one row per finished task (its id the key, so never twice),
-    each written in its own transaction."""
+    """The batch's results: one row per finished task (its id the key, so never twice),
+    each written in its own transaction. ``location`` is the SQLite file
+    (``OUT/results.sqlite``) or a PostgreSQL URL, where the table ``dualasm_batch_results``
+    holds the rows of every batch keyed by (``batch``, id); ``batch`` is the output folder's
+    absolute path. On PostgreSQL a server restart costs a reconnect, not a row."""
 
-    def __init__(self, path: Path):
-        self.path = path
-        self._conn = sqlite3.connect(path, isolation_level=None, timeout=30)
-        self._conn.execute("PRAGMA journal_mode = WAL")
-        self._conn.execute(
-            "CREATE TABLE IF NOT EXISTS results (id TEXT PRIMARY KEY, source TEXT NOT NULL, "
-            "variant TEXT NOT NULL, status TEXT NOT NULL, message TEXT NOT NULL, "
-            "seconds REAL NOT NULL, attempts INTEGER NOT NULL, finished_at REAL NOT NULL)"
-        )
+    _COLUMNS = ("id TEXT NOT NULL, source TEXT NOT NULL, variant TEXT NOT NULL, "
+                "status TEXT NOT NULL, message TEXT NOT NULL, seconds {real} NOT NULL, "
+                "attempts {int} NOT NULL, finished_at {real} NOT NULL")  # fmt: skip
+
+    def __init__(self, location, batch: str = ""):
+        from .grasps.db import is_url
+
+        self.location, self.batch = location, batch
+        self.pg = is_url(location)
+        if self.pg:
+            self._open_postgres(location)
+        else:
+            self._conn = sqlite3.connect(location, isolation_level=None, timeout=30)
+            self._conn.execute("PRAGMA journal_mode = WAL")
+            cols = self._COLUMNS.format(real="REAL", int="INTEGER")
+            self._conn.execute(f"CREATE TABLE IF NOT EXISTS results ({cols}, PRIMARY KEY (id))")
+        self._table = "dualasm_batch_results" if self.pg else "results"
+        self._where = " WHERE batch = ?" if self.pg else ""
+        self._key = (batch,) if self.pg else ()
+
+    def _open_postgres(self, url: str) -> None:
+        from .grasps.db import GraspDBError
+        from .grasps.db_postgres import _Connection, redact
+
+        self._conn = _Connection(url, 30.0, what="the results table")
+        tables = [r[0] for r in self._conn.execute(
+            "SELECT table_name FROM information_schema.tables WHERE table_schema = "
+            "current_schema()")]  # fmt: skip
+        if tables and not any(t.startswith("dualasm_") for t in tables):
+            raise GraspDBError(
+                f"--results {redact(url)}: a database of another application (tables "
+                f"{sorted(tables)[:6]}); left untouched: pass another database"
+            )
+        cols = self._COLUMNS.format(real="DOUBLE PRECISION", int="BIGINT")
+        with self._conn.conn.transaction():
+            self._conn.execute("SELECT pg_advisory_xact_lock(?)", (0x44414252,))  # "DABR"
+            self._conn.execute("CREATE TABLE IF NOT EXISTS dualasm_batch_results (batch TEXT "
+                               f"NOT NULL, {cols}, PRIMARY KEY (batch, id))")  # fmt: skip
 
     def done(self) -> set[str]:
-        return {r[0] for r in self._conn.execute("SELECT id FROM results")}
+        q = f"SELECT id FROM {self._table}{self._where}"
+        return {r[0] for r in self._conn.execute(q, self._key)}
 
     def record(self, task: BatchTask, result: TaskResult) -> None:
+        values = (
+            *self._key,
+            task.id,
+            task.source,
+            json.dumps(task.variant, sort_keys=True),
+            result.status,
+            result.message,
+            result.seconds,
+            result.attempts,
+            time.time(),
+        )
+        marks = ", ".join("?" * len(values))
+        conflict = "(batch, id)" if self.pg else "(id)"
+        sql = f"INSERT INTO {self._table} VALUES ({marks}) ON CONFLICT{conflict} DO NOTHING"
+        if self.pg:  # one statement is one transaction; a lost connection is retried
+            self._conn.execute(sql, values)
+            return
         with self._conn:
             self._conn.execute("BEGIN IMMEDIATE")
-            self._conn.execute(
-                "INSERT INTO results VALUES (?, ?, ?, ?, ?, ?, ?, ?) ON CONFLICT(id) DO NOTHING",
-                (task.id, task.source, json.dumps(task.variant, sort_keys=True), result.status,
-                 result.message, result.seconds, result.attempts, time.time()),
-            )  # fmt: skip
+            self._conn.execute(sql, values)
 
     def rows(self) -> list[dict]:
-        cur = self._conn.execute("SELECT * FROM results ORDER BY id")
-        names = [d[0] for d in cur.description]
-        return [dict(zip(names, r)) for r in cur]
+        names = ["id", "source", "variant", "status", "message", "seconds", "attempts",
+                 "finished_at"]  # fmt: skip
+        cur = self._conn.execute(
+            f"SELECT {', '.join(names)} FROM {self._table}{self._where} ORDER BY id", self._key
+        )
+        return [dict(zip(names, r)) for r in cur.fetchall()]
 
     def check(self) -> None:
-        ok = self._conn.execute("PRAGMA integrity_check").fetchone()[0]
-        if ok != "ok":
-            raise RuntimeError(f"{self.path}: integrity check failed: {ok}")
+        """SQLite's integrity check; on PostgreSQL (which keeps the keys itself) that every
+        row has a known status and a non-negative time."""
+        if not self.pg:
+            ok = self._conn.execute("PRAGMA integrity_check").fetchone()[0]
+            if ok != "ok":
+                raise RuntimeError(f"{self.location}: integrity check failed: {ok}")
+            return
+        bad = self._conn.execute(
+            "SELECT count(*) FROM dualasm_batch_results WHERE batch = ? AND (seconds < 0 OR "
+            "attempts < 1 OR status NOT IN ('success', 'infeasible', 'timeout', 'cancelled', "
+            "'invalid_start', 'invalid_goal', 'failed'))", self._key).fetchone()[0]  # fmt: skip
+        if bad:
+            raise RuntimeError(f"results table: {bad} rows of batch {self.batch} are invalid")
 
     def close(self) -> None:
         self._conn.close()
@@ -216,17 +277,23 @@ def run_batch(
     grasp_db: str | None = None,
     progress: Callable[[dict], None] | None = None,
     ray: str | None = None,
+    results: str | None = None,
 ) -> list[dict]:
     """Plan every task of ``inputs`` into ``out_dir`` on ``workers`` processes (default: the
     core count), or, with ``ray`` (a Ray address ``host:port``, or ``"auto"`` for a local Ray
     with ``workers`` CPUs), as Ray tasks on that cluster (``out_dir`` and the grasp DB must be
     reachable by its nodes at the same paths). Returns the results table's rows. Tasks
-    recorded before are skipped."""
+    recorded before are skipped. ``results``: where the results table lives (default
+    ``out_dir/results.sqlite``; a PostgreSQL URL puts it on that server)."""
+    from .grasps.db import check_location
+
     tasks = collect_tasks(inputs)
+    if grasp_db is not None:
+        check_location(grasp_db)  # a server that does not connect fails here, not per task
     out = Path(out_dir).absolute()
     out.mkdir(parents=True, exist_ok=True)
     engine = _RayEngine(ray, workers) if ray else None  # connects first: no work on a bad one
-    table = ResultsTable(out / RESULTS)
+    table = ResultsTable(results or out / RESULTS, batch=str(out))
     try:
         todo = [t for t in tasks if t.id not in table.done()]
         run = engine.run if engine else _run
@@ -333,15 +400,23 @@ class _Tally:
 
 def plan_one(task: BatchTask, out_dir: str, pictures: bool, grasp_db) -> TaskResult:
     """Plan one task in this (worker) process and save it into ``out_dir/<id>/``."""
+    from .grasps.db import GraspDBError, is_url
     from .pipeline import plan
 
     t0 = time.perf_counter()
-    try:
-        parsed = task_from_dict(copy.deepcopy(task.data), Path(task.path))
-        result = plan(parsed, grasp_db=grasp_db)
-        result.save(Path(out_dir) / task.id, pictures=pictures)
-    except TaskError as e:  # e.g. a placement that only the plan's checks refuse
-        return TaskResult(task.id, "failed", str(e), time.perf_counter() - t0)
+    parsed = task_from_dict(copy.deepcopy(task.data), Path(task.path))
+    for wait in (*DB_RETRY_WAITS, None):
+        try:
+            result = plan(parsed, grasp_db=grasp_db)
+            result.save(Path(out_dir) / task.id, pictures=pictures)
+            break
+        except TaskError as e:  # e.g. a placement that only the plan's checks refuse
+            return TaskResult(task.id, "failed", str(e), time.perf_counter() - t0)
+        except GraspDBError as e:
+            # A shared server restarting: plan the task again (it is seeded) once it is back.
+            if wait is None or not is_url(grasp_db) or "cannot connect" not in str(e):
+                raise
+            time.sleep(wait)
     return TaskResult(task.id, result.status.label, result.message, time.perf_counter() - t0)
 
 

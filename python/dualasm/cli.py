@@ -202,12 +202,13 @@ def _check_output_dir(out, what: str) -> None:
 
 
 def _check_grasp_db_path(path) -> None:
-    """The grasp DB file (``--grasp-db`` or the default) must be a regular file or absent:
-    a FIFO or device would hang or fail only after the task's meshes are loaded."""
-    from .grasps.db import GraspDBError, check_db_path, default_path
+    """The grasp DB (``--grasp-db`` or the default) must be usable before any work: a file
+    that is regular or absent (a FIFO or device would hang or fail only after the task's
+    meshes are loaded), or a PostgreSQL URL that connects to a dualasm (or empty) DB."""
+    from .grasps.db import GraspDBError, check_location
 
     try:
-        check_db_path(default_path() if path is None else path)
+        check_location(path)
     except GraspDBError as e:
         if path is None:
             raise
@@ -247,8 +248,8 @@ def _add_plan_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("-o", "--output", help="output folder (plan.json, trajectory.csv, pictures)")
     p.add_argument("--quiet", action="store_true", help="no progress display")
     p.add_argument("--json", action="store_true", help="machine-readable JSON lines on stderr")
-    p.add_argument("--grasp-db", help="grasp database file (default: $DUALASM_GRASP_DB or "
-                   "the user cache)")  # fmt: skip
+    p.add_argument("--grasp-db", help="grasp database: a file or a postgresql:// URL (default: "
+                   "$DUALASM_GRASP_DB or the user cache)")  # fmt: skip
     p.add_argument("--no-pictures", action="store_true", help="skip the PNG pictures")
 
 
@@ -266,7 +267,8 @@ def _cmd_batch(args: argparse.Namespace) -> int:
             print_progress(record)
 
     rows = run_batch(args.inputs, args.output, workers=args.workers, pictures=args.pictures,
-                     grasp_db=args.grasp_db, progress=report, ray=args.ray)  # fmt: skip
+                     grasp_db=args.grasp_db, progress=report, ray=args.ray,
+                     results=args.results)  # fmt: skip
     print(summary_text(rows))
     return EXIT_OK if all(r["status"] == "success" for r in rows) else EXIT_INFEASIBLE
 
@@ -329,7 +331,11 @@ def build_parser() -> argparse.ArgumentParser:
     ba.add_argument("--workers", type=positive_int, default=None,
                     help="worker processes (default: the core count)")  # fmt: skip
     ba.add_argument("--pictures", action="store_true", help="draw each plan's PNGs too")
-    ba.add_argument("--grasp-db", help="the grasp database shared by the workers")
+    ba.add_argument("--grasp-db", help="the grasp database shared by the workers: a file, or "
+                    "postgresql://user@host:port/db (default: $DUALASM_GRASP_DB or the user "
+                    "cache)")  # fmt: skip
+    ba.add_argument("--results", metavar="LOCATION", help="the results table: OUT/results.sqlite "
+                    "(default) or a postgresql:// URL")  # fmt: skip
     ba.add_argument(
         "--ray", metavar="ADDRESS", help="run on a Ray cluster (host:port); 'auto': a local Ray"
     )

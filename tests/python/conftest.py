@@ -34,3 +34,29 @@ def robot():
 def plan(robot):
     """A small successful plan built without planning (tests/python/_sample_plan.py)."""
     return sample_plan(robot)
+
+
+@pytest.fixture(scope="session")
+def postgres():
+    """A real PostgreSQL server of Debian's package, started for this session in its own
+    folder (tests/python/pg_server.py) and stopped afterwards. Skips where the package is
+    absent, unless DUALASM_REQUIRE_POSTGRES=1 (scripts/test.sh sets it: CI must run these)."""
+    import os
+
+    from pg_server import LocalPostgres, server_bin
+
+    if server_bin() is None:
+        if os.environ.get("DUALASM_REQUIRE_POSTGRES") == "1":
+            pytest.fail("DUALASM_REQUIRE_POSTGRES=1 but no PostgreSQL server is installed")
+        pytest.skip("no PostgreSQL server here (apt-get install postgresql)")
+    with LocalPostgres() as pg:
+        yield pg
+
+
+@pytest.fixture
+def pg_url(postgres, request):
+    """The URL of a new, empty database on the session's server (one per test)."""
+    import re
+
+    name = re.sub(r"[^a-z0-9_]", "_", request.node.name.lower())[:40]
+    return postgres.create_database(f"t_{name}_{id(request) % 100000}")

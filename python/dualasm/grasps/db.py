@@ -23,6 +23,8 @@ so it appears whole or not at all, and concurrent writers queue instead of faili
 from __future__ import annotations
 
 import contextlib
+import fcntl
+import hashlib
 import json
 import os
 import sqlite3
@@ -148,11 +150,34 @@ MIGRATIONS: list[tuple[int, str, str]] = [
 _F8 = np.dtype("<f8")
 
 
-def default_path() -> Path:
-    """``$DUALASM_GRASP_DB``, else ``$XDG_CACHE_HOME/dualasm/grasps.sqlite``, else
-    ``~/.cache/dualasm/grasps.sqlite``."""
+def is_url(location) -> bool:
+    """True if ``location`` names a PostgreSQL database (``postgresql://`` or
+    ``postgres://``) rather than an SQLite file."""
+    return isinstance(location, str) and location.startswith(("postgresql://", "postgres://"))
+
+
+def default_location() -> str | Path:
+    """``$DUALASM_GRASP_DB`` (a file path or a PostgreSQL URL), else :func:`default_path`."""
     env = os.environ.get(ENV_VAR)
-    if env:
+    return env if is_url(env) else default_path()
+
+
+def check_location(location) -> None:
+    """Refuse an unusable grasp DB before any work: a file path as :func:`check_db_path`
+    does; a PostgreSQL URL by connecting and checking that the database is a dualasm grasp
+    DB (or empty). Raises :class:`GraspDBError`."""
+    location = default_location() if location is None else location
+    if is_url(location):
+        GraspDB(location).close()
+    else:
+        check_db_path(location)
+
+
+def default_path() -> Path:
+    """The default SQLite file: ``$DUALASM_GRASP_DB`` (when it is not a URL), else
+    ``$XDG_CACHE_HOME/dualasm/grasps.sqlite``, else ``~/.cache/dualasm/grasps.sqlite``."""
+    env = os.environ.get(ENV_VAR)
+    if env and not is_url(env):
         return Path(env).expanduser()
     cache = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
     return Path(cache).expanduser() / "dualasm" / "grasps.sqlite"
@@ -177,6 +202,10 @@ class GraspSetInfo:
 class GraspDB:
     """A grasp database file (created if absent; see the module doc for the schema).
 
+    ``path`` may also be a PostgreSQL URL (``postgresql://user@host:port/db``; see
+    :class:`dualasm.grasps.db_postgres.PostgresGraspDB`): the same schema, keys and checks
+    on a server many machines share. ``GraspDB(url)`` returns one.
+
     ``path`` defaults to :func:`default_path`. ``timeout`` (s) is how long a writer waits
     for another process's transaction. Use as a context manager or call :meth:`close`.
     Raises :class:`GraspDBError` when the file is not a usable grasp database: not a
@@ -189,6 +218,17 @@ class GraspDB:
     :meth:`delete` and planning in :meth:`get_or_plan` raise :class:`GraspDBError` saying
     the file is read-only (:attr:`readonly_reason` says why).
     """
+
+    #: The statement that opens a write transaction (SQLite: take the write lock at once,
+    #: so concurrent writers queue instead of failing on upgrade).
+    _BEGIN = "BEGIN IMMEDIATE"
+
+    def __new__(cls, path=None, **kwargs):
+        if cls is GraspDB and is_url(default_location() if path is None else path):
+            from .db_postgres import PostgresGraspDB
+
+            cls = PostgresGraspDB
+        return super().__new__(cls)
 
     def __init__(
         self,
@@ -444,7 +484,7 @@ class GraspDB:
 
     @contextlib.contextmanager
     def _transaction(self):
-        self._conn.execute("BEGIN IMMEDIATE")
+        self._conn.execute(self._BEGIN)
         try:
             yield
         except BaseException:
@@ -512,21 +552,52 @@ class GraspDB:
         part = load_part(mesh, unit=unit, name=name)
         hand = Hand.robotiq_2f85() if hand is None else as_hand(hand)
         settings = GraspPlannerSettings() if settings is None else settings
-        if not force:
-            found = self._find(part.mesh_sha256, hand.params_sha256, settings.sha256)
-            if found is not None:
-                return found
+        key = (part.mesh_sha256, hand.params_sha256, settings.sha256)
+        if not force and (found := self._find(*key)) is not None:
+            return found
         self._require_writable(f"store the grasps planned for part {part.name!r}")
-        t0 = time.perf_counter()
-        gs = plan_grasps(
-            part, hand=hand, settings=settings, workers=workers, progress=progress,
-            termination=termination,
-        )  # fmt: skip
-        gs.timings.setdefault("total", time.perf_counter() - t0)
-        if gs.status in (GraspStatus.TIMEOUT, GraspStatus.CANCELLED):
-            return gs  # depends on the machine's speed: not a result to cache
-        self.put(gs, part=part, hand=hand)
+        # One process plans a key at a time; the others wait and load its set, so workers
+        # starting on the same new part at once plan it once.
+        with self._plan_lock("/".join(key), termination):
+            if not force and (found := self._find(*key)) is not None:
+                return found
+            t0 = time.perf_counter()
+            gs = plan_grasps(
+                part, hand=hand, settings=settings, workers=workers, progress=progress,
+                termination=termination,
+            )  # fmt: skip
+            gs.timings.setdefault("total", time.perf_counter() - t0)
+            if gs.status in (GraspStatus.TIMEOUT, GraspStatus.CANCELLED):
+                return gs  # depends on the machine's speed: not a result to cache
+            self.put(gs, part=part, hand=hand)
         return gs
+
+    @contextlib.contextmanager
+    def _plan_lock(self, key: str, termination=None):
+        """Hold the lock for planning ``key``: a byte-range lock (one byte per key hash) on
+        a file beside the DB, which the OS releases if the process dies. Waits until it is
+        free or ``termination`` fires (then the caller plans, and its planner stops at once);
+        without a usable lock file it does not lock."""
+        offset = int.from_bytes(hashlib.sha256(key.encode()).digest()[:4], "little")
+        try:
+            fd = os.open(f"{self.path}-planlock", os.O_RDWR | os.O_CREAT, 0o666)
+        except OSError:
+            yield
+            return
+        try:
+            while True:
+                try:
+                    fcntl.lockf(fd, fcntl.LOCK_EX | fcntl.LOCK_NB, 1, offset)
+                    break
+                except (BlockingIOError, PermissionError):  # held by another process
+                    if termination is not None and termination.should_stop():
+                        break
+                    time.sleep(0.05)
+                except OSError:  # a file system without locks: plan without
+                    break
+            yield
+        finally:
+            os.close(fd)  # closing drops the lock
 
     def put(self, grasp_set, *, part, hand) -> int:
         """Store ``grasp_set`` (planned for ``part`` and ``hand``) in one transaction,
@@ -566,8 +637,9 @@ class GraspDB:
                 "SELECT id FROM parts WHERE mesh_sha256 = ?", (part.mesh_sha256,)
             ).fetchone()[0]
             c.execute(
-                "INSERT OR IGNORE INTO hands (name, params_sha256, max_width, min_width, "
-                "pad_length, pad_width, params_json) VALUES (?,?,?,?,?,?,?)",
+                "INSERT INTO hands (name, params_sha256, max_width, min_width, pad_length, "
+                "pad_width, params_json) VALUES (?,?,?,?,?,?,?) "
+                "ON CONFLICT(params_sha256) DO NOTHING",
                 (
                     hand.name,
                     hand.params_sha256,
@@ -590,7 +662,7 @@ class GraspDB:
             cur = c.execute(
                 "INSERT INTO grasp_sets (part_id, hand_id, settings_sha256, settings_json, "
                 "planner_version, seed, status, message, created_at, n_grasps, n_poses, "
-                "planning_time, stats_json) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?)",
+                "planning_time, stats_json) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?) RETURNING id",
                 (
                     part_id,
                     hand_id,
@@ -607,7 +679,7 @@ class GraspDB:
                     json.dumps({"stats": gs.stats, "timings": gs.timings}, sort_keys=True),
                 ),
             )
-            set_id = cur.lastrowid
+            set_id = cur.fetchone()[0]
             c.executemany(
                 "INSERT INTO grasps VALUES (?,?,?,?,?,?,?,?,?,?,?,?)",
                 _grasp_rows(set_id, gs, poses, contacts, normals),

@@ -61,6 +61,9 @@ EXPECTED = {
         rf"^pool, 1 worker\s+2 tasks\s+{NUM} s\s+{NUM} tasks/s",
         rf"^pool, 2 workers\s+2 tasks\s+{NUM} s\s+{NUM} tasks/s",
         rf"^2 workers / 1 worker: {NUM}x \(target >= 1.3x\); median task {NUM} s",
+        rf"^grasp-set load \(\d+ grasps\), median of 3: sqlite {NUM} ms, postgres {NUM} ms",
+        rf"^2 processes plan one new part at once \(postgres\): {NUM} s .* "
+        r"1 planned it, 1 set stored",
     ],
     "e2e.py": [
         rf"^python -c pass \(baseline\)\s+{NUM}",

@@ -228,7 +228,8 @@ def add_grasps_commands(subparsers) -> None:
     gsub = g.add_subparsers(dest="grasps_command", required=True)
 
     def common(p, *, planning: bool) -> None:
-        p.add_argument("--db", help="grasp DB file (default $DUALASM_GRASP_DB or the user cache)")
+        p.add_argument("--db", help="grasp DB: a file or a postgresql:// URL (default "
+                       "$DUALASM_GRASP_DB or the user cache)")  # fmt: skip
         if planning:
             p.add_argument(
                 "--unit",

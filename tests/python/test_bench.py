@@ -65,6 +65,12 @@ EXPECTED = {
         rf"^2 processes plan one new part at once \(postgres\): {NUM} s .* "
         r"1 planned it, 1 set stored",
     ],
+    "scaling.py": [
+        r"^search\.level=1, search\.spins=8, grasps\.max_grasps=0"
+        rf"\s+{NUM}\s+{NUM}\s+1\.00  success",
+        rf"^search\.level=0, .*\s+{NUM}\s+{NUM}\s+{NUM}  success",
+        rf"^grasp-set loads \(\d+ grasps\) sqlite\s*: 1 readers\s+{NUM}/s",
+    ],
     "e2e.py": [
         rf"^python -c pass \(baseline\)\s+{NUM}",
         rf"^import dualasm\s+{NUM}",

@@ -32,6 +32,11 @@ function(dualasm_sanitize target)
     # After the build type's -O3 on the command line, so -O1 wins.
     target_compile_options(${target} PRIVATE ${_flags} -O1 -g)
     target_link_options(${target} PRIVATE ${_flags})
+    # Under ASan Eigen switches to its own aligned malloc, whose free reads a header before
+    # the block. Debian's KDL and OMPL (not instrumented) call out-of-line Eigen functions
+    # such as MatrixXd::resize that bind to our exported copies: our free would then meet
+    # their plain-malloc blocks. Keep the plain malloc (16-byte aligned on x86-64) here too.
+    target_compile_definitions(${target} PRIVATE EIGEN_MALLOC_ALREADY_ALIGNED=1)
   endif()
 endfunction()
 

@@ -23,14 +23,6 @@ built=$SECONDS
 #   this build does not make.
 # - CollisionMesh.Builds10kTrianglesQuickly asserts a build time (< 0.5 s) that ASan's ~3x
 #   slowdown breaks: it tests speed, not memory safety.
-# - The tests that set up an OMPL planner (MotionPlanner.*, MotionBudget.*, AssemblyMotionTest.*,
-#   bench_simplify_vs_ompl_quick): OPEN (issue 14). Under ASan, OMPL's
-#   RealVectorStateSpace::registerProjections -> ProjectionMatrix::ComputeRandom calls an Eigen
-#   HouseholderSequence::evalTo that the dynamic linker binds to liborocos-kdl's copy, whose
-#   handmade_aligned_free reads before a buffer OMPL's inlined Eigen allocated with plain malloc
-#   (heap-buffer-overflow inside Debian's libraries, in SpaceInformation::setup()). The same
-#   tests pass in the normal ctest; what made the binding change this round is not found yet.
-skip='^(consumer_build_and_run|example_cell_controller|CollisionMesh.Builds10kTrianglesQuickly|bench_simplify_vs_ompl_quick)$'
-skip+='|^(MotionPlanner|MotionBudget|AssemblyMotionTest)\.'
+skip='^(consumer_build_and_run|example_cell_controller|CollisionMesh.Builds10kTrianglesQuickly)$'
 ctest --test-dir build/asan --output-on-failure -j"$JOBS" -E "$skip" "$@"
 echo "sanitize: build $((built - start)) s, ctest $((SECONDS - built)) s"

@@ -62,3 +62,21 @@ def test_a_url_that_does_not_connect_is_bad_input_before_any_work(tmp_path, flag
     assert r.returncode == 3, r.stderr[-2000:]
     assert "127.0.0.1:9/x: cannot connect" in r.stderr and "pw" not in r.stderr
     assert not any((tmp_path / "o").glob("*/plan.json"))
+
+
+@pytest.mark.parametrize("flag", ["--grasp-db", "--results"])
+def test_another_applications_database_is_bad_input_before_any_work(tmp_path, postgres, pg_url,
+                                                                     flag):  # fmt: skip
+    postgres.psql("CREATE TABLE orders (id int)", db=pg_url.rsplit("/", 1)[1])
+    sweep = sweep_file(tmp_path, "[sweep]\nseed = [0]")
+    r = subprocess.run(
+        [sys.executable, "-m", "dualasm", "batch", str(sweep), "-o", str(tmp_path / "o"),
+         flag, pg_url],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert r.returncode == 3, r.stderr[-2000:]
+    assert "another application" in r.stderr and "orders" in r.stderr
+    assert not any((tmp_path / "o").glob("*/plan.json"))
+    db = pg_url.rsplit("/", 1)[1]
+    q = "SELECT string_agg(tablename, ',') FROM pg_tables WHERE schemaname = 'public'"
+    assert postgres.psql(q, db=db).strip() == "orders"  # nothing created beside it

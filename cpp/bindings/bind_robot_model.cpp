@@ -30,21 +30,33 @@ void bind_robot_model(py::module_& m) {
           [](const std::string& path, const std::string& base_link,
              const std::array<std::string, 2>& tip_links,
              const std::vector<std::string>& package_dirs,
-             const std::map<std::string, double>& held_joints) {
+             const std::map<std::string, double>& held_joints, const py::handle& T_tip_tcp) {
             RobotModelOptions o;
             o.base_link = base_link;
             o.tip_links = tip_links;
             o.package_dirs = package_dirs;
             o.held_joints = held_joints;
+            if (!T_tip_tcp.is_none()) {
+              const auto T = to_poses(T_tip_tcp, "T_tip_tcp");
+              if (T.size() != 1 && T.size() != 2)
+                throw InputError("T_tip_tcp holds " + std::to_string(T.size()) +
+                                 " transforms, expected one (4, 4) for both arms or (2, 4, 4) "
+                                 "[right, left]");
+              o.T_tip_tcp = {T.front(), T.back()};
+            }
             return std::make_shared<RobotModel>(RobotModel::from_urdf_file(path, o));
           },
           py::arg("path"), py::kw_only(), py::arg("base_link") = "WAIST",
           py::arg("tip_links") = std::array<std::string, 2>{"RARM_TCP", "LARM_TCP"},
           py::arg("package_dirs") = std::vector<std::string>{},
           py::arg("held_joints") = std::map<std::string, double>{},
+          py::arg("T_tip_tcp") = py::none(),
           "Parse a URDF file. tip_links = (right, left); package_dirs resolve package:// mesh\n"
           "URIs; held_joints maps non-arm joints (e.g. CHEST_JOINT0) to fixed values (rad).\n"
-          "Raises UrdfError naming the file and element on malformed input.")
+          "T_tip_tcp: the fixed offset (m) from each tip link to its TCP, one (4, 4) for both\n"
+          "arms or (2, 4, 4) [right, left]; None = the tips are the TCPs. Raises UrdfError\n"
+          "naming the file and element on malformed input, InputError on a T_tip_tcp that is\n"
+          "not a finite rigid transform.")
       .def_property_readonly("name", &RobotModel::name, "Robot name from the URDF.")
       .def_property_readonly("source", &RobotModel::source, "The URDF file it was read from.")
       .def_property_readonly("base_link", &RobotModel::base_link, "World frame link (WAIST).")
@@ -53,7 +65,21 @@ void bind_robot_model(py::module_& m) {
           [](const RobotModel& r, const std::string& arm) {
             return r.tip_link(arm_from_string(arm));
           },
-          py::arg("arm"), "Tip (TCP) link of 'right' or 'left'.")
+          py::arg("arm"), "Tip link of 'right' or 'left' (the TCP, or what T_tip_tcp starts from).")
+      .def(
+          "tcp_link",
+          [](const RobotModel& r, const std::string& arm) {
+            return r.tcp_link(arm_from_string(arm));
+          },
+          py::arg("arm"),
+          "The link whose frame is the arm's TCP: tip_link(arm), or the '<tip>_tcp' link the\n"
+          "model added at T_tip_tcp(arm) below it.")
+      .def(
+          "T_tip_tcp",
+          [](const RobotModel& r, const std::string& arm) {
+            return from_pose(r.T_tip_tcp(arm_from_string(arm)));
+          },
+          py::arg("arm"), "The fixed offset (4, 4), m, from tip_link(arm) to tcp_link(arm).")
       .def(
           "joint_names",
           [](const RobotModel& r, const std::string& arm) {
@@ -81,7 +107,7 @@ void bind_robot_model(py::module_& m) {
             return from_pose(r.fk(a, to_q6(q, r, a)));
           },
           py::arg("arm"), py::arg("q"),
-          "T_world_tcp (4,4) of the arm's tip link for its joint values q (6,) in rad.")
+          "T_world_tcp (4,4) of the arm's TCP link for its joint values q (6,) in rad.")
       .def(
           "link_pose",
           [](const RobotModel& r, const std::string& link, const py::handle& q12) {

@@ -140,15 +140,22 @@ class RobotModel:
     KDL chain per arm from the base link to the arm's tip (TCP) link.
     """
     @staticmethod
-    def from_urdf_file(path: str, *, base_link: str = 'WAIST', tip_links: typing.Annotated[collections.abc.Sequence[str], "FixedSize(2)"] = ['RARM_TCP', 'LARM_TCP'], package_dirs: collections.abc.Sequence[str] = [], held_joints: collections.abc.Mapping[str, typing.SupportsFloat | typing.SupportsIndex] = {}) -> RobotModel:
+    def from_urdf_file(path: str, *, base_link: str = 'WAIST', tip_links: typing.Annotated[collections.abc.Sequence[str], "FixedSize(2)"] = ['RARM_TCP', 'LARM_TCP'], package_dirs: collections.abc.Sequence[str] = [], held_joints: collections.abc.Mapping[str, typing.SupportsFloat | typing.SupportsIndex] = {}, T_tip_tcp: typing.Any = None) -> RobotModel:
         """
         Parse a URDF file. tip_links = (right, left); package_dirs resolve package:// mesh
         URIs; held_joints maps non-arm joints (e.g. CHEST_JOINT0) to fixed values (rad).
-        Raises UrdfError naming the file and element on malformed input.
+        T_tip_tcp: the fixed offset (m) from each tip link to its TCP, one (4, 4) for both
+        arms or (2, 4, 4) [right, left]; None = the tips are the TCPs. Raises UrdfError
+        naming the file and element on malformed input, InputError on a T_tip_tcp that is
+        not a finite rigid transform.
+        """
+    def T_tip_tcp(self, arm: str) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        The fixed offset (4, 4), m, from tip_link(arm) to tcp_link(arm).
         """
     def fk(self, arm: str, q: typing.Any) -> numpy.typing.NDArray[numpy.float64]:
         """
-        T_world_tcp (4,4) of the arm's tip link for its joint values q (6,) in rad.
+        T_world_tcp (4,4) of the arm's TCP link for its joint values q (6,) in rad.
         """
     def joint_limits(self, arm: str) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]]:
         """
@@ -182,9 +189,14 @@ class RobotModel:
         """
         T_world_link (L,4,4) of every link, in link_names() order.
         """
+    def tcp_link(self, arm: str) -> str:
+        """
+        The link whose frame is the arm's TCP: tip_link(arm), or the '<tip>_tcp' link the
+        model added at T_tip_tcp(arm) below it.
+        """
     def tip_link(self, arm: str) -> str:
         """
-        Tip (TCP) link of 'right' or 'left'.
+        Tip link of 'right' or 'left' (the TCP, or what T_tip_tcp starts from).
         """
     def velocity_limits(self, arm: str) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
         """

@@ -66,7 +66,7 @@ def _cmd_info(args: argparse.Namespace) -> int:
     print(f"robot {robot.name}: {len(robot.link_names())} links, base {robot.model.base_link}")
     for arm in ("right", "left"):
         lo, hi = robot.joint_limits(arm)
-        print(f"  {arm} arm -> {robot.tip_link(arm)}")
+        print(f"  {arm} arm -> {robot.tcp_link(arm)}")
         for name, a, b in zip(robot.joint_names(arm), lo, hi):
             print(f"    {name:14s} [{np.rad2deg(a):8.2f}, {np.rad2deg(b):8.2f}] deg")
     print(f"reachability (IK for {args.samples} random top-down TCP poses in front of each arm):")

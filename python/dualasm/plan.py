@@ -665,7 +665,7 @@ class Plan:
             if g is None or g.part not in poses or not traj.attached[:, k].any():
                 continue
             T_tcp_part = np.linalg.inv(g.T_part_tcp)
-            tip = robot.tip_link(arm)
+            tip = robot.tcp_link(arm)
             held = traj.attached[:, k]
             P = poses[g.part]
             for i in range(n):

@@ -25,6 +25,35 @@ def read_srdf(path: str | PathLike, model: _core.RobotModel) -> _core.Srdf:
         raise _core.SrdfError(e.object.decode("utf-8", "backslashreplace")) from None
 
 
+def tcp_offsets(tcp, what: str = "tcp") -> np.ndarray | None:
+    """``tcp`` as T_tip_tcp (2, 4, 4) [right, left], or None: one (4, 4) offset for both arms,
+    a pair / (2, 4, 4) array, or a mapping {"right": T, "left": T}. The C++ model checks that
+    each is a finite rigid transform (:class:`dualasm.InputError` naming ``tcp``)."""
+    if tcp is None:
+        return None
+    if isinstance(tcp, Mapping):
+        if set(tcp) != set(ARMS):
+            raise _core.InputError(
+                f"{what} as a mapping needs exactly the keys 'right' and 'left', got "
+                f"{sorted(map(str, tcp))}"
+            )
+        tcp = [tcp["right"], tcp["left"]]
+    try:
+        T = np.asarray(tcp, dtype=float)
+    except (TypeError, ValueError):
+        raise _core.InputError(
+            f"{what}: expected a (4, 4) transform or a (right, left) pair of them"
+        ) from None
+    if T.shape == (4, 4):
+        T = np.stack([T, T])
+    if T.shape != (2, 4, 4):
+        raise _core.InputError(
+            f"{what} has shape {T.shape}, expected (4, 4) for both arms or (2, 4, 4) "
+            "[right, left]: T_tip_tcp, m"
+        )
+    return T
+
+
 def _check_arm(arm: str) -> str:
     if arm not in ARMS:
         raise _core.InputError(f'arm must be "right" or "left", got {arm!r}')
@@ -60,20 +89,30 @@ class Robot:
 
     # ----------------------------------------------------------------- construction
     @classmethod
-    def nextage(cls, *, chest: float = 0.0, head: tuple[float, float] = (0.0, 0.0)) -> Robot:
+    def nextage(
+        cls,
+        *,
+        chest: float = 0.0,
+        head: tuple[float, float] = (0.0, 0.0),
+        initial_pose=None,
+        tcp=None,
+    ) -> Robot:
         """The bundled Nextage Open with a Robotiq 2F-85 on each wrist.
 
         ``chest`` (rad) holds CHEST_JOINT0, ``head`` (rad) holds HEAD_JOINT0/1.
-        ``initial_pose`` is the factory initial pose (12,), rad: the group state "initial"
-        of ``urdf/nextage_open_2f85.srdf``.
+        ``initial_pose`` (12,) rad or the name of a group state of
+        ``urdf/nextage_open_2f85.srdf`` defaults to its factory pose, the group state
+        "initial". ``tcp``: an extra offset T_tip_tcp (m) from RARM_TCP / LARM_TCP (see
+        :meth:`from_urdf`), for a hand of another length.
         """
         path = data_dir() / "urdf" / "nextage_open_2f85.urdf"
         model = _core.RobotModel.from_urdf_file(
             str(path),
             held_joints={"CHEST_JOINT0": chest, "HEAD_JOINT0": head[0], "HEAD_JOINT1": head[1]},
+            T_tip_tcp=tcp_offsets(tcp),
         )
         srdf = read_srdf(path.with_suffix(".srdf"), model)
-        return cls._with_srdf(model, srdf, None)
+        return cls._with_srdf(model, srdf, initial_pose)
 
     @classmethod
     def from_urdf(
@@ -86,17 +125,27 @@ class Robot:
         held_joints: Mapping[str, float] | None = None,
         initial_pose=None,
         srdf: str | PathLike | None = None,
+        tcp=None,
     ) -> Robot:
         """Load any dual-arm URDF.
 
-        ``tip_links`` = (right, left) TCP links; ``package_dirs`` resolve ``package://``
-        mesh URIs; ``held_joints`` fixes non-arm joints (rad or m). Raises
+        ``tip_links`` = (right, left) links the arms end at: the TCPs themselves, or links
+        (e.g. the wrist flanges) the TCP is fixed to by ``tcp``; ``package_dirs`` resolve
+        ``package://`` mesh URIs; ``held_joints`` fixes non-arm joints (rad or m). Raises
         :class:`dualasm.UrdfError` naming the file and element on malformed input.
+        ``tcp``: T_tip_tcp, the fixed offset (m) from each tip link to its TCP (DESIGN's hand
+        frame: origin between the pads, +z approach, ±y closing), in the tip's own frame: one
+        (4, 4) for both arms, a (right, left) pair or {"right": T, "left": T}; None = the tips
+        are the TCPs. The model then ends each arm at a TCP link ``<tip>_tcp``
+        (:meth:`tcp_link`) that FK, IK, the collision scene's hands and the planners use. An
+        offset that is not a finite rigid transform is a :class:`dualasm.InputError` naming
+        ``tcp``.
         ``srdf``: an SRDF whose ``<disable_collisions link1= link2=/>`` pairs the collision
-        scene skips; ``initial_pose`` (12,) rad defaults to its group state "initial", else to
-        the URDF's zero configuration (``_core.initial_pose``). A URDF path that is a directory
-        or not a regular file, or a path holding a NUL byte, is a :class:`dualasm.UrdfError`
-        too.
+        scene skips (:class:`dualasm.SrdfError` naming the file and link when it names a link
+        the URDF lacks); ``initial_pose`` (12,) rad, or the name of one of its group states,
+        defaults to its group state "initial", else to the URDF's zero configuration
+        (``_core.initial_pose``); see :meth:`resolve_q12`. A URDF path that is a directory or
+        not a regular file, or a path holding a NUL byte, is a :class:`dualasm.UrdfError` too.
         """
         from .mesh import check_file_path
 
@@ -114,6 +163,7 @@ class Robot:
                 tip_links=tuple(tip_links),
                 package_dirs=package_dirs,
                 held_joints=dict(held_joints or {}),
+                T_tip_tcp=tcp_offsets(tcp),
             )
         except UnicodeDecodeError as e:
             # The core's UrdfError quotes the offending text, which pybind11 cannot turn into
@@ -126,10 +176,16 @@ class Robot:
     @classmethod
     def _with_srdf(cls, model, srdf: _core.Srdf | None, initial_pose) -> Robot:
         """The robot of ``model`` with the SRDF's disabled pairs; ``initial_pose`` None means
-        the C++ default (the SRDF's "initial" group state, else zeros)."""
-        q0 = _core.initial_pose(model, srdf) if initial_pose is None else initial_pose
+        the C++ default (the SRDF's "initial" group state, else zeros); a name or 12 angles
+        are checked by :meth:`resolve_q12`."""
         disabled = [] if srdf is None else [(d.link1, d.link2) for d in srdf.disabled_collisions]
-        return cls(model, initial_pose=q0, disabled_collisions=disabled, srdf=srdf)
+        robot = cls(model, disabled_collisions=disabled, srdf=srdf)
+        robot.initial_pose = (
+            np.asarray(_core.initial_pose(model, srdf), dtype=float)
+            if initial_pose is None
+            else robot.resolve_q12(initial_pose, "initial_pose")
+        )
+        return robot
 
     # ----------------------------------------------------------------- description
     @property
@@ -149,7 +205,19 @@ class Robot:
         return self.model.velocity_limits(_check_arm(arm))
 
     def tip_link(self, arm: str) -> str:
+        """The link the arm ends at in the URDF: its TCP, or what :meth:`T_tip_tcp` starts
+        from."""
         return self.model.tip_link(_check_arm(arm))
+
+    def tcp_link(self, arm: str) -> str:
+        """The link whose frame is the arm's TCP: :meth:`tip_link`, or the ``<tip>_tcp`` link
+        the model added at the ``tcp`` offset below it."""
+        return self.model.tcp_link(_check_arm(arm))
+
+    def T_tip_tcp(self, arm: str) -> np.ndarray:
+        """(4, 4), m: the fixed offset from :meth:`tip_link` to :meth:`tcp_link` (identity
+        when the tip is the TCP)."""
+        return self.model.T_tip_tcp(_check_arm(arm))
 
     def link_names(self) -> list[str]:
         return self.model.link_names()
@@ -233,6 +301,45 @@ class Robot:
         return Q, ok
 
     # ----------------------------------------------------------------- helpers
+    def resolve_q12(self, pose, what: str = "q12") -> np.ndarray:
+        """q12 (12,) rad of ``pose``: 12 angles [RARM_JOINT0..5, LARM_JOINT0..5], or the name
+        of a group state of the robot's SRDF. Raises :class:`dualasm.InputError` naming
+        ``what`` on a wrong length, a non-finite value, an angle outside its joint limits or
+        a name the SRDF lacks (listing the names it has)."""
+        if isinstance(pose, str):
+            states = [] if self.srdf is None else [g.name for g in self.srdf.group_states]
+            state = None if self.srdf is None else self.srdf.group_state(pose)
+            if state is None:
+                where = "the robot has no SRDF" if self.srdf is None else (
+                    f"its group states: {', '.join(states)}" if states
+                    else f"{self.srdf.source} has no group states"
+                )  # fmt: skip
+                raise _core.InputError(
+                    f"{what}: {pose!r} is not a group state of the robot's SRDF ({where})"
+                )
+            try:
+                q = _core.group_state_q12(state, self.model, self.srdf.source)
+            except _core.SrdfError as e:
+                raise _core.InputError(f"{what}: {e}") from None
+            return np.asarray(q, dtype=float)
+        try:
+            q = np.asarray(pose, dtype=float)
+        except (TypeError, ValueError):
+            raise _core.InputError(
+                f"{what}: expected 12 angles (rad) or a group state name, got {pose!r}"
+            ) from None
+        q = self._q12(q, what)
+        for arm, k0 in (("right", 0), ("left", 6)):
+            lo, hi = self.joint_limits(arm)
+            names = self.joint_names(arm)
+            for i in range(6):
+                if not lo[i] <= q[k0 + i] <= hi[i]:
+                    raise _core.InputError(
+                        f"{what}[{k0 + i}]: {names[i]} = {q[k0 + i]:.6g} rad is outside its "
+                        f"joint limits [{lo[i]:.6g}, {hi[i]:.6g}]"
+                    )
+        return q
+
     def arm_q(self, arm: str, q12) -> np.ndarray:
         """The (6,) slice of q12 that belongs to ``arm``."""
         q12 = self._q12(q12)
@@ -251,4 +358,4 @@ class Robot:
         return q
 
     def __repr__(self) -> str:
-        return f"Robot({self.name!r}, tips={self.tip_link('right')}/{self.tip_link('left')})"
+        return f"Robot({self.name!r}, tips={self.tcp_link('right')}/{self.tcp_link('left')})"

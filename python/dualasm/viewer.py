@@ -172,7 +172,7 @@ class PlanViewer:
                         flat_shading=g["kind"] == "mesh", **pose, **quiet,
                     )  # fmt: skip
         names = robot.link_names()
-        self._tcp_index = [names.index(robot.tip_link(arm)) for arm in ARMS]
+        self._tcp_index = [names.index(robot.tcp_link(arm)) for arm in ARMS]
 
         self._hand_file = plan.hand_file  # None: the bundled hand
         _, pieces = hand_file_model(None if self._hand_file is None else str(self._hand_file))

@@ -65,7 +65,7 @@ def test_from_urdf_takes_the_initial_pose_from_its_srdf(robot):
     bare = Robot.from_urdf(URDF)
     assert bare.srdf is None and bare.disabled_collisions == []
     np.testing.assert_array_equal(bare.initial_pose, np.zeros(12))
-    given = np.full(12, 0.1)
+    given = robot.initial_pose / 2  # another pose within the limits (they hold 0 and initial)
     np.testing.assert_array_equal(
         Robot.from_urdf(URDF, srdf=SRDF, initial_pose=given).initial_pose, given
     )

@@ -51,7 +51,7 @@ WristBound arm_wrist_bound(const RobotModel& model, Arm arm) {
   }
   if (l != first) return b;
   // The tip must be a fixed descendant of the last joint's link.
-  const int tip = model.link_index(model.tip_link(arm));
+  const int tip = model.link_index(model.tcp_link(arm));
   int t = tip;
   for (; t >= 0 && t != last; t = links[static_cast<std::size_t>(t)].parent)
     if (links[static_cast<std::size_t>(t)].joint_type != JointType::Fixed) return b;

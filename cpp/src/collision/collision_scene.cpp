@@ -170,7 +170,7 @@ struct CollisionScene::Impl {
   std::unordered_map<std::string, int> body_index;
   std::vector<char> allowed;  ///< bodies × bodies
   std::array<int, 2> hand_body = {-1, -1};
-  std::array<int, 2> tip_link = {-1, -1};
+  std::array<int, 2> tcp_link = {-1, -1};
   int table_body = -1;
   struct ShapePair {
     int a, b;
@@ -228,7 +228,7 @@ struct CollisionScene::Impl {
       if (!src.shapes.empty()) link_sources.push_back(std::move(src));
     }
     for (Arm arm : {Arm::Right, Arm::Left})
-      tip_link[arm_index(arm)] = robot->link_index(robot->tip_link(arm));
+      tcp_link[arm_index(arm)] = robot->link_index(robot->tcp_link(arm));
   }
 
   int add_body(Body body, std::vector<Shape> body_shapes) {
@@ -349,7 +349,7 @@ struct CollisionScene::Impl {
         if (hand_body[arm] < 0) continue;
         // The hand is mounted on its TCP's rigid group (the flange) and on the group before it
         // when the TCP group has no geometry.
-        int p = tip_link[arm];
+        int p = tcp_link[arm];
         for (; p >= 0; p = links[static_cast<std::size_t>(rigid_root(p))].parent) {
           const auto g = group_bodies(p);
           for (int b : g) allow_bodies(hand_body[arm], b);
@@ -514,7 +514,7 @@ struct CollisionScene::Impl {
     }
     Posed posed;
     for (int arm = 0; arm < 2; ++arm) {
-      const Eigen::Isometry3d& T_world_tcp = s.links[static_cast<std::size_t>(tip_link[arm])];
+      const Eigen::Isometry3d& T_world_tcp = s.links[static_cast<std::size_t>(tcp_link[arm])];
       if (hand_body[arm] >= 0) {
         const double w = width_of(held, arm);
         const Body& hb = bodies[static_cast<std::size_t>(hand_body[arm])];

@@ -291,6 +291,7 @@ class UrdfConverter {
     m.options_ = options_;
     check_one_parent_each();
     add_links(m);
+    add_tcp_links(m);
     assign_arm_joints(m);
     build_chains(m);
     rebase(m);
@@ -347,6 +348,32 @@ class UrdfConverter {
       m.link_by_name_[info.name] = static_cast<int>(m.links_.size());
       m.links_.push_back(std::move(info));
       for (const auto& child : link->child_links) queue.push_back(child);
+    }
+  }
+
+  /// A TCP link below each tip whose T_tip_tcp is not the identity: a fixed joint, no geometry.
+  void add_tcp_links(RobotModel& m) const {
+    for (int a = 0; a < 2; ++a) {
+      const std::string arm = to_string(Arm(a));
+      const std::string& tip = options_.tip_links[a];
+      const int tip_index = require_link(m, tip, arm + " tip");
+      // Re-checked as a matrix: an Isometry3d can hold any 4x4 (NaN, a scaled rotation).
+      const Eigen::Isometry3d T =
+          to_isometry(options_.T_tip_tcp[a].matrix(), "T_tip_tcp of the " + arm + " arm (tcp)");
+      if (T.matrix() == Eigen::Matrix4d::Identity()) {
+        m.tcp_links_[a] = tip;
+        continue;
+      }
+      std::string name = tip + "_tcp";
+      while (m.link_by_name_.count(name)) name += "_";
+      LinkInfo info;
+      info.name = name;
+      info.parent = tip_index;
+      info.joint_name = name + "_joint";
+      info.T_parent_joint = T;
+      m.link_by_name_[name] = static_cast<int>(m.links_.size());
+      m.links_.push_back(std::move(info));
+      m.tcp_links_[a] = name;
     }
   }
 
@@ -449,9 +476,7 @@ class UrdfConverter {
     const int base = require_link(m, options_.base_link, "base");
     std::array<std::vector<int>, 2> paths;
     for (int a = 0; a < 2; ++a) {
-      const int tip =
-          require_link(m, options_.tip_links[a], std::string(to_string(Arm(a))) + " tip");
-      paths[a] = path_to_root(m, tip);
+      paths[a] = path_to_root(m, m.link_by_name_.at(m.tcp_links_[a]));
       if (std::find(paths[a].begin(), paths[a].end(), base) == paths[a].end())
         throw UrdfError(source_ + ": tip link \"" + options_.tip_links[a] +
                         "\" is not below the base link \"" + options_.base_link + "\"");
@@ -526,7 +551,7 @@ class UrdfConverter {
   void build_chains(RobotModel& m) {
     const int base = m.link_by_name_.at(options_.base_link);
     for (int a = 0; a < 2; ++a) {
-      std::vector<int> path = path_to_root(m, m.link_by_name_.at(options_.tip_links[a]));
+      std::vector<int> path = path_to_root(m, m.link_by_name_.at(m.tcp_links_[a]));
       path.erase(std::find(path.begin(), path.end(), base), path.end());
       KDL::Chain chain;
       for (auto it = path.rbegin(); it != path.rend(); ++it) {
@@ -600,7 +625,7 @@ Eigen::Isometry3d RobotModel::fk(Arm arm, const Vector6& q) const {
   // Walk the tip's path; cheap enough and independent of KDL scratch objects.
   Vector12 q12 = Vector12::Zero();
   q12.segment<kArmDof>(arm_offset(arm)) = q;
-  return link_pose(tip_link(arm), q12);
+  return link_pose(tcp_link(arm), q12);
 }
 
 int RobotModel::link_index(const std::string& link) const {

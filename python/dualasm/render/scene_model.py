@@ -220,7 +220,7 @@ class SceneModel:
                     continue  # the hands are drawn from hand.json at the jaw width
                 self.items.append(_Item(_primitive_mesh(geom), _link_color(link, geom["kind"])))
                 self._link_items.append((li, np.asarray(geom["T_link_geom"], float)))
-        self._tcp_index = [names.index(robot.tip_link(arm)) for arm in ARMS]
+        self._tcp_index = [names.index(robot.tcp_link(arm)) for arm in ARMS]
         _, pieces = self._hand
         self._hand_start = len(self.items)
         for _ in ARMS:

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <kdl/chainfksolverpos_recursive.hpp>
 #include <random>
 
 #include "dualasm/core/errors.h"
@@ -149,4 +150,112 @@ TEST(RobotModel, ProjectModelHasReferenceFlangeKinematics) {
       ASSERT_LT((Ta.matrix() - Tb.matrix()).cwiseAbs().maxCoeff(), 1e-9) << link;
     }
   }
+}
+
+namespace {
+
+Eigen::Isometry3d offset(double x, double y, double z, double yaw) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translation() << x, y, z;
+  T.linear() = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  return T;
+}
+
+Eigen::Isometry3d chain_fk(const KDL::Chain& chain, const Vector6& q) {
+  KDL::ChainFkSolverPos_recursive fk(chain);
+  KDL::JntArray jq(6);
+  for (int i = 0; i < 6; ++i) jq(i) = q[i];
+  KDL::Frame F;
+  fk.JntToCart(jq, F);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  for (int r = 0; r < 3; ++r) {
+    T.translation()[r] = F.p[r];
+    for (int c = 0; c < 3; ++c) T.linear()(r, c) = F.M(r, c);
+  }
+  return T;
+}
+
+}  // namespace
+
+// The toy's RTCP/LTCP sit 0.1 m along x of the last links: a model whose tips are those links
+// with that offset as T_tip_tcp (and a yaw on top) must put its TCP where the URDF's own
+// fixed TCP joint does, in FK, the KDL chain and link_poses alike.
+TEST(RobotModel, TcpOffsetBelowTheTipMatchesTheUrdfsOwnTcp) {
+  const auto own = RobotModel::from_urdf_string(toy_urdf(), toy_options(), "toy");
+  auto o = toy_options();
+  o.tip_links = {"R5", "L5"};
+  o.T_tip_tcp = {offset(0.1, 0, 0, 0.3), offset(0.1, 0, 0, 0.3)};
+  const auto m = RobotModel::from_urdf_string(toy_urdf(), o, "toy");
+  EXPECT_EQ(m.tip_link(Arm::Right), "R5");
+  EXPECT_EQ(m.tcp_link(Arm::Right), "R5_tcp");
+  EXPECT_EQ(m.tcp_link(Arm::Left), "L5_tcp");
+  EXPECT_EQ(m.links().size(), own.links().size() + 2);
+  EXPECT_EQ(m.link_arm(m.link_index("L5_tcp")), arm_index(Arm::Left));
+  EXPECT_TRUE(m.links()[m.link_index("R5_tcp")].collision.empty());
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-3, 3);
+  std::vector<Eigen::Isometry3d> poses;
+  const Eigen::Isometry3d yaw = offset(0, 0, 0, 0.3);
+  for (int k = 0; k < 50; ++k) {
+    Vector12 q12;
+    for (int i = 0; i < 12; ++i) q12[i] = u(rng);
+    m.link_poses(q12, poses);
+    for (Arm arm : {Arm::Right, Arm::Left}) {
+      const Vector6 q = q12.segment<6>(arm_offset(arm));
+      const Eigen::Isometry3d want = own.fk(arm, q) * yaw;
+      const auto near = [&](const Eigen::Isometry3d& T) {
+        return (T.matrix() - want.matrix()).cwiseAbs().maxCoeff();
+      };
+      EXPECT_LT(near(m.fk(arm, q)), 1e-12);
+      EXPECT_LT(near(chain_fk(m.chain(arm), q)), 1e-12);
+      EXPECT_LT(near(poses[m.link_index(m.tcp_link(arm))]), 1e-12);
+    }
+  }
+}
+
+TEST(RobotModel, IdentityTcpOffsetAddsNoLink) {
+  const auto own = RobotModel::from_urdf_string(toy_urdf(), toy_options(), "toy");
+  EXPECT_EQ(own.tcp_link(Arm::Right), "RTCP");
+  EXPECT_TRUE(own.T_tip_tcp(Arm::Left).matrix().isIdentity(0.0));
+}
+
+TEST(RobotModel, TcpOffsetThatIsNotRigidIsAnInputError) {
+  for (int bad = 0; bad < 2; ++bad) {
+    auto o = toy_options();
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    if (bad == 0) T.linear() *= 2.0;                   // scaled
+    if (bad == 1) T.translation().x() = std::nan("");  // not finite
+    o.T_tip_tcp[1] = T;
+    try {
+      RobotModel::from_urdf_string(toy_urdf(), o, "toy");
+      FAIL() << "expected InputError";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("left arm (tcp)"), std::string::npos) << e.what();
+    }
+  }
+}
+
+// The public description ends at the flanges; with the project model's flange → TCP offset
+// as T_tip_tcp its TCP is the project model's RARM_TCP / LARM_TCP.
+TEST(RobotModel, ReferenceNextageWithTcpOffsetHasTheProjectTcp) {
+  if (!std::filesystem::exists(kReference)) GTEST_SKIP() << "../shared/reference is absent";
+  const auto own = RobotModel::from_urdf_file(kProject);
+  auto o = reference_options();
+  const Vector12 zero = Vector12::Zero();
+  for (Arm arm : {Arm::Right, Arm::Left}) {
+    const std::string flange = arm == Arm::Right ? "RARM_JOINT5_Link" : "LARM_JOINT5_Link";
+    o.T_tip_tcp[arm_index(arm)] =
+        own.link_pose(flange, zero).inverse() * own.link_pose(own.tcp_link(arm), zero);
+  }
+  const auto ref = RobotModel::from_urdf_file(kReference, o);
+  std::mt19937 rng(11);
+  for (int k = 0; k < 200; ++k)
+    for (Arm arm : {Arm::Right, Arm::Left}) {
+      Vector6 q;
+      for (int i = 0; i < 6; ++i)
+        q[i] = std::uniform_real_distribution<double>(ref.lower_limits(arm)[i],
+                                                      ref.upper_limits(arm)[i])(rng);
+      const Eigen::Isometry3d a = ref.fk(arm, q), b = own.fk(arm, q);
+      ASSERT_LT((a.matrix() - b.matrix()).cwiseAbs().maxCoeff(), 1e-9);
+    }
 }

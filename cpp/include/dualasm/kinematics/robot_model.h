@@ -42,8 +42,15 @@ struct LinkInfo {
 
 struct RobotModelOptions {
   std::string base_link = "WAIST";
-  /// Tip (TCP) link of each arm, indexed by arm_index: {right, left}.
+  /// Tip link of each arm, indexed by arm_index: {right, left}: the TCP itself, or the link
+  /// (e.g. the wrist flange) the TCP is fixed to by T_tip_tcp.
   std::array<std::string, 2> tip_links = {"RARM_TCP", "LARM_TCP"};
+  /// Fixed offset T_tip_tcp (m, rigid) from each arm's tip link to its TCP (DESIGN: origin
+  /// between the pads, +z approach, ±y closing), {right, left}. Identity: the tip is the TCP.
+  /// Otherwise the model adds a TCP link below the tip (tcp_link), where chains, FK, IK and the
+  /// hands of the collision scene end. Throws InputError when not a finite rigid transform.
+  std::array<Eigen::Isometry3d, 2> T_tip_tcp = {Eigen::Isometry3d::Identity(),
+                                                Eigen::Isometry3d::Identity()};
   /// Directories searched for package://NAME/... mesh URIs (NAME itself or its parent).
   std::vector<std::string> package_dirs;
   /// Values (rad or m) for movable joints that are not arm joints, e.g. {"CHEST_JOINT0", 0}.
@@ -66,8 +73,13 @@ class RobotModel {
   const std::string& source() const { return source_; }
   const std::string& base_link() const { return options_.base_link; }
   const std::string& tip_link(Arm arm) const { return options_.tip_links[arm_index(arm)]; }
+  /// The link whose frame is the arm's TCP: tip_link(arm) when T_tip_tcp(arm) is the identity,
+  /// else the link the model added below the tip (no geometry), named "<tip>_tcp".
+  const std::string& tcp_link(Arm arm) const { return tcp_links_[arm_index(arm)]; }
+  /// The fixed offset from tip_link(arm) to tcp_link(arm) (m); identity when they are one.
+  const Eigen::Isometry3d& T_tip_tcp(Arm arm) const { return options_.T_tip_tcp[arm_index(arm)]; }
 
-  /// Chain from the base link to the arm's tip; held joints are folded in as fixed.
+  /// Chain from the base link to the arm's TCP; held joints are folded in as fixed.
   const KDL::Chain& chain(Arm arm) const { return chains_[arm_index(arm)]; }
   const std::vector<std::string>& joint_names(Arm arm) const {
     return joint_names_[arm_index(arm)];
@@ -80,7 +92,8 @@ class RobotModel {
   /// Whether q (6 values, rad) lies inside the arm's limits, with slack `tol`.
   bool within_limits(Arm arm, const Vector6& q, double tol = 0.0) const;
 
-  /// T_base_tip for one arm's joint values (rad). Throws InputError on non-finite q.
+  /// T_base_tcp (the tcp_link's pose) for one arm's joint values (rad). Throws InputError on
+  /// non-finite q.
   Eigen::Isometry3d fk(Arm arm, const Vector6& q) const;
 
   const std::vector<LinkInfo>& links() const { return links_; }
@@ -102,6 +115,7 @@ class RobotModel {
   std::vector<LinkInfo> links_;
   std::map<std::string, int> link_by_name_;
   std::vector<int> link_arm_;
+  std::array<std::string, 2> tcp_links_;
   std::array<KDL::Chain, 2> chains_;
   std::array<std::vector<std::string>, 2> joint_names_;
   std::array<Vector6, 2> lower_, upper_, velocity_;

@@ -66,13 +66,18 @@ class Progress:
 
 
 def make_robot(task: Task) -> Robot:
-    """The task's robot: the bundled Nextage or a URDF. A ``robot.base_link`` or
-    ``robot.tip_links`` that is not a link of the robot (the bundled Nextage's are always
-    WAIST and RARM_TCP / LARM_TCP), or a ``robot.chest`` outside the chest joint's limits, is
-    a :class:`TaskError` naming the field and the close link names."""
+    """The task's robot: the bundled Nextage or a URDF, with the task's ``robot.srdf``,
+    ``robot.tcp`` and ``robot.home`` (its ``initial_pose``, where every plan starts). A
+    ``robot.base_link`` or ``robot.tip_links`` that is not a link of the robot (the bundled
+    Nextage's are always WAIST and RARM_TCP / LARM_TCP), a ``robot.chest`` outside the chest
+    joint's limits, an SRDF naming a link or joint the URDF lacks (``robot.srdf``, naming the
+    file and the link), a ``robot.tcp`` that is not a rigid transform, a ``robot.home`` outside
+    the joint limits or naming a group state the SRDF lacks (listing those it has) is a
+    :class:`TaskError` naming the field. Whether the home pose collides is checked with the
+    hand and table (:meth:`World.check_home`)."""
     import difflib
 
-    from ._core import InputError, UrdfError
+    from ._core import InputError, SrdfError, UrdfError
     from .task import TaskError
 
     spec = task.robot
@@ -102,7 +107,7 @@ def make_robot(task: Task) -> Robot:
 
     try:
         if spec.name == "nextage":
-            robot = Robot.nextage(chest=spec.chest)
+            robot = Robot.nextage(chest=spec.chest, tcp=spec.tcp)
         else:
             robot = Robot.from_urdf(
                 spec.urdf,
@@ -110,7 +115,11 @@ def make_robot(task: Task) -> Robot:
                 base_link=spec.base_link,
                 tip_links=spec.tip_links,
                 held_joints={"CHEST_JOINT0": spec.chest} if spec.chest else None,
+                srdf=spec.srdf,
+                tcp=spec.tcp,
             )
+    except SrdfError as e:
+        fail("robot.srdf", str(e))
     except UrdfError as e:
         text = str(e)
         if f'base link "{spec.base_link}"' in text:
@@ -124,7 +133,14 @@ def make_robot(task: Task) -> Robot:
     except InputError as e:
         if "CHEST_JOINT0" in str(e):
             fail("robot.chest", str(e))
+        if "T_tip_tcp" in str(e):
+            fail("robot.tcp", str(e))
         raise
+    if spec.home is not None:
+        try:
+            robot.initial_pose = robot.resolve_q12(spec.home, "robot.home")
+        except InputError as e:  # the message starts with the field: robot.home[i] or robot.home
+            raise TaskError(f"{task.path or '<task>'}: {e}") from None
     links = robot.link_names()
     if spec.name == "nextage":  # the bundled robot's frames are fixed: say so, never ignore
         if spec.base_link != robot.model.base_link:
@@ -508,7 +524,7 @@ def _base_plan(task: Task, world: World, funnel, timings) -> Plan:
         status=Status.infeasible,
         seed=task.seed,
         task=_jsonable(task.raw),
-        robot=_robot_spec(task),
+        robot=_robot_spec(task, robot),
         joint_names=robot.joint_names("right") + robot.joint_names("left"),
         parts={
             n: Part(n, str(p.mesh), world.T_world_part[n], scale=p.unit)
@@ -528,15 +544,30 @@ def _hand_record(task: Task, hand: Hand) -> dict | None:
     return {"name": hand.name, "file": str(task.hand.file)}
 
 
-def _robot_spec(task: Task) -> dict:
+def _robot_spec(task: Task, robot: Robot) -> dict:
+    """plan.json's ``robot``: how :meth:`Plan.make_robot` rebuilds it (keys beyond the old
+    ones only when the task set them, so such plans read as before)."""
     spec = task.robot
-    if spec.name == "nextage":
-        return {"name": "nextage"}
-    return {
-        "urdf": str(spec.urdf),
-        "package_dirs": [str(p) for p in spec.package_dirs],
-        "tip_links": list(spec.tip_links),
-    }
+    out: dict = (
+        {"name": "nextage"}
+        if spec.name == "nextage"
+        else {
+            "urdf": str(spec.urdf),
+            "package_dirs": [str(p) for p in spec.package_dirs],
+            "tip_links": list(spec.tip_links),
+        }
+    )
+    if spec.chest and spec.name == "nextage":
+        out["chest"] = spec.chest
+    elif spec.chest:
+        out["held_joints"] = {"CHEST_JOINT0": spec.chest}
+    if spec.srdf is not None:
+        out["srdf"] = str(spec.srdf)
+    if spec.tcp is not None:
+        out["tcp"] = np.asarray(spec.tcp, dtype=float).tolist()
+    if spec.home is not None:
+        out["initial_pose"] = [float(x) for x in robot.initial_pose]
+    return out
 
 
 def _jsonable(value):

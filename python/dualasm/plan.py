@@ -327,7 +327,9 @@ class Plan:
     Fields: ``status`` (:class:`Status`: success, infeasible, timeout or cancelled);
     ``seed``; ``task`` (the task echoed back, a JSON-able dict); ``robot`` (how to rebuild
     the robot: ``{"name": "nextage"}`` or
-    ``{"urdf": path, "package_dirs": [...], "tip_links": [r, l], "held_joints": {...}}``);
+    ``{"urdf": path, "package_dirs": [...], "tip_links": [r, l], "held_joints": {...}}``,
+    and when the task set them ``"srdf"``, ``"tcp"`` (T_tip_tcp [right, left], m) and
+    ``"initial_pose"`` (the home q12, rad));
     ``hand`` (the gripper when it is not the bundled Robotiq 2F-85: ``{"name": str, "file":
     hand.json path}``; None = the bundled one); ``joint_names`` (12); ``parts`` (name →
     :class:`Part`); ``table`` (:class:`Table` or None); ``assembly`` (:class:`AssemblyPose`
@@ -635,17 +637,20 @@ class Plan:
         from .robot import Robot
 
         spec = self.robot or {}
+        tcp = {"tcp": np.asarray(spec["tcp"], dtype=float)} if "tcp" in spec else {}
         if "urdf" in spec:
             kw = {}
-            for key in ("package_dirs", "base_link", "held_joints", "initial_pose"):
+            for key in ("package_dirs", "base_link", "held_joints", "initial_pose", "srdf"):
                 if key in spec:
                     kw[key] = spec[key]
             if "tip_links" in spec:
                 kw["tip_links"] = tuple(spec["tip_links"])
-            return Robot.from_urdf(spec["urdf"], **kw)
+            return Robot.from_urdf(spec["urdf"], **kw, **tcp)
         if spec.get("name", "nextage") != "nextage":
             raise InputError(f"plan robot {spec!r}: unknown bundled robot (expected 'nextage')")
-        return Robot.nextage(chest=float(spec.get("chest", 0.0)))
+        return Robot.nextage(
+            chest=float(spec.get("chest", 0.0)), initial_pose=spec.get("initial_pose"), **tcp
+        )
 
     def part_poses(self, robot=None) -> dict[str, np.ndarray]:
         """T_world_part (T, 4, 4) of every part over the trajectory (T = samples).

@@ -59,6 +59,12 @@ class RobotSpec:
     base_link: str = "WAIST"
     tip_links: tuple[str, str] = ("RARM_TCP", "LARM_TCP")
     chest: float = 0.0
+    #: The home pose every plan starts from: 12 angles (rad) [RARM_JOINT0..5, LARM_JOINT0..5],
+    #: the name of a group state of the SRDF, or None (the SRDF's "initial", else zeros).
+    home: tuple[float, ...] | str | None = None
+    srdf: Path | None = None  # disabled collision pairs and group states (absolute)
+    #: T_tip_tcp (2, 4, 4) [right, left], m: the TCP relative to each tip link, or None.
+    tcp: np.ndarray | None = None
 
 
 BUNDLED_HAND = "robotiq_2f85"
@@ -185,6 +191,9 @@ _SCHEMA: dict[str, dict[str, str]] = {
         "base_link": "str",
         "tip_links": "str2",
         "chest": "float",
+        "home": "home",
+        "srdf": "path",
+        "tcp": "tcp",
     },
     "hand": {"name": "str", "file": "path"},
     "table": {"height": "length", "size": "lvec2", "center": "lvec2", "thickness": "length"},
@@ -317,7 +326,42 @@ class _Reader:
             return v if isinstance(v, bool) else self.fail(where, self._want("true or false", v))
         if kind == "pose":
             return self.pose(v, where)
+        if kind == "home":
+            return self.home(v, where)
+        if kind == "tcp":
+            return self.tcp(v, where)
         raise AssertionError(kind)
+
+    def home(self, v: Any, where: str) -> tuple[float, ...] | str:
+        """12 finite angles (rad), or a group-state name (checked when the robot is built)."""
+        if isinstance(v, str):
+            if not v:
+                self.fail(where, "an empty group state name")
+            return v
+        if not isinstance(v, list) or len(v) != 12:
+            self.fail(
+                where,
+                self._want("12 angles (rad) [RARM_JOINT0..5, LARM_JOINT0..5] or the name of "
+                           "an SRDF group state", v)
+                + (f" (a list of {len(v)})" if isinstance(v, list) else ""),
+            )  # fmt: skip
+        return tuple(self.number(x, f"{where}[{i}]") for i, x in enumerate(v))
+
+    def tcp(self, v: Any, where: str) -> np.ndarray:
+        """T_tip_tcp (2, 4, 4) [right, left]: one pose for both arms, or {right, left}."""
+        if isinstance(v, dict) and ("right" in v or "left" in v):
+            for key in v:
+                if key not in ("right", "left"):
+                    self.fail(
+                        f"{where}.{key}", "unknown key" + _did_you_mean(key, ("right", "left"))
+                    )
+            for arm in ("right", "left"):
+                if arm not in v:
+                    self.fail(f"{where}.{arm}", "missing: give both right and left, or one pose "
+                              "{ xyz, rpy } for both arms")  # fmt: skip
+            return np.stack([self.pose(v[arm], f"{where}.{arm}") for arm in ("right", "left")])
+        T = self.pose(v, where)
+        return np.stack([T, T.copy()])
 
     @staticmethod
     def _want(what: str, v: Any) -> str:
@@ -662,6 +706,12 @@ def task_from_dict(data: dict, path: Path | None = None) -> Task:
         r.fail("robot.urdf", 'robot.name = "urdf" needs robot.urdf = "path/to/robot.urdf"')
     if robot.urdf is not None:
         robot.name = "urdf"
+    if robot.srdf is not None and robot.name == "nextage":
+        r.fail(
+            "robot.srdf",
+            "the bundled Nextage has its own SRDF (urdf/nextage_open_2f85.srdf); another SRDF "
+            "goes with its own robot.urdf",
+        )
     hand = _hand(r, data.get("hand", {}))
     table_fields = r.table(data.get("table", {}), "table", _SCHEMA["table"])
     if min(table_fields.get("size", (1, 1))) <= 0:

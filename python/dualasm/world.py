@@ -104,7 +104,7 @@ class World:
         ``check``: the task's placement is checked (:meth:`check_placement`, ``tolerance``
         m) and a :class:`dualasm.TaskError` naming the field raised: parts that float above
         the table, sink into it, lie off it or overlap each other, a table the arms cannot
-        work on."""
+        work on, a home pose that collides (:meth:`check_home`)."""
         from .pipeline import make_robot
 
         robot = make_robot(task) if robot is None else robot
@@ -120,6 +120,8 @@ class World:
                 spots[name] = spec.spot
         fixtured = frozenset(n for n, p in task.parts.items() if not p.resting)
         world = cls(robot, hand, meshes, parts, poses, task.table, placements, spots, fixtured)
+        if check:
+            world.check_home(task.path)
         choices = world.placement_choices()
         first_error = None
         for choice in choices:  # the most probable automatic placement that passes the checks
@@ -236,6 +238,37 @@ class World:
                         "them)",
                     )
 
+    def check_home(self, path=None) -> None:
+        """Raise a :class:`dualasm.TaskError` naming ``robot.home`` and the colliding bodies
+        (link names, ``right_hand`` / ``left_hand``, ``table``, part names) unless the robot's
+        home pose (``robot.initial_pose``, where every plan starts) is free of collision: the
+        robot with this world's hands open, against itself (but the SRDF's disabled pairs),
+        the table and the parts whose table pose is given (automatic placements vary, and are
+        checked by the motion)."""
+        from .scene import Scene
+        from .task import TaskError
+
+        if self.robot is None:
+            return
+        scene = Scene(self.robot, self.hand)
+        self.table.add_to(scene)
+        for name, mesh in self.meshes.items():
+            if name not in self.placements:
+                scene.core.add_object(name, mesh, self.T_world_part[name])
+        q = self.robot.initial_pose
+        pairs = scene.colliding_pairs(q, {})
+        if not pairs:
+            return
+        shown = ", ".join(f"{a} with {b}" for a, b in pairs[:8])
+        more = f" and {len(pairs) - 8} more pairs" if len(pairs) > 8 else ""
+        angles = ", ".join(f"{x:.4g}" for x in q)
+        raise TaskError(
+            f"{path if path is not None else '<task>'}: robot.home: the home pose [{angles}] "
+            f"(rad) collides: {shown}{more}. Give robot.home = [12 angles] or the name of a "
+            "group state that is free of collision, or disable pairs that overlap by design in "
+            "robot.srdf"
+        )
+
     def _world_com(self, name: str) -> np.ndarray:
         T = self.T_world_part[name]
         return T[:3, :3] @ _centroid(self.meshes[name]) + T[:3, 3]
@@ -250,7 +283,7 @@ class World:
         h = self.table.height
         for arm in ("right", "left"):
             try:
-                chain = [self.robot.tip_link(arm)]
+                chain = [self.robot.tcp_link(arm)]
                 while True:
                     parent = model.link_parent(chain[-1])
                     if parent is None or model.link_arm(parent) != arm:

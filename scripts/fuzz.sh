@@ -8,6 +8,7 @@
 # inputs wherever it runs, so CI fails only on what a developer's run of the same commit finds.
 # New inputs go to build/fuzz/corpus/<name>/ (kept between runs, not committed); findings
 # to build/fuzz/findings/<name>-crash-... (copy a reproducer to tests/fuzz/findings/).
+# DUALASM_FUZZ_DIR replaces build/fuzz (two long runs at once each need their own).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 VENV=${DUALASM_VENV:-.venv}
@@ -16,7 +17,7 @@ seconds=${1:-60}
 shift || true
 harnesses=("$@")
 [ ${#harnesses[@]} -eq 0 ] && harnesses=(task mesh urdf srdf hand plan grasp_db)
-work=build/fuzz
+work=${DUALASM_FUZZ_DIR:-build/fuzz}
 mkdir -p "$work/findings" "$work/tmp"
 export TMPDIR="$PWD/$work/tmp"  # the harnesses' temporary folders (libFuzzer exits, no cleanup)
 failed=()

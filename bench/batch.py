@@ -21,6 +21,7 @@ import argparse
 import os
 import secrets
 import shutil
+import socket
 import statistics
 import subprocess
 import sys
@@ -28,7 +29,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from dualasm.batch import run_batch
+from dualasm.batch import ResultsTable
 from dualasm.task import bundled_tasks
 
 
@@ -46,11 +47,21 @@ def sweep(folder: Path, n: int) -> list[Path]:
     return files
 
 
-def timed(label: str, inputs, out: Path, db: Path, **kw) -> tuple[float, list[dict]]:
+def timed(label: str, inputs, out: Path, db: Path, *engine: str, env=None) -> tuple[float, list]:
+    """Run ``dualasm batch`` as a user does (its own process); (wall s, result rows)."""
     shutil.rmtree(out, ignore_errors=True)
+    env = {**(env or os.environ), "DUALASM_GRASP_DB": str(db)}
+    cmd = [sys.executable, "-m", "dualasm", "batch", *map(str, inputs), "-o", str(out), *engine]
     t0 = time.perf_counter()
-    rows = run_batch(inputs, out, grasp_db=str(db), **kw)
+    r = subprocess.run(cmd, env=env, capture_output=True, text=True)
     dt = time.perf_counter() - t0
+    if r.returncode not in (0, 4):  # 4: some task infeasible, still a finished batch
+        raise SystemExit(f"{label}: dualasm batch exited {r.returncode}: {r.stderr[-3000:]}")
+    table = ResultsTable(out / "results.sqlite")
+    try:
+        rows = table.rows()
+    finally:
+        table.close()
     bad = [r for r in rows if r["status"] != "success"]
     print(f"{label:<22} {len(rows):>3} tasks {dt:7.2f} s  {len(rows) / dt:6.3f} tasks/s"
           + (f"  ({len(bad)} not success)" if bad else ""), flush=True)  # fmt: skip
@@ -58,18 +69,22 @@ def timed(label: str, inputs, out: Path, db: Path, **kw) -> tuple[float, list[di
 
 
 def ray_head(tmp: Path):
+    """A Ray head on 127.0.0.1 with 2 CPUs: (address, env for its clients, stop command)."""
     ray = Path(sys.executable).with_name("ray")
     if not ray.exists():
-        return None, None
+        return None, None, None
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
     env = {**os.environ, "RAY_AUTH_TOKEN": secrets.token_hex(16), "RAY_USAGE_STATS_ENABLED": "0"}
-    cmd = [str(ray), "start", "--head", "--node-ip-address=127.0.0.1", "--port=6391",
-           "--num-cpus=2", "--include-dashboard=false", f"--temp-dir={tmp / 'ray'}"]  # fmt: skip
+    cmd = [str(ray), "start", "--head", "--node-ip-address=127.0.0.1", f"--port={port}",
+           "--num-cpus=2", "--include-dashboard=false", "--disable-usage-stats",
+           f"--temp-dir={tmp / 'ray-head'}"]  # fmt: skip
     r = subprocess.run(cmd, env=env, capture_output=True, text=True)
     if r.returncode != 0:
         print(f"ray head did not start: {r.stderr[-500:]}")
-        return None, None
-    os.environ["RAY_AUTH_TOKEN"] = env["RAY_AUTH_TOKEN"]
-    return "127.0.0.1:6391", (str(ray), env)
+        return None, None, None
+    return f"127.0.0.1:{port}", env, [str(ray), "stop", "--force"]
 
 
 PLAN_ONE = """
@@ -156,23 +171,23 @@ def main() -> None:
         inputs = sweep(tmp, n)
         if not a.quick:
             timed("warm-up (grasp DB)", [bundled_tasks()[k] for k in sorted(bundled_tasks())],
-                  tmp / "warm", db, workers=2)  # fmt: skip
-        t1, rows = timed("pool, 1 worker", inputs, tmp / "p1", db, workers=1)
-        t2, _ = timed("pool, 2 workers", inputs, tmp / "p2", db, workers=2)
+                  tmp / "warm", db, "--workers", "2")  # fmt: skip
+        t1, rows = timed("pool, 1 worker", inputs, tmp / "p1", db, "--workers", "1")
+        t2, _ = timed("pool, 2 workers", inputs, tmp / "p2", db, "--workers", "2")
         median = statistics.median(r["seconds"] for r in rows)
         print(f"2 workers / 1 worker: {t1 / t2:.2f}x (target >= 1.3x); median task {median:.2f} s")
         if not a.no_db:
             db_figures(tmp, 3 if a.quick else a.loads, 2 if a.quick else 8)
         if a.quick:
             return
-        address, stop = ray_head(tmp)
+        address, env, stop = ray_head(tmp)
         if address is None:
             print("ray: not installed or no head: Ray figures skipped")
             return
         try:
-            tr, _ = timed("ray, 2 CPUs", inputs, tmp / "ray", db, ray=address)
+            tr, _ = timed("ray, 2 CPUs", inputs, tmp / "ray-batch", db, "--ray", address, env=env)
         finally:
-            subprocess.run([stop[0], "stop", "--force"], env=stop[1], capture_output=True)
+            subprocess.run(stop, env=env, capture_output=True)
         overhead = (tr - t2) / n * 2  # s per task beyond the 2-worker pool, per CPU
         print(f"ray overhead per task: {overhead:+.3f} s = {100 * overhead / median:+.1f} % of "
               f"the median task (target <= 5 %)")  # fmt: skip

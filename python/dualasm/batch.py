@@ -285,11 +285,12 @@ def run_batch(
     reachable by its nodes at the same paths). Returns the results table's rows. Tasks
     recorded before are skipped. ``results``: where the results table lives (default
     ``out_dir/results.sqlite``; a PostgreSQL URL puts it on that server)."""
-    from .grasps.db import check_location
+    from .grasps.db import check_location, default_location
 
     tasks = collect_tasks(inputs)
-    if grasp_db is not None:
-        check_location(grasp_db)  # a server that does not connect fails here, not per task
+    # Resolved here: a Ray worker has its node's environment, not this process's.
+    grasp_db = str(default_location() if grasp_db is None else grasp_db)
+    check_location(grasp_db)  # a server that does not connect fails here, not per task
     out = Path(out_dir).absolute()
     out.mkdir(parents=True, exist_ok=True)
     engine = _RayEngine(ray, workers) if ray else None  # connects first: no work on a bad one
@@ -367,9 +368,7 @@ class _RayEngine:
                 try:
                     result = ray.get(ready[0])
                 except ray.exceptions.RayError as e:
-                    why = str(e).strip().splitlines()[0][:300]
-                    result = TaskResult(task.id, "failed", f"{type(e).__name__}: {why}", 0.0,
-                                        1 + RETRIES)  # fmt: skip
+                    result = TaskResult(task.id, "failed", _ray_reason(e), 0.0, 1 + RETRIES)
                 tally.finish(task, result, table, progress)
         except KeyboardInterrupt:
             for ref in refs:
@@ -377,6 +376,16 @@ class _RayEngine:
             raise
         finally:
             ray.shutdown()
+
+
+def _ray_reason(e: Exception) -> str:
+    """What failed in a Ray task: the task's own exception where Ray carries one (its
+    RayTaskError's first line is only Ray's header), else Ray's error (a dead worker)."""
+    cause = getattr(e, "cause", None)
+    if isinstance(cause, Exception):
+        return f"{type(cause).__name__}: {str(cause).strip()[:300]}"
+    lines = [ln for ln in str(e).strip().splitlines() if ln.strip()]
+    return f"{type(e).__name__}: {(lines[-1] if lines else '')[:300]}"
 
 
 class _Tally:

@@ -393,16 +393,21 @@ def _grasp_sets(world: World, grasp_db, task: Task | None = None, termination=No
 
     spec, seed = (task.grasps, task.seed) if task is not None else (GraspsSpec(), 0)
     settings = spec.settings(seed)
-    db = grasp_db if isinstance(grasp_db, GraspDB) else GraspDB(grasp_db)
-    return {
-        name: db.get_or_plan(
-            part,
-            hand=world.hand,
-            settings=settings,
-            termination=_within(termination, spec.time_budget),
-        )
-        for name, part in world.parts.items()
-    }
+    own = not isinstance(grasp_db, GraspDB)
+    db = GraspDB(grasp_db) if own else grasp_db
+    try:
+        return {
+            name: db.get_or_plan(
+                part,
+                hand=world.hand,
+                settings=settings,
+                termination=_within(termination, spec.time_budget),
+            )
+            for name, part in world.parts.items()
+        }
+    finally:
+        if own:  # a long-lived worker process must not gather open connections
+            db.close()
 
 
 def _grasp_reasons(gs) -> dict:

@@ -185,6 +185,11 @@ def test_ray_tasks_give_the_results_of_the_pool(tmp_path, ray_head):
     r = subprocess.run([*cmd, "-o", str(tmp_path / "ray"), "--ray", address], env=env,
                        capture_output=True, text=True, timeout=600)  # fmt: skip
     assert r.returncode == 0, r.stderr[-3000:]
+    # The Ray workers (started with the head's environment) used the driver's grasp DB.
+    from dualasm.grasps import GraspDB
+
+    with GraspDB(tmp_path / "g.sqlite") as db:
+        assert sorted({i.part_name for i in db.list()}) == ["block", "peg"]
     r = subprocess.run([*cmd, "-o", str(tmp_path / "pool"), "--workers", "1"], env=env,
                        capture_output=True, text=True, timeout=600)  # fmt: skip
     assert r.returncode == 0, r.stderr[-3000:]

@@ -399,3 +399,29 @@ def test_processes_opening_a_new_db_at_once_all_succeed(tmp_path):
             assert proc.returncode == 0 and out.strip() == "ok", err[-800:]
         with GraspDB(path) as d:
             d.check()
+
+
+def test_opening_the_db_again_keeps_this_process_locks(tmp_path, hand):
+    """SQLite's locks are POSIX locks, dropped when the process closes any descriptor of
+    the file. A second GraspDB of a file this process holds open (a batch worker's next task)
+    read its header with Python's open/close, so another process closing its connection
+    believed it was the last one, checkpointed and deleted the write-ahead log under this
+    one: a corrupt DB (seen under Ray). The -wal file must outlive that other process."""
+    p = tmp_path / "g.sqlite"
+    part = make_part((0.05, 0.03, 0.02), "box")
+    a = GraspDB(p)
+    try:
+        a.put(make_set(part, hand, 10, seed=0), part=part, hand=hand)
+        GraspDB(p).close()  # the same file again in this process
+        other = subprocess.run(
+            [sys.executable, "-c", "import sys; from dualasm.grasps import GraspDB\n"
+             "db = GraspDB(sys.argv[1]); db.list(); db.close()", str(p)],
+            capture_output=True, text=True, timeout=120,
+        )  # fmt: skip
+        assert other.returncode == 0, other.stderr[-1500:]
+        assert (tmp_path / "g.sqlite-wal").exists(), "another process thought it was the last"
+        assert len(a.list()) == 1
+    finally:
+        a.close()
+    with GraspDB(p) as d:
+        d.check()

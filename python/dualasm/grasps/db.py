@@ -149,6 +149,11 @@ MIGRATIONS: list[tuple[int, str, str]] = [
 
 _F8 = np.dtype("<f8")
 
+#: (st_dev, st_ino) → connections this process holds to that DB file. SQLite's locks are
+#: POSIX locks, which the OS drops when the process closes *any* descriptor of the file: so
+#: the file is read by Python (the header check) only while no connection holds it.
+_OPEN_FILES: dict[tuple[int, int], int] = {}
+
 
 def is_url(location) -> bool:
     """True if ``location`` names a PostgreSQL database (``postgresql://`` or
@@ -274,6 +279,9 @@ class GraspDB:
         except BaseException:
             self._conn.close()
             raise
+        self._key = self._file_key()
+        if self._key is not None:
+            _OPEN_FILES[self._key] = _OPEN_FILES.get(self._key, 0) + 1
 
     @property
     def readonly(self) -> bool:
@@ -375,7 +383,18 @@ class GraspDB:
     # ------------------------------------------------------------------ life cycle
     def close(self) -> None:
         """Close the connection (idempotent)."""
+        key, self._key = getattr(self, "_key", None), None
+        if key is not None:
+            left = _OPEN_FILES.get(key, 1) - 1
+            if left > 0:
+                _OPEN_FILES[key] = left
+            else:
+                _OPEN_FILES.pop(key, None)
         self._conn.close()
+
+    def __del__(self) -> None:
+        with contextlib.suppress(Exception):
+            self.close()
 
     def __enter__(self) -> GraspDB:
         return self
@@ -387,8 +406,19 @@ class GraspDB:
         return f"GraspDB({str(self.path)!r})"
 
     # ------------------------------------------------------------------ opening checks
+    def _file_key(self) -> tuple[int, int] | None:
+        try:
+            st = os.stat(self.path)
+        except OSError:
+            return None
+        return st.st_dev, st.st_ino
+
     def _check_header(self) -> None:
-        """Refuse a non-empty file that is not SQLite before SQLite touches it."""
+        """Refuse a non-empty file that is not SQLite before SQLite touches it (skipped while
+        this process holds a connection to it: checked then, and reading it now would drop
+        that connection's locks)."""
+        if _OPEN_FILES.get(self._file_key(), 0) > 0:
+            return
         try:
             with open(self.path, "rb") as f:
                 head = f.read(16)

@@ -16,6 +16,7 @@ void bind_motion_planner(py::module_& m);
 void bind_time_parameterization(py::module_& m);
 void bind_assembly_search(py::module_& m);
 void bind_rasterizer(py::module_& m);
+void bind_controller_export(py::module_& m);
 }  // namespace dualasm::bindings
 
 PYBIND11_MODULE(_core, m) {
@@ -36,4 +37,5 @@ PYBIND11_MODULE(_core, m) {
   bind_time_parameterization(m);
   bind_assembly_search(m);
   bind_rasterizer(m);
+  bind_controller_export(m);
 }

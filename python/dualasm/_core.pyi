@@ -6,7 +6,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AssemblyMotionResult', 'AssemblyMotionSegment', 'AssemblySearch', 'AssemblySolution', 'CallbackValidator', 'ClampedCubicSpline', 'Clearance', 'CollisionMesh', 'CollisionScene', 'DisabledCollision', 'FunnelStage', 'GroupState', 'HandDescription', 'HandError', 'HandModel', 'HandPiece', 'HeldParts', 'IkSolver', 'InputError', 'MeshDiagnostics', 'MeshError', 'MotionPlanResult', 'MotionPlanner', 'Rasterizer', 'RobotModel', 'SceneValidator', 'SearchResult', 'Srdf', 'SrdfError', 'StateValidator', 'Status', 'StraightLinePlanner', 'StraightLineResult', 'Termination', 'TimedPath', 'TriangleMesh', 'UrdfError', 'assembly_ik_seed', 'chord_length_parameters', 'densify_path', 'group_state_q12', 'ik_seed_tables_built', 'initial_pose', 'kdl_ik_batch', 'load_mesh', 'mesh_cache_size', 'path_length', 'plan_assembly_motion', 'read_hand_json', 'read_srdf_file', 'read_srdf_string', 'side_ok', 'symmetry_ok', 'time_optimal_trajectory', 'time_parameterize']
+__all__: list[str] = ['AssemblyMotionResult', 'AssemblyMotionSegment', 'AssemblySearch', 'AssemblySolution', 'CallbackValidator', 'ClampedCubicSpline', 'Clearance', 'CollisionMesh', 'CollisionScene', 'ControllerExport', 'DisabledCollision', 'FunnelStage', 'GripperEvent', 'GroupState', 'HandDescription', 'HandError', 'HandModel', 'HandPiece', 'HeldParts', 'IkSolver', 'InputError', 'JointTrajectory', 'JointTrajectoryPoint', 'MeshDiagnostics', 'MeshError', 'MotionPlanResult', 'MotionPlanner', 'Rasterizer', 'RobotModel', 'SceneValidator', 'SearchResult', 'Srdf', 'SrdfError', 'StateValidator', 'Status', 'StraightLinePlanner', 'StraightLineResult', 'Termination', 'TimedPath', 'TriangleMesh', 'UrdfError', 'assembly_ik_seed', 'build_controller_export', 'chord_length_parameters', 'densify_path', 'group_state_q12', 'ik_seed_tables_built', 'initial_pose', 'kdl_ik_batch', 'load_mesh', 'mesh_cache_size', 'path_length', 'plan_assembly_motion', 'read_hand_json', 'read_srdf_file', 'read_srdf_string', 'ros_duration', 'ros_export_files', 'side_ok', 'symmetry_ok', 'time_optimal_trajectory', 'time_parameterize', 'write_ros_export', 'yaml_double']
 class InputError(ValueError):
     pass
 class UrdfError(InputError):
@@ -1367,10 +1367,100 @@ class Rasterizer:
         Geometry nearer than znear is clipped, farther than zfar (m) not drawn. Raises
         InputError on sizes outside 1..8192 or a pose count that is not len(self).
         """
+class JointTrajectoryPoint:
+    """
+    One trajectory_msgs/JointTrajectoryPoint.
+    """
+    @property
+    def positions(self) -> list[float]:
+        """
+        rad, in joint_names order.
+        """
+    @property
+    def time_from_start(self) -> float:
+        """
+        s from the plan's first sample.
+        """
+    @property
+    def velocities(self) -> list[float]:
+        """
+        rad/s.
+        """
+class JointTrajectory:
+    """
+    One trajectory_msgs/JointTrajectory (header stamp zero).
+    """
+    def __len__(self) -> int:
+        ...
+    @property
+    def joint_names(self) -> list[str]:
+        """
+        The joints, in column order.
+        """
+    @property
+    def points(self) -> list[JointTrajectoryPoint]:
+        """
+        One JointTrajectoryPoint per sample.
+        """
+class GripperEvent:
+    """
+    A control_msgs/GripperCommand at a time.
+    """
+    DEFAULT_MAX_EFFORT: typing.ClassVar[float] = 100.0
+    def __repr__(self) -> str:
+        ...
+    @property
+    def max_effort(self) -> float:
+        """
+        N.
+        """
+    @property
+    def position(self) -> float:
+        """
+        m: the jaw width to reach.
+        """
+    @property
+    def time_from_start(self) -> float:
+        """
+        s.
+        """
+class ControllerExport:
+    """
+    A plan for a controller: three JointTrajectory and the gripper events per arm.
+    """
+    @property
+    def both_arms(self) -> JointTrajectory:
+        """
+        All twelve, [right 6, left 6].
+        """
+    @property
+    def grippers(self) -> typing.Annotated[list[list[GripperEvent]], "FixedSize(2)"]:
+        """
+        [right events, left events], each in time order.
+        """
+    @property
+    def left_arm(self) -> JointTrajectory:
+        """
+        The six LARM joints.
+        """
+    @property
+    def right_arm(self) -> JointTrajectory:
+        """
+        The six RARM joints.
+        """
 def assembly_ik_seed(seed: typing.SupportsInt | typing.SupportsIndex, arm: typing.SupportsInt | typing.SupportsIndex, part: typing.SupportsInt | typing.SupportsIndex, grasp: typing.SupportsInt | typing.SupportsIndex, candidate: typing.SupportsInt | typing.SupportsIndex, pose: typing.SupportsInt | typing.SupportsIndex) -> int:
     """
     The IK seed the search gives one target (arm 0 right / 1 left, part 0 A / 1 B,
     candidate -1 for table poses, pose 0 pre-grasp, 1 grasp, 2 assembly, 3 pre-assembly).
+    """
+def build_controller_export(times: typing.Any, q: typing.Any, segments: collections.abc.Sequence[tuple[typing.SupportsInt | typing.SupportsIndex, typing.SupportsInt | typing.SupportsIndex]], gripper_widths: typing.Any, joint_names: collections.abc.Sequence[str]) -> ControllerExport:
+    """
+    The controller export of a trajectory: times (T,) s non-decreasing; q (T, 12) rad
+    [right 6, left 6]; segments [(start, end)] sample index spans (empty: the whole
+    trajectory); gripper_widths (T, 2) m [right, left]; joint_names the 12 names in q's order.
+    Velocities (rad/s) are central differences within each segment, 0 at its ends; a gripper
+    event at t = 0 and whenever a jaw starts moving, to the width it reaches, at
+    GripperEvent.DEFAULT_MAX_EFFORT N. InputError names the argument on a wrong size or a non-finite value.
     """
 def chord_length_parameters(waypoints: typing.Any) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
     """
@@ -1444,6 +1534,14 @@ def read_srdf_string(xml: str, model: RobotModel, source: str = '<string>') -> S
     """
     read_srdf_file for SRDF text; source names it.
     """
+def ros_duration(seconds: typing.SupportsFloat | typing.SupportsIndex) -> tuple[int, int]:
+    """
+    (sec, nanosec) of a time in s, rounded to the nearest ns.
+    """
+def ros_export_files(export: ControllerExport) -> dict:
+    """
+    {file name: YAML text}: right_arm.yaml, left_arm.yaml, both_arms.yaml, grippers.yaml.
+    """
 def side_ok(arm: str, p_world: typing.Any, margin: typing.SupportsFloat | typing.SupportsIndex) -> bool:
     """
     Side constraint: the point p_world (3,) m of the part held by arm lies on that arm's
@@ -1470,5 +1568,15 @@ def time_parameterize(waypoints: typing.Any, velocity_limits: typing.Any, accele
     `validator` (None: no check) and within max_deviation rad of the polyline, else the
     exact timing stopping at each waypoint (exact = True). Duplicate waypoints are dropped.
     GIL released.
+    """
+def write_ros_export(export: ControllerExport, folder: str) -> dict:
+    """
+    Write ros_export_files into folder (created), through a temporary folder inside it so no
+    file is left half written. InputError if folder exists and is not a folder. Returns
+    {file name: path}.
+    """
+def yaml_double(x: typing.SupportsFloat | typing.SupportsIndex) -> str:
+    """
+    The shortest text YAML reads back as the float x, bit for bit.
     """
 __version__: str = '0.1.0'

@@ -2,10 +2,12 @@
 // and 2F-85 (hand.json), build the collision scene (table, hands), solve IK for two key TCP
 // poses (both hands above the parts' table positions, pointing down), plan a collision-free
 // 12-D motion from the initial pose (the SRDF's group state "initial") to them and time it
-// (TOPP-RA within the URDF velocity limits). Prints what it did; exits non-zero if anything
-// fails.
+// (TOPP-RA within the URDF velocity limits), then build its controller export (ROS
+// JointTrajectory per arm and both, dualasm/io/controller_export.h). Prints what it did; exits
+// non-zero if anything fails.
 #include <dualasm/collision/collision_scene.h>
 #include <dualasm/collision/hand_model.h>
+#include <dualasm/io/controller_export.h>
 #include <dualasm/io/hand_json.h>
 #include <dualasm/io/srdf.h>
 #include <dualasm/kinematics/ik_solver.h>
@@ -98,5 +100,17 @@ int main() {
   std::printf("timing: %s, %.2f s, %td samples every %.0f ms, %ld in collision\n",
               to_string(trajectory.status), trajectory.duration(), trajectory.t.size(),
               1e3 * timing.dt * trajectory.slowdown, invalid);
-  return trajectory.status == Status::Success && invalid == 0 ? 0 : 1;
+  if (trajectory.status != Status::Success || invalid != 0) return 1;
+
+  // What a ROS controller takes: JointTrajectory per arm and for both, grippers held open.
+  std::vector<std::string> names = robot->joint_names(Arm::Right);
+  for (const auto& n : robot->joint_names(Arm::Left)) names.push_back(n);
+  const Eigen::MatrixXd widths = Eigen::MatrixXd::Constant(trajectory.t.size(), 2, 0.085);
+  const ControllerExport out =
+      build_controller_export(trajectory.t, trajectory.q, {}, widths, names);
+  std::printf(
+      "export: right_arm %zu, left_arm %zu, both_arms %zu points; %zu + %zu gripper events\n",
+      out.right_arm.points.size(), out.left_arm.points.size(), out.both_arms.points.size(),
+      out.grippers[0].size(), out.grippers[1].size());
+  return 0;
 }

@@ -24,7 +24,8 @@ add_test(NAME consumer_build_and_run
     -DSRC=${CMAKE_CURRENT_SOURCE_DIR}/consumer -DBIN=${CMAKE_CURRENT_BINARY_DIR}/consumer
     -DPROGRAM=consumer -DARGS=${PROJECT_SOURCE_DIR}/urdf/nextage_open_2f85.urdf
     -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
-# The cell-controller example (examples/cpp): IK for key poses and a 12-D plan, in C++ only.
+# The cell-controller example (examples/cpp): IK for key poses, a 12-D plan and its controller
+# export, in C++ only.
 add_test(NAME example_cell_controller
   COMMAND ${CMAKE_COMMAND} -DPYTHON=${Python_EXECUTABLE}
     -DSRC=${PROJECT_SOURCE_DIR}/examples/cpp -DBIN=${CMAKE_CURRENT_BINARY_DIR}/example

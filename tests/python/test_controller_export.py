@@ -4,6 +4,7 @@ back by PyYAML."""
 
 from __future__ import annotations
 
+import copy
 from pathlib import Path
 
 import numpy as np
@@ -11,7 +12,7 @@ import pytest
 import yaml
 
 from dualasm import _core
-from dualasm.export import controller_export
+from dualasm.export import controller_export, export_plan, ros_messages
 
 
 def reference_velocities(traj) -> np.ndarray:
@@ -101,3 +102,16 @@ def test_bad_sizes_name_the_argument(plan):
     ):
         with pytest.raises(_core.InputError, match=needle):
             _core.build_controller_export(**{**args, key: bad})
+
+
+def test_tiny_and_huge_values_survive_the_files(plan, tmp_path):
+    """YAML 1.1 reads "1e-05" as a string: the files must still hold floats equal to the plan."""
+    p = copy.deepcopy(plan)
+    p.trajectory.q[3, 0] = 1e-05
+    p.trajectory.q[4, 7] = -2e-07
+    messages = ros_messages(p)
+    written = export_plan(p, tmp_path)
+    for name, message in messages.items():
+        assert yaml.safe_load(written[name].read_text()) == message
+    pos = messages["both_arms.yaml"]["points"][3]["positions"]
+    assert pos[0] == 1e-05 and "1.0e-05" in written["both_arms.yaml"].read_text()

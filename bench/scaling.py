@@ -36,8 +36,8 @@ GRID = [
     {"search.level": 2},
     {"search.spins": 4},
     {"search.spins": 16},
-    {"grasps.max_grasps": 25},
-    {"grasps.max_grasps": 100},
+    {"grasps.max_grasps": 150},
+    {"grasps.max_grasps": 300},
 ]
 
 

@@ -359,12 +359,20 @@ class _RayEngine:
     def run(self, todo, out, table, workers, pictures, grasp_db, progress, skipped: int):
         ray = self.ray
         remote = ray.remote(max_retries=RETRIES, num_cpus=1)(plan_one)
-        refs = {remote.remote(t, str(out), pictures, grasp_db): t for t in todo}
+        # A window of tasks in flight, not the whole batch: each wait scans the refs it is
+        # given, so 100,000 at once would make the driver quadratic (and hold them all).
+        window = max(16, 4 * int(ray.cluster_resources().get("CPU", workers or 1)))
+        queue = iter(todo)
+        refs: dict = {}
         tally = _Tally(len(todo), skipped)
         try:
+            for t in itertools.islice(queue, window):
+                refs[remote.remote(t, str(out), pictures, grasp_db)] = t
             while refs:
                 ready, _ = ray.wait(list(refs), num_returns=1)
                 task = refs.pop(ready[0])
+                for t in itertools.islice(queue, 1):
+                    refs[remote.remote(t, str(out), pictures, grasp_db)] = t
                 try:
                     result = ray.get(ready[0])
                 except ray.exceptions.RayError as e:

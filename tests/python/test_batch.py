@@ -198,7 +198,11 @@ def test_ray_tasks_give_the_results_of_the_pool(tmp_path, ray_head):
     for task_id, _, _ in ray_rows:
         a = dualasm.Plan.load(tmp_path / "ray" / task_id).to_json(include_timings=False)
         b = dualasm.Plan.load(tmp_path / "pool" / task_id).to_json(include_timings=False)
-        assert a == b
+        if a != b:  # name the first differing line, not two truncated blobs
+            import difflib
+
+            diff = list(difflib.unified_diff(a.splitlines(), b.splitlines(), lineterm="", n=2))
+            raise AssertionError(f"{task_id}: ray and pool plans differ:\n" + "\n".join(diff[:40]))
 
 
 def test_an_unreachable_ray_address_is_bad_input_before_any_work(tmp_path):

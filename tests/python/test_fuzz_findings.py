@@ -121,3 +121,54 @@ def test_a_ply_header_counting_beyond_its_file_is_a_mesh_error(tmp_path):
                        timeout=60, preexec_fn=cap)  # fmt: skip
     assert r.returncode == 0, (r.returncode, r.stderr[-500:])
     assert "PLY header declares elements needing" in r.stdout
+
+
+def _in_child(code: str, path: Path, cap_bytes: int | None = None):
+    """Run ``code`` on ``path`` in a child (a crash or abort fails the test, not the run),
+    optionally capped in address space."""
+    import resource
+    import subprocess
+    import sys
+
+    def cap():
+        if cap_bytes:
+            resource.setrlimit(resource.RLIMIT_AS, (cap_bytes, cap_bytes))
+
+    return subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True,
+                          text=True, timeout=60, preexec_fn=cap)  # fmt: skip
+
+
+def test_an_off_header_counting_beyond_its_file_is_a_mesh_error(tmp_path):
+    """A 90-byte OFF file whose vertex count has 66 digits made assimp take 2.6 GB (the 30-min
+    fuzz run of issue 14): capped at 1 GiB here, so a regression fails."""
+    data = (REPO / "tests" / "fuzz" / "findings" / "mesh-oom-off-vertex-count").read_bytes()
+    path = tmp_path / "count.off"
+    path.write_bytes(data[1:])  # the harness's first byte picks the format ("f": OFF)
+    code = (
+        "import sys, dualasm\n"
+        "try:\n    dualasm.load_mesh(sys.argv[1])\n"
+        "except dualasm.MeshError as e:\n    print('MeshError:', e); sys.exit(0)\n"
+        "sys.exit(1)\n"
+    )
+    r = _in_child(code, path, cap_bytes=1 << 30)
+    assert r.returncode == 0, (r.returncode, r.stderr[-500:])
+    assert "OFF header" in r.stdout and "cannot fit in the file's" in r.stdout
+
+
+def test_a_percent_in_a_urdf_value_is_a_urdf_error_not_a_crash(tmp_path):
+    """urdfdom put a box size holding '%' conversions into a printf format string: SIGSEGV
+    (the 30-min fuzz run of issue 14)."""
+    (tmp_path / "urdf").mkdir()
+    (tmp_path / "meshes").symlink_to(REPO / "meshes")
+    path = tmp_path / "urdf" / "robot.urdf"
+    path.write_bytes((REPO / "tests" / "fuzz" / "findings" / "urdf-crash-percent-in-a-value")
+                     .read_bytes())  # fmt: skip
+    code = (
+        "import sys, dualasm\n"
+        "try:\n    dualasm.Robot.from_urdf(sys.argv[1])\n"
+        "except dualasm.UrdfError as e:\n    print('UrdfError:', e); sys.exit(0)\n"
+        "sys.exit(1)\n"
+    )
+    r = _in_child(code, path)
+    assert r.returncode == 0, (r.returncode, r.stderr[-500:])
+    assert "robot.urdf" in r.stdout

@@ -58,14 +58,28 @@ urdf::ModelInterfaceSharedPtr parse_urdf(const std::string& xml, const std::stri
   std::lock_guard<std::mutex> lock(mutex);
   CaptureErrors capture;
   console_bridge::OutputHandler* previous = console_bridge::getOutputHandler();
-  console_bridge::useOutputHandler(&capture);
+  const console_bridge::LogLevel previous_level = console_bridge::getLogLevel();
+  // urdfdom puts text from the file into printf format strings ("Unable to parse component
+  // [" + value + "]..."): a '%' in the file is then a conversion that reads garbage (a crash
+  // found by fuzzing). console_bridge formats only for a handler at a level it logs, so such a
+  // file is parsed with logging off, and its messages are lost.
+  const bool unsafe = xml.find('%') != std::string::npos;
+  if (unsafe) {
+    console_bridge::noOutputHandler();
+    console_bridge::setLogLevel(console_bridge::CONSOLE_BRIDGE_LOG_NONE);
+  } else {
+    console_bridge::useOutputHandler(&capture);
+  }
   urdf::ModelInterfaceSharedPtr model;
   try {
     model = urdf::parseURDF(xml);
   } catch (const std::exception& e) {
     capture.messages += std::string("  ") + e.what() + "\n";
   }
+  console_bridge::setLogLevel(previous_level);
   console_bridge::useOutputHandler(previous);
+  if (unsafe && !model)
+    capture.messages += "  (urdfdom's own messages are not shown for a file holding '%')\n";
   console = capture.messages;
   if (!model) {
     throw UrdfError(source + ": not a valid URDF" +

@@ -149,6 +149,19 @@ TEST(MeshHardening, PlyCountsBeyondTheFileAreAMeshError) {
       "not a whole number");
 }
 
+// assimp's OFF reader allocates for the header's counts first: "333...3 1 0" (66 digits) in a
+// 90-byte file took 2.6 GB (libFuzzer's out-of-memory). The counts must fit in the file.
+TEST(MeshHardening, OffCountsBeyondTheFileAreAMeshError) {
+  const std::string huge = "\n" + std::string(66, '3') + " 1 0\n\x03 0 0\n1 0 0\n0 1 0\n 7\n";
+  std::string msg = mesh_error(write(huge, "huge_count.off"));
+  EXPECT_MENTIONS(msg, "huge_count.off");
+  EXPECT_MENTIONS(msg, "OFF header");
+  msg = mesh_error(write("OFF\n# a comment\n99999999 1 0\n0 0 0\n3 0 0 0\n", "many.OFF"));
+  EXPECT_MENTIONS(msg, "99999999 vertices and 1 faces cannot fit");
+  const auto m = load_mesh(write("OFF\n3 1 0\n0 0 0\n0.1 0 0\n0 0.1 0\n3 0 1 2\n", "tri.off"));
+  EXPECT_EQ(m.faces.rows(), 1);
+}
+
 TEST(MeshHardening, AsciiPlyWithTrueCountsLoads) {
   const std::string ply =
       "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"

@@ -417,3 +417,21 @@ TEST(UrdfTree, LinkWithTwoParentsIsAUrdfErrorNamingLinkAndBothJoints) {
   EXPECT_MENTIONS(msg, "\"L2\"");
   EXPECT_MENTIONS(msg, ".urdf");
 }
+
+// urdfdom builds printf format strings from the file's text ("Unable to parse component [" +
+// value + "] ..."): '%' conversions there read garbage through console_bridge (SIGSEGV, found
+// by fuzzing). The file is now parsed with urdfdom's logging off and is a plain UrdfError.
+TEST(UrdfText, PercentConversionsInValuesAreAUrdfErrorNotACrash) {
+  ToySpec s;
+  s.collisions =
+      "<collision><geometry><box size=\"%s%s%s%s%n%n 0.05 0.05\"/></geometry></collision>";
+  EXPECT_MENTIONS(load_error(s), "R3");
+  // A '%' elsewhere (a link name) in an otherwise valid robot still loads.
+  std::string xml = toy_urdf();
+  const std::string from = "<link name=\"base\"/>";
+  xml.replace(xml.find(from), from.size(),
+              "<link name=\"base\"/><link name=\"100%\"/>"
+              "<joint name=\"pct\" type=\"fixed\"><parent "
+              "link=\"base\"/><child link=\"100%\"/></joint>");
+  EXPECT_NO_THROW(RobotModel::from_urdf_file(write_urdf(xml, "_name"), toy_options()));
+}

@@ -328,10 +328,7 @@ def _plan_placed(
             )
             return result_plan
         result_plan.status = Status.infeasible
-        result_plan.message = (
-            f"no motion for the best {tried} assembly poses (last failure: segment "
-            f"'{motion.failed_segment}', {motion.status})"
-        )
+        result_plan.message = motion_failure_message(motion, tried)
         return result_plan
     timings["verify"] = timings.get("verify", 0.0) + verify_time
     progress.start("verify", "dense re-check of the trajectory")
@@ -343,6 +340,21 @@ def _plan_placed(
     result_plan.status = Status.success
     result_plan.message = ""
     return result_plan
+
+
+def motion_failure_message(motion, tried: int) -> str:
+    """Why no motion was planned: the last failed segment and its status, and for a start or
+    goal in collision the bodies that touch there (link, hand, table or part names)."""
+    text = (f"no motion for the best {tried} assembly poses (last failure: segment "
+            f"'{motion.failed_segment}', {motion.status}")  # fmt: skip
+    seg = next((s for s in motion.segments if s.name == motion.failed_segment), None)
+    pairs = list(getattr(seg, "colliding_pairs", None) or [])
+    where = {Status.invalid_start: "its start", Status.invalid_goal: "its goal"}.get(motion.status)
+    if where and pairs:
+        shown = ", ".join(f"{a} with {b}" for a, b in pairs[:6])
+        more = f" and {len(pairs) - 6} more pairs" if len(pairs) > 6 else ""
+        text += f"; {where} collides: {shown}{more}"
+    return text + ")"
 
 
 def _placement_name(world: World, choice: dict) -> str:

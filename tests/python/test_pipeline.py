@@ -140,3 +140,33 @@ def test_a_part_in_millimetres_plans_like_the_same_part_in_metres(tmp_path):
     plan = dualasm.plan(task, grasp_db=tmp_path / "g.sqlite")
     assert plan.status == dualasm.Status.success, plan.message
     assert plan.parts["peg"].scale == pytest.approx(0.001)
+
+
+def test_a_start_in_collision_names_the_bodies_in_the_plan_message():
+    """Issue 15: an invalid start said only 'invalid_start'; the message names what touches."""
+    import numpy as np
+
+    from dualasm import Status
+    from dualasm.assembly_motion import MotionPlan, MotionSegment, SegmentName
+    from dualasm.pipeline import motion_failure_message
+
+    def seg(name, status, pairs):
+        return MotionSegment(name, "plan", status, "", np.zeros((0, 12)), None, np.zeros(2),
+                             ("", ""), 0.0, 0.0, 0.0, pairs)  # fmt: skip
+
+    pairs = [("RARM_JOINT5_Link", "table"), ("right_hand", "block")]
+    motion = MotionPlan(Status.invalid_start,
+                        [seg(SegmentName.TO_PREGRASP, Status.success, []),
+                         seg(SegmentName.APPROACH, Status.invalid_start, pairs)],
+                        None, np.zeros((0, 2)), 0.1, SegmentName.APPROACH)  # fmt: skip
+    text = motion_failure_message(motion, 3)
+    assert "best 3 assembly poses" in text and "invalid_start" in text
+    assert "its start collides: RARM_JOINT5_Link with table, right_hand with block" in text
+    nine = [("a", str(k)) for k in range(9)]
+    many = MotionPlan(Status.invalid_goal, [seg(SegmentName.INSERT, Status.invalid_goal, nine)],
+                      None, np.zeros((0, 2)), 0.1, SegmentName.INSERT)  # fmt: skip
+    assert "its goal collides: a with 0" in motion_failure_message(many, 1)
+    assert "and 3 more pairs" in motion_failure_message(many, 1)
+    other = MotionPlan(Status.infeasible, [seg(SegmentName.INSERT, Status.infeasible, [])], None,
+                       np.zeros((0, 2)), 0.1, SegmentName.INSERT)  # fmt: skip
+    assert "collides" not in motion_failure_message(other, 1)

@@ -179,7 +179,10 @@ def ray_head(tmp_path_factory):
 
 def test_ray_tasks_give_the_results_of_the_pool(tmp_path, ray_head):
     address, env = ray_head
-    sweep = sweep_file(tmp_path, "[sweep]\nseed = [0, 1]")
+    # Seeded plans are equal whenever the work fits its budget: a wall-clock budget that binds
+    # on a loaded machine (two tasks at once under Ray, one in the pool) cut the search's
+    # candidates from 336 to 151 once. The budget is made roomy so it only caps.
+    sweep = sweep_file(tmp_path, '[sweep]\nseed = [0, 1]\n"search.time_budget" = [300.0]')
     env = {**env, "DUALASM_GRASP_DB": str(tmp_path / "g.sqlite")}
     cmd = [sys.executable, "-m", "dualasm", "batch", str(sweep), "--json"]
     r = subprocess.run([*cmd, "-o", str(tmp_path / "ray"), "--ray", address], env=env,

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import _core
+from . import _checks, _core
 from ._paths import data_dir
 from .hand import Hand, as_hand
 from .plan import FunnelStage
@@ -747,6 +747,11 @@ def search_assembly(
     score. The result is the same for any ``workers`` and deterministic for a ``seed``; an
     infeasible task returns ``Status.infeasible`` with the funnel, not an exception.
     """
+    if not isinstance(task, AssemblyTask):
+        raise _core.InputError(
+            f"task must be a dualasm.AssemblyTask, got {type(task).__name__} (build one with "
+            "AssemblyTask(...) or plan a task file with dualasm.plan)"
+        )
     if method not in METHODS:
         raise _core.InputError(f"method must be one of {METHODS}, got {method!r}")
     if termination is not None and not isinstance(termination, _core.Termination):
@@ -770,7 +775,7 @@ def search_assembly(
     order = [] if candidates is None else [int(c) for c in candidates]
     raw = engine.search(
         method,
-        seed=int(seed),
+        seed=_checks.seed(seed),
         workers=int(workers),
         max_solutions=int(max_solutions),
         termination=termination,

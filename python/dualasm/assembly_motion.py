@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from . import _core
+from . import _checks, _core
 from .motion import StateValidator, Status, Termination, _termination, as_validator
 from .plan import Segment, SegmentName, Trajectory
 from .timing import _limits12
@@ -197,7 +197,7 @@ def plan_assembly_motion(
     ``segment_time_budget``); ``seed`` overrides the task's.
     """
     robot = task.robot
-    seed = task.seed if seed is None else int(seed)
+    seed = _checks.seed(task.seed if seed is None else seed)
     q_home = robot.initial_pose if task.q_home is None else robot._q12(task.q_home, "q_home")
     sol = {
         k: robot._q12(getattr(solution, k), f"solution.{k}")

@@ -70,9 +70,17 @@ def check_file_path(path: str | PathLike, what: str, error=None) -> str:
     path only up to it, and load another file), is a directory or is not a regular file
     (a FIFO would block the reader). A missing file is left to the loader to report."""
     error = _core.MeshError if error is None else error
+    if not isinstance(path, (str, bytes, PathLike)):
+        raise error(f"{what} must be a path (str or os.PathLike), got {type(path).__name__}")
     text = os.fsdecode(os.fspath(path))
     if "\x00" in text:
         raise error(f"{what} {text!r}: the path contains a NUL byte")
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        raise error(
+            f"{what} {text!r}: the path is not valid UTF-8, which the loaders need; rename it"
+        ) from None
     try:
         st = os.stat(text)
     except OSError:

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from . import _core
+from . import _checks, _core
 from .plan import Trajectory  # the one trajectory type, re-exported (dualasm.Trajectory)
 
 Status = _core.Status
@@ -171,7 +171,7 @@ def plan_motion(
         q_goal,
         planner=planner,
         termination=_termination(termination),
-        seed=int(seed),
+        seed=_checks.seed(seed),
         range=float(range),
         goal_bias=float(goal_bias),
         resolution=float(resolution),

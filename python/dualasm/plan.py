@@ -607,15 +607,19 @@ class Plan:
     @classmethod
     def load(cls, path: str | PathLike) -> Plan:
         """Read a plan from ``plan.json`` (or the folder holding it)."""
+        if not isinstance(path, (str, PathLike)):
+            raise InputError(f"plan file must be a path, got {type(path).__name__}")
         p = Path(path)
-        if p.is_dir():
-            p = p / PLAN_FILE
-        if not p.is_file():
-            raise InputError(f"plan file not found: {p}")
         try:
+            if p.is_dir():
+                p = p / PLAN_FILE
+            if not p.is_file():
+                raise InputError(f"plan file not found: {p}")
             d = json.loads(p.read_text(encoding="utf-8"))
         except (json.JSONDecodeError, UnicodeDecodeError) as e:
             raise InputError(f"{p}: not valid JSON ({e})") from None
+        except OSError as e:  # a name too long, a path through a file, no permission
+            raise InputError(f"plan file {p}: {e.strerror}") from None
         except RecursionError:
             raise InputError(f"{p}: not valid JSON (nested too deeply)") from None
         return cls.from_dict(d, base_dir=p.parent, where=str(p))

@@ -8,7 +8,7 @@ from os import PathLike
 
 import numpy as np
 
-from . import _core
+from . import _checks, _core
 from ._paths import data_dir
 
 ARMS = ("right", "left")
@@ -267,7 +267,7 @@ class Robot:
             q_seed=q_seed,
             termination=termination,
             max_attempts=max_attempts,
-            seed=seed,
+            seed=_checks.seed(seed),
         )
 
     def ik_batch(
@@ -295,7 +295,7 @@ class Robot:
             q_seed=q_seed,
             termination=termination,
             max_attempts=max_attempts,
-            seed=seed,
+            seed=_checks.seed(seed),
             workers=workers,
         )
         return Q, ok

@@ -57,6 +57,11 @@ EXPECTED = {
         if has("fcl")
         else [r"python-fcl unavailable"]
     ),
+    "bad_input.py": [
+        r"^\| class \| variants \| typed \| result \| wrong \| untyped \| crash \| hang \|",
+        r"^\| viewer \| \d+ \| \d+ \| \d+ \| 0 \| 0 \| 0 \| 0 \| \d+ \|",
+        r"^\| \*\*all\*\* \| \d+ \|",
+    ],
     "batch.py": [
         rf"^pool, 1 worker\s+2 tasks\s+{NUM} s\s+{NUM} tasks/s",
         rf"^pool, 2 workers\s+2 tasks\s+{NUM} s\s+{NUM} tasks/s",

@@ -17,44 +17,10 @@ import time
 from pathlib import Path
 
 import pytest
+from _sweep import collada
 
 ROOT = Path(__file__).resolve().parents[2]
 NEXTAGE = ROOT / "urdf" / "nextage_open_2f85.urdf"
-
-TRIANGLE = (
-    '<library_geometries><geometry id="g"><mesh>'
-    '<source id="p"><float_array id="pa" count="9">0 0 0 1 0 0 0 1 0</float_array>'
-    '<technique_common><accessor source="#pa" count="3" stride="3">'
-    '<param name="X" type="float"/><param name="Y" type="float"/><param name="Z" type="float"/>'
-    "</accessor></technique_common></source>"
-    '<vertices id="v"><input semantic="POSITION" source="#p"/></vertices>'
-    '<triangles count="1"><input semantic="VERTEX" source="#v" offset="0"/><p>0 1 2</p>'
-    "</triangles></mesh></geometry></library_geometries>"
-)
-
-
-def collada(nodes: int, geometry: bool = True, children: int = 0) -> str:
-    """A COLLADA document with `nodes` nested <node> elements (each with `children` leaves)."""
-    parts = [
-        '<?xml version="1.0" encoding="utf-8"?>\n'
-        '<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">'
-        '<asset><unit meter="1"/><up_axis>Z_UP</up_axis></asset>',
-        TRIANGLE if geometry else "",
-        '<library_visual_scenes><visual_scene id="s">',
-    ]
-    for i in range(nodes):
-        parts.append(f'<node id="n{i}" name="n{i}"><translate>0 0 0.01</translate>')
-        parts += [
-            f'<node id="c{i}_{k}"><translate>0.1 0 0</translate></node>' for k in range(children)
-        ]
-    if geometry:
-        parts.append('<instance_geometry url="#g"/>')
-    parts.append("</node>" * nodes)
-    parts.append(
-        '</visual_scene></library_visual_scenes><scene><instance_visual_scene url="#s"/></scene>'
-        "</COLLADA>\n"
-    )
-    return "".join(parts)
 
 
 def run_variant(code: str, timeout: float = 120.0) -> str:

@@ -60,19 +60,22 @@ void check_counts(const std::string& path, const Header& h) {
                    " after the header (a truncated file or a wrong count)");
 }
 
-/// Reads binary values of the header's byte order.
+/// Reads the values of the body: binary in the header's byte order, or ASCII tokens.
 class Reader {
  public:
   Reader(const std::string& path, const Header& h)
-      : path_(path), in_(path, std::ios::binary), swap_(h.format == "binary_big_endian") {
+      : path_(path),
+        in_(path, std::ios::binary),
+        ascii_(h.format == "ascii"),
+        swap_(h.format == "binary_big_endian") {
     in_.seekg(static_cast<std::streamoff>(h.body_offset));
   }
 
   double value(const std::string& type) {
+    if (ascii_) return token();
     unsigned char b[8];
     const std::size_t n = type_size(type);
-    if (!in_.read(reinterpret_cast<char*>(b), static_cast<std::streamsize>(n)))
-      fail(path_, "the PLY data ends before the header's elements do (truncated file)");
+    if (!in_.read(reinterpret_cast<char*>(b), static_cast<std::streamsize>(n))) truncated();
     if (swap_) std::reverse(b, b + n);
     if (type == "float" || type == "float32") return as<float>(b);
     if (type == "double" || type == "float64") return as<double>(b);
@@ -91,8 +94,23 @@ class Reader {
     std::memcpy(&v, b, sizeof v);
     return static_cast<double>(v);
   }
+  [[noreturn]] void truncated() const {
+    fail(path_, "the PLY data ends before the header's elements do (truncated file)");
+  }
+
+  double token() {
+    std::string word;
+    if (!(in_ >> word)) truncated();
+    char* end = nullptr;
+    const double x = std::strtod(word.c_str(), &end);
+    if (end == word.c_str() || *end != '\0')
+      fail(path_, "the PLY data holds \"" + word.substr(0, 40) + "\" where a number belongs");
+    return x;
+  }
+
   std::string path_;
   std::ifstream in_;
+  bool ascii_;
   bool swap_;
 };
 
@@ -123,16 +141,19 @@ bool read_header(const std::string& path, Header& header) {
       words >> p.name;
       header.elements.back().properties.push_back(p);
     } else if (key == "end_header") {
+      if (header.format != "ascii" && header.format != "binary_little_endian" &&
+          header.format != "binary_big_endian")
+        fail(path, "PLY header: format \"" + header.format.substr(0, 40) +
+                       "\" is not ascii, binary_little_endian or binary_big_endian");
       header.body_offset = static_cast<unsigned long long>(in.tellg());
       check_counts(path, header);
       return true;
     }
   }
-  return true;  // no end_header: assimp reports the malformed file
+  fail(path, "the PLY header has no end_header line");
 }
 
-std::vector<std::array<double, 3>> read_binary_corners(const std::string& path,
-                                                       const Header& header) {
+std::vector<std::array<double, 3>> read_corners(const std::string& path, const Header& header) {
   Reader r(path, header);
   std::vector<std::array<double, 3>> vertices, corners;
   for (const Element& e : header.elements) {

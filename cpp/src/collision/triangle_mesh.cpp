@@ -21,6 +21,7 @@
 
 #include "dualasm/core/errors.h"
 #include "dualasm/core/xml_depth.h"
+#include "off.h"
 #include "ply.h"
 
 namespace dualasm {
@@ -165,45 +166,18 @@ void check_xml_depth(const std::string& path) {
 }  // namespace
 
 namespace {
-bool ends_with_ci(const std::string& s, const std::string& suffix) {
-  if (s.size() < suffix.size()) return false;
-  return std::equal(suffix.rbegin(), suffix.rend(), s.rbegin(),
-                    [](char a, char b) { return std::tolower(a) == std::tolower(b); });
-}
-
-/// An OFF file's vertex and face counts must fit in the file: assimp allocates for the counts
-/// before it reads a vertex (a 60-byte file claiming 10^66 vertices made it take 2.6 GB, found
-/// by fuzzing). Each vertex needs at least "0 0 0\n" (6 bytes), each face "3 0 0 0\n" (8).
-void check_off_counts(const std::string& path) {
-  if (!ends_with_ci(path, ".off")) return;
-  std::ifstream in(path, std::ios::binary);
-  std::string head(4096, '\0');
-  in.read(head.data(), static_cast<std::streamsize>(head.size()));
-  head.resize(static_cast<std::size_t>(in.gcount()));
-  std::istringstream words(head);
-  std::vector<std::string> tokens;
-  for (std::string line; tokens.size() < 3 && std::getline(words, line);) {
-    std::istringstream ws(line.substr(0, line.find('#')));
-    for (std::string w; tokens.size() < 3 && ws >> w;) tokens.push_back(w);
+/// A file whose triangles all have zero area (collinear or repeated corners) holds no surface
+/// to grasp or collide with: nothing a part or a link can be made of.
+void check_has_area(const TriangleMesh& m, const std::string& path) {
+  const double extent = (m.vertices.colwise().maxCoeff() - m.vertices.colwise().minCoeff()).norm();
+  const double tol = 1e-14 * extent * extent;  // relative, as in diagnose_mesh
+  for (Eigen::Index f = 0; f < m.faces.rows(); ++f) {
+    const Eigen::Vector3d a = m.vertices.row(m.faces(f, 0)), b = m.vertices.row(m.faces(f, 1)),
+                          c = m.vertices.row(m.faces(f, 2));
+    if ((b - a).cross(c - a).norm() > tol) return;
   }
-  if (!tokens.empty() && std::isalpha(static_cast<unsigned char>(tokens[0][0])))
-    tokens.erase(tokens.begin());  // OFF, COFF, NOFF, ...: the keyword before the counts
-  if (tokens.size() < 2) return;   // no counts: assimp says what is wrong
-  const auto digits = [](const std::string& w) {
-    return !w.empty() &&
-           std::all_of(w.begin(), w.end(), [](unsigned char c) { return std::isdigit(c) != 0; });
-  };
-  if (!digits(tokens[0]) || !digits(tokens[1])) return;
-  const auto count = [](const std::string& w) {
-    return w.size() > 12 ? 1e13 : std::strtod(w.c_str(), nullptr);  // exact below 2^53
-  };
-  const double vertices = count(tokens[0]), faces = count(tokens[1]);
-  const double size = static_cast<double>(std::filesystem::file_size(path));
-  if (6.0 * vertices + 8.0 * faces > size)
-    throw MeshError("mesh file \"" + path + "\": OFF header: " + tokens[0] + " vertices and " +
-                    tokens[1] + " faces cannot fit in the file's " +
-                    std::to_string(static_cast<long long>(size)) +
-                    " bytes (a truncated file or a wrong count)");
+  throw MeshError("mesh file \"" + path + "\": all " + std::to_string(m.faces.rows()) +
+                  " triangles have zero area (collinear or repeated corners): no surface");
 }
 
 std::vector<std::array<double, 3>> read_with_assimp(const std::string& path) {
@@ -235,11 +209,12 @@ TriangleMesh load_mesh(const std::string& path, double unit_scale) {
   if (!std::filesystem::is_regular_file(path, ec))
     throw MeshError("mesh file \"" + path + "\" does not exist");
   check_xml_depth(path);
-  check_off_counts(path);
   std::vector<std::array<double, 3>> corners;
   ply::Header ply_header;
-  if (ply::read_header(path, ply_header) && ply_header.format.rfind("binary", 0) == 0) {
-    corners = ply::read_binary_corners(path, ply_header);  // assimp 5.2 misreads these
+  if (off::is_off(path)) {
+    corners = off::read_corners(path);  // see off.h: assimp is not trusted here
+  } else if (ply::read_header(path, ply_header)) {
+    corners = ply::read_corners(path, ply_header);  // see ply.h: assimp is not trusted here
   } else {
     corners = read_with_assimp(path);
   }
@@ -266,6 +241,7 @@ TriangleMesh load_mesh(const std::string& path, double unit_scale) {
       out.vertices(static_cast<Eigen::Index>(i), k) =
           unique[i][static_cast<std::size_t>(k)] * unit_scale;
   validate_mesh(out, "mesh file \"" + path + "\"");
+  check_has_area(out, path);
   return out;
 }
 

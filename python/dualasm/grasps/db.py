@@ -67,6 +67,8 @@ def check_db_path(path: str | PathLike) -> Path:
     (symlinks followed) or a path that does not exist yet. Raises :class:`GraspDBError`
     naming the path and what it is otherwise (a directory, a FIFO, a device, a socket, a
     path under a file), without opening it: a FIFO would block the open forever."""
+    if not isinstance(path, (str, PathLike)):
+        raise GraspDBError(f"grasp DB path must be a path or a URL, got {type(path).__name__}")
     p = Path(path).expanduser()
     if "\x00" in str(p):
         raise GraspDBError(f"grasp DB path {str(p)!r} contains a NUL byte")
@@ -706,7 +708,22 @@ class GraspDB:
                     n,
                     int(gs.stats.get("poses", 0)),
                     planning_time,
-                    json.dumps({"stats": gs.stats, "timings": gs.timings}, sort_keys=True),
+                    json.dumps(
+                        {
+                            "stats": gs.stats,
+                            "timings": gs.timings,
+                            "grasps_sha256": _grasps_sha256(
+                                poses,
+                                contacts,
+                                normals,
+                                gs.widths,
+                                gs.scores,
+                                gs.score_terms,
+                                gs.facets,
+                            ),  # fmt: skip
+                        },
+                        sort_keys=True,
+                    ),
                 ),
             )
             set_id = cur.fetchone()[0]
@@ -758,6 +775,15 @@ class GraspDB:
             d.fail("grasp_sets.status", f"is {head[9]!r}, expected one of {known}")
         extra = d.json(head[12], "grasp_sets.stats_json", dict)
         real = d.reals(cols[3:8], ("width", "score", "score_area", "score_com", "score_margin"))
+        poses = d.blobs(cols[0], "grasps.pose", 16, finite=True)
+        contacts = d.blobs(cols[1], "grasps.contacts", 6)
+        normals = d.blobs(cols[2], "grasps.normals", 6)
+        facets = d.ints(cols[8:10], ("facet_a", "facet_b")).T.copy()
+        stored = extra.get("grasps_sha256")  # absent in sets stored before it was
+        if stored is not None and stored != _grasps_sha256(
+            poses, contacts, normals, real[0], real[1], real[2:5].T, facets
+        ):
+            d.fail("grasps", "do not match the set's checksum (the file was changed or damaged)")
         return GraspSet(
             part_name=d.text(head[0], "parts.name"),
             mesh_sha256=d.text(head[1], "parts.mesh_sha256"),
@@ -767,13 +793,13 @@ class GraspDB:
             settings=settings,
             status=status,
             message=d.text(head[10], "grasp_sets.message"),
-            poses=d.blobs(cols[0], "grasps.pose", 16).reshape(n, 4, 4),
-            contacts=d.blobs(cols[1], "grasps.contacts", 6).reshape(n, 2, 3),
-            normals=d.blobs(cols[2], "grasps.normals", 6).reshape(n, 2, 3),
+            poses=poses.reshape(n, 4, 4),
+            contacts=contacts.reshape(n, 2, 3),
+            normals=normals.reshape(n, 2, 3),
             widths=real[0].copy(),
             scores=real[1].copy(),
             score_terms=real[2:5].T.copy(),
-            facets=d.ints(cols[8:10], ("facet_a", "facet_b")).T.copy(),
+            facets=facets,
             part_bounds=d.blob(head[3], "parts.bbox", 6).reshape(2, 3),
             center_mass=d.blob(head[4], "parts.center_mass", 3),
             volume=d.real(head[5], "parts.volume"),
@@ -901,8 +927,9 @@ class _RowDecoder:
             return f"text {v[:40]!r}"
         return "NULL" if v is None else f"{type(v).__name__} {v!r}"
 
-    def blobs(self, col, field: str, k: int) -> np.ndarray:
-        """(N, k) float64 from N BLOBs of k little-endian float64 each."""
+    def blobs(self, col, field: str, k: int, finite: bool = False) -> np.ndarray:
+        """(N, k) float64 from N BLOBs of k little-endian float64 each (all finite, if
+        ``finite``)."""
         size = 8 * k
         if not (set(map(type, col)) <= {bytes} and set(map(len, col)) <= {size}):
             for rank, v in enumerate(col):
@@ -911,7 +938,11 @@ class _RowDecoder:
                         f"{field} (grasp rank {rank})",
                         f"is {self._describe(v)}, expected a {size}-byte BLOB ({k} float64)",
                     )
-        return np.frombuffer(b"".join(col), dtype=_F8).reshape(len(col), k).copy()
+        out = np.frombuffer(b"".join(col), dtype=_F8).reshape(len(col), k).copy()
+        if finite and not np.isfinite(out).all():
+            rank = int(np.flatnonzero(~np.isfinite(out).all(axis=1))[0])
+            self.fail(f"{field} (grasp rank {rank})", "holds a value that is not finite")
+        return out
 
     def blob(self, v, field: str, k: int) -> np.ndarray:
         if not isinstance(v, bytes) or len(v) != 8 * k:
@@ -955,6 +986,16 @@ class _RowDecoder:
         if kind is dict and not isinstance(out, dict):
             self.fail(field, f"is JSON {type(out).__name__}, expected a JSON object")
         return out
+
+
+def _grasps_sha256(poses, contacts, normals, widths, scores, terms, facets) -> str:
+    """SHA-256 of a set's grasps as stored (float64 and int64, rank order): SQLite keeps no
+    checksums, so a damaged page would otherwise load as other grasps, silently."""
+    h = hashlib.sha256()
+    for a, dtype in ((poses, _F8), (contacts, _F8), (normals, _F8), (widths, _F8),
+                     (scores, _F8), (terms, _F8), (facets, "<i8")):  # fmt: skip
+        h.update(np.ascontiguousarray(a, dtype=dtype).tobytes())
+    return h.hexdigest()
 
 
 def _grasp_rows(set_id, gs, poses, contacts, normals):

@@ -171,3 +171,31 @@ TEST(MeshHardening, AsciiPlyWithTrueCountsLoads) {
   EXPECT_EQ(m.faces.rows(), 1);
   EXPECT_EQ(m.vertices.rows(), 3);
 }
+
+// Found by the bad-input sweep (tests/python/_sweep.py): assimp hung on an ASCII PLY cut in
+// its vertex lines and aborted (ai_assert in TriangulateProcess) on one cut in its faces.
+TEST(MeshHardening, TruncatedAsciiPlyIsAMeshError) {
+  const std::string ply =
+      "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 2\nproperty list uchar int vertex_indices\nend_header\n"
+      "0 0 0\n0.1 0 0\n0 0.1 0\n0 0 0.1\n3 0 1 2\n3 0 1 3\n";
+  const std::size_t body = ply.find("end_header\n") + 11;
+  for (const std::size_t cut : {body + 3, body + 20, ply.size() - 4}) {
+    const std::string msg = mesh_error(write(ply.substr(0, cut), "cut.ply"));
+    EXPECT_MENTIONS(msg, "cut.ply");
+  }
+  EXPECT_EQ(load_mesh(write(ply, "whole.ply")).faces.rows(), 2);
+}
+
+// assimp clamped an OFF face index past the vertices: a wrong triangle, silently.
+TEST(MeshHardening, OffFaceIndexOutOfRangeIsAMeshError) {
+  EXPECT_MENTIONS(mesh_error(write("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n", "oor.off")),
+                  "face index 7 is not a whole number below 3");
+  EXPECT_MENTIONS(mesh_error(write("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 -1\n", "neg.off")),
+                  "face index -1");
+}
+
+TEST(MeshHardening, OnlyZeroAreaTrianglesIsAMeshError) {
+  EXPECT_MENTIONS(mesh_error(write("v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n", "line.obj")),
+                  "have zero area");
+}

@@ -23,7 +23,7 @@ from pathlib import Path
 
 SWEEP = Path(__file__).resolve().parents[1] / "tests" / "python" / "_sweep.py"
 CLASSES = ["mesh files", "URDFs", "task files", "grasp DBs", "Python API", "CLI", "viewer",
-           "plan.json"]  # fmt: skip
+           "plan.json", "hand files", "SRDF files"]  # fmt: skip
 COLUMNS = ("typed", "result", "wrong", "untyped", "crash", "hang")
 
 

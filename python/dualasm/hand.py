@@ -28,7 +28,6 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from os import PathLike
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -120,7 +119,9 @@ class Hand:
         :class:`dualasm.HandError` (an :class:`dualasm.InputError`) naming the file and field
         on bad input (a :class:`dualasm.MeshError` for an unreadable mesh); warns with
         :class:`dualasm.MeshWarning` on open or degenerate piece meshes."""
-        path = str(Path(path))
+        from .mesh import check_file_path
+
+        path = check_file_path(path, "hand file", _core.HandError)
         try:
             desc = _core.read_hand_json(path)
         except UnicodeDecodeError as e:  # the message quotes bytes that are not UTF-8
@@ -256,6 +257,10 @@ def as_hand(hand) -> Hand:
 
 
 # ---------------------------------------------------------------------- validation
+#: Largest jaw opening or pad size (m): past it, a unit mistake rather than a hand.
+MAX_HAND_SIZE = 2.0
+
+
 def _check_hand(hand: Hand, where: str) -> None:
     """The checks every hand passes, however it was built (the C++ model's among them)."""
     for attr in ("max_width", "min_width", "pad_length", "pad_width"):
@@ -270,6 +275,12 @@ def _check_hand(hand: Hand, where: str) -> None:
             f"{where}: pad length and width must be positive (m), "
             f"got {hand.pad_length}, {hand.pad_width}"
         )
+    for attr in ("max_width", "pad_length", "pad_width"):
+        if getattr(hand, attr) > MAX_HAND_SIZE:
+            raise InputError(
+                f"{where}: {attr} is {getattr(hand, attr)} m, more than {MAX_HAND_SIZE} m: a "
+                "size in mm? (hand sizes are in m)"
+            )
     if not hand.pieces:
         raise InputError(f"{where}: a hand needs at least one piece")
     names = [p.name for p in hand.pieces]

@@ -1145,6 +1145,125 @@ def _first_pose(d):
     raise KeyError("pose")
 
 
+# --- hand files ---------------------------------------------------------------------------
+
+HAND = ROOT / "meshes" / "robotiq_2f85"
+_JSON_BAD = {"a string": "x", "-1": -1, "0": 0, "1e300": 1e300, "null": None, "true": True,
+             "a list": [1, 2], "an object": {"a": 1}}  # fmt: skip
+
+
+def _hand_variant(text: bytes | str) -> Callable[[Path], Any]:
+    def run(f: Path):
+        for mesh in HAND.glob("*.stl"):
+            (f / mesh.name).symlink_to(mesh)
+        return dualasm.Hand.from_json(_write(f, "hand.json", text))
+
+    return run
+
+
+def _hand_ok(hand) -> str | None:
+    if not (0 <= hand.min_width < hand.max_width < 1.0):
+        return f"jaw range {hand.min_width}..{hand.max_width} m"
+    return None
+
+
+def hand_variants() -> list[Variant]:
+    cls = "hand files"
+    base = json.loads((HAND / "hand.json").read_text())
+    out: list[Variant] = []
+    leaves = [(k,) for k, v in base.items() if not isinstance(v, (dict, list))]
+    leaves += [("pad", k) for k in base["pad"]] + [("pieces", 2, k) for k in base["pieces"][2]]
+    for path in leaves:
+        for name, value in _JSON_BAD.items():
+            d = json.loads(json.dumps(base))
+            node = d
+            for key in path[:-1]:
+                node = node[key]
+            node[path[-1]] = value
+            label = ".".join(map(str, path))
+            out.append(Variant(cls, f"{label} = {name}", _hand_variant(json.dumps(d)),
+                               expect="either", check=_hand_ok))  # fmt: skip
+    handmade = {
+        "max_width below min_width": {**base, "max_width": 0.01, "min_width": 0.02},
+        "no pieces": {**base, "pieces": []},
+        "a piece mesh that is missing": {
+            **base,
+            "pieces": [{**base["pieces"][0], "mesh": "x.stl"}],
+        },
+        "a piece mesh that is a folder": {**base, "pieces": [{**base["pieces"][0], "mesh": "."}]},
+        "a NaN max_width": {**base, "max_width": float("nan")},
+        "a pad of negative length": {**base, "pad": {**base["pad"], "length": -0.01}},
+        "moves = 2": {**base, "pieces": [{**base["pieces"][2], "moves": 2}]},
+    }
+    for name, d in handmade.items():
+        out.append(Variant(cls, name, _hand_variant(json.dumps(d))))
+    out.append(Variant(cls, "not JSON", _hand_variant("{")))
+    out.append(Variant(cls, "non-UTF-8", _hand_variant(b'{"name": "\xff"}')))
+    out.append(Variant(cls, "nested 100,000 deep", _hand_variant("[" * 100000 + "]" * 100000)))
+    data = (HAND / "hand.json").read_bytes()
+    for name, bad in _mutations(data, seed=19, flips=25, cuts=10):
+        out.append(Variant(cls, name, _hand_variant(bad), expect="either", check=_hand_ok))
+    for name, make in _special_paths(Path(), ".json").items():
+        out.append(Variant(cls, f"path: {name}", lambda f, m=make: dualasm.Hand.from_json(m(f))))
+    return out
+
+
+# --- SRDF files ---------------------------------------------------------------------------
+
+SRDF = ROOT / "urdf" / "nextage_open_2f85.srdf"
+
+
+def _srdf_variant(text: bytes | str) -> Callable[[Path], Any]:
+    def run(f: Path):
+        from dualasm.robot import read_srdf
+
+        robot = _robot()
+        srdf = read_srdf(_write(f, "robot.srdf", text), robot.model)
+        return dualasm._core.initial_pose(robot.model, srdf)
+
+    return run
+
+
+def _pose_ok(q) -> str | None:
+    q = np.asarray(q)
+    return None if q.shape == (12,) and np.isfinite(q).all() else f"initial pose {q!r}"
+
+
+def srdf_variants() -> list[Variant]:
+    cls = "SRDF files"
+    text = SRDF.read_text()
+    first = '<joint name="RARM_JOINT0" value="-0.010471975511965976"/>'
+    assert first in text
+
+    def initial(value: str) -> str:
+        return text.replace(first, f'<joint name="RARM_JOINT0" value="{value}"/>')
+
+    out: list[Variant] = []
+    handmade = {
+        "an unknown link in a disabled pair": text.replace(
+            "</robot>", '<disable_collisions link1="NOPE" link2="WAIST" reason="x"/></robot>'
+        ),
+        "an unknown joint in a group state": text.replace(
+            "</robot>",
+            '<group_state name="s" group="g"><joint name="NOPE" value="0"/></group_state></robot>',
+        ),
+        "a NaN joint value in the initial state": initial("nan"),
+        "an initial joint value out of its limits": initial("99"),
+        "an initial joint value that is text": initial("x"),
+        "60,000 nested elements": text.replace(
+            "</robot>", "<a>" * 60000 + "</a>" * 60000 + "</robot>"
+        ),
+        "no robot element": "<robut/>",
+        "empty": "",
+        "not XML": "<robot",
+    }
+    for name, t in handmade.items():
+        out.append(Variant(cls, name, _srdf_variant(t)))
+    for name, bad in _mutations(SRDF.read_bytes(), seed=23, flips=20, cuts=10):
+        out.append(Variant(cls, name, _srdf_variant(bad), expect="either", check=_pose_ok))
+    return out
+
+
 # --- the whole catalogue ------------------------------------------------------------------
 
 
@@ -1160,6 +1279,8 @@ def catalogue(workdir: Path) -> list[Variant]:
         *api_variants(),
         *cli_variants(),
         *plan_variants(_plan_fixture(workdir / "fixtures")),
+        *hand_variants(),
+        *srdf_variants(),
     ]
 
 

@@ -1,7 +1,8 @@
 """Issue 14's bad-input sweep as a test: every variant of tests/python/_sweep.py's catalogue
 (mesh files, URDFs, task files, grasp DBs, Python API arguments, the CLI, the viewer,
-plan.json), each in its own forked process, must end in a typed error or a result its check
-finds right: no crash, hang, silently wrong result or untyped exception.
+plan.json, hand files, SRDF files), each in its own forked process, must end in a typed
+error or a result its check finds right: no crash, hang, silently wrong result or untyped
+exception.
 
 The sweep runs in a fresh interpreter per class (a process with no other threads to fork
 from); bench/bad_input.py prints the same outcomes as a table.
@@ -18,10 +19,11 @@ import pytest
 
 HERE = Path(__file__).resolve().parent
 CLASSES = ["mesh files", "URDFs", "task files", "grasp DBs", "Python API", "CLI", "viewer",
-           "plan.json"]  # fmt: skip
+           "plan.json", "hand files", "SRDF files"]  # fmt: skip
 #: Fewest variants per class: the sweep must not shrink unnoticed.
 MIN_VARIANTS = {"mesh files": 150, "URDFs": 80, "task files": 400, "grasp DBs": 60,
-                "Python API": 40, "CLI": 30, "viewer": 6, "plan.json": 60}  # fmt: skip
+                "Python API": 40, "CLI": 30, "viewer": 6, "plan.json": 60,
+                "hand files": 150, "SRDF files": 30}  # fmt: skip
 
 
 def run_sweep(cls: str, out: Path) -> list[dict]:

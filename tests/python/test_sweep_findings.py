@@ -177,3 +177,18 @@ def test_bad_seeds_are_input_errors_naming_the_seed(seed):
 def test_arguments_that_are_not_paths_or_tasks_are_input_errors(call):
     with pytest.raises(dualasm.InputError):
         call()
+
+
+@pytest.mark.parametrize("field, value", [("max_width", 1e300), ("max_width", 85.0)])
+def test_a_hand_sized_in_mm_or_absurdly_is_a_hand_error(tmp_path, field, value):
+    """A jaw of 1e300 m loaded as a hand (and 85 "m" is a 2F-85 written in mm)."""
+    import json
+
+    src = REPO / "meshes" / "robotiq_2f85"
+    for mesh in src.glob("*.stl"):
+        (tmp_path / mesh.name).symlink_to(mesh)
+    d = json.loads((src / "hand.json").read_text())
+    d[field] = value
+    (tmp_path / "hand.json").write_text(json.dumps(d))
+    with pytest.raises(dualasm.HandError, match=f"{field} is .* more than 2 m"):
+        dualasm.Hand.from_json(tmp_path / "hand.json")

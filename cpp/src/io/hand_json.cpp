@@ -117,6 +117,14 @@ class HandJsonReader {
     if (d.pad_length <= 0.0 || d.pad_width <= 0.0)
       fail(": pad length and width must be positive (m), got " + num(d.pad_length) + ", " +
            num(d.pad_width));
+    // Past this, a unit mistake rather than a hand (as Python's MAX_HAND_SIZE).
+    constexpr double kMaxHandSize = 2.0;  // m
+    for (auto [value, what] : {std::pair{d.max_width, "max_width"},
+                               {d.pad_length, "pad_length"},
+                               {d.pad_width, "pad_width"}})
+      if (value > kMaxHandSize)
+        fail(std::string(": ") + what + " is " + num(value) +
+             " m, more than 2 m: a size in mm? (hand.json sizes are in m)");
     std::set<std::string> names;
     json listed = json::array();
     for (const auto& p : d.pieces) {

@@ -18,6 +18,17 @@ py::dict geometry_dict(const LinkGeometry& g) {
   d["mesh_scale"] = py::make_tuple(g.mesh_scale.x(), g.mesh_scale.y(), g.mesh_scale.z());
   return d;
 }
+
+py::dict visual_dict(const LinkVisual& v) {
+  py::dict d = geometry_dict(v.geometry);
+  d["name"] = v.name;
+  d["material"] = v.material;
+  d["rgba"] = v.has_color ? py::object(py::make_tuple(v.rgba[0], v.rgba[1], v.rgba[2], v.rgba[3]))
+                          : py::object(py::none());
+  d["mesh_uri"] = v.mesh_uri;
+  d["mesh_error"] = v.mesh_error;
+  return d;
+}
 }  // namespace
 
 void bind_robot_model(py::module_& m) {
@@ -153,7 +164,20 @@ void bind_robot_model(py::module_& m) {
             return out;
           },
           py::arg("link"),
-          "The link's collision shapes: dicts with kind, T_link_geom (4,4), sizes (m).");
+          "The link's collision shapes: dicts with kind, T_link_geom (4,4), sizes (m).")
+      .def(
+          "link_visual",
+          [](const RobotModel& r, const std::string& link) {
+            py::list out;
+            for (const auto& v : r.links()[r.link_index(link)].visual) out.append(visual_dict(v));
+            return out;
+          },
+          py::arg("link"),
+          "The link's <visual> shapes in file order (drawn, never collision-checked): dicts\n"
+          "with the keys of link_collision (kind, T_link_geom (4,4), box_size, radius, length\n"
+          "in m, mesh_path, mesh_scale) plus name, material, rgba (4 floats in 0..1, or None\n"
+          "when the URDF gives no colour), mesh_uri (as written) and mesh_error: why the mesh\n"
+          "file was not found ('' when it was; mesh_path is then '').");
 }
 
 }  // namespace dualasm::bindings

@@ -16,7 +16,7 @@ from ._core import (
 )
 from .mesh import MeshWarning, TriangleMesh, load_mesh
 from .plan import Plan
-from .robot import Robot
+from .robot import Robot, VisualGeometry, VisualMeshWarning
 from .scene import Hand, Scene
 from .task import Task, TaskError, load_task
 
@@ -92,6 +92,8 @@ __all__ = [
     "TaskError",
     "TriangleMesh",
     "UrdfError",
+    "VisualGeometry",
+    "VisualMeshWarning",
     "__version__",
     "load_mesh",
     "load_task",

@@ -189,6 +189,14 @@ class RobotModel:
         """
         T_world_link (L,4,4) of every link, in link_names() order.
         """
+    def link_visual(self, link: str) -> list:
+        """
+        The link's <visual> shapes in file order (drawn, never collision-checked): dicts
+        with the keys of link_collision (kind, T_link_geom (4,4), box_size, radius, length
+        in m, mesh_path, mesh_scale) plus name, material, rgba (4 floats in 0..1, or None
+        when the URDF gives no colour), mesh_uri (as written) and mesh_error: why the mesh
+        file was not found ('' when it was; mesh_path is then '').
+        """
     def tcp_link(self, arm: str) -> str:
         """
         The link whose frame is the arm's TCP: tip_link(arm), or the '<tip>_tcp' link the

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import functools
 import os
+import warnings
 from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
 from os import PathLike
 
 import numpy as np
@@ -52,6 +55,57 @@ def tcp_offsets(tcp, what: str = "tcp") -> np.ndarray | None:
             "[right, left]: T_tip_tcp, m"
         )
     return T
+
+
+class VisualMeshWarning(UserWarning):
+    """A link's URDF visual mesh could not be drawn (file not found, unreadable, no
+    triangles): pictures and the viewer draw that link's collision geometry instead."""
+
+
+@dataclass(frozen=True)
+class VisualGeometry:
+    """One drawn shape of a link, from its URDF ``<visual>`` (never collision-checked).
+
+    ``mesh`` is in the geometry frame, m: the mesh file scaled by its ``scale``, or the box,
+    cylinder or sphere tessellated. The shape is at ``T_world_link @ T_link_geom`` (4, 4).
+    ``rgba``: the ``<material>`` colour (4 floats in 0..1), or None when the URDF gives none.
+    """
+
+    link: str
+    T_link_geom: np.ndarray
+    kind: str  # "box", "cylinder", "sphere" or "mesh"
+    mesh: _core.TriangleMesh
+    rgba: tuple[float, float, float, float] | None = None
+    name: str = ""
+    material: str = ""
+    mesh_path: str = ""  # resolved file (kind "mesh"), "" otherwise
+
+
+@functools.lru_cache(maxsize=256)
+def _visual_file_mesh(path: str, mtime_ns: int, scale: tuple[float, float, float]):
+    """The mesh file at ``path`` (assimp) × ``scale`` (3,), cached per file version: a picture
+    set and the viewer read each visual mesh once per process."""
+    mesh = _core.load_mesh(path)
+    faces = mesh.faces
+    if np.prod(scale) < 0:  # a mirroring scale turns the triangles inside out
+        faces = faces[:, ::-1]
+    return _core.TriangleMesh(mesh.vertices * np.asarray(scale, float), faces)
+
+
+def _visual_mesh(link: str, geom: dict) -> _core.TriangleMesh:
+    """The TriangleMesh (geometry frame, m) of one ``link_visual`` entry; raises MeshError
+    (naming the link) when its file is unresolved or unreadable."""
+    if geom["kind"] != "mesh":
+        from .render.scene_model import _primitive_mesh
+
+        return _primitive_mesh(geom)
+    if geom["mesh_error"]:
+        raise _core.MeshError(geom["mesh_error"])
+    path = geom["mesh_path"]
+    try:
+        return _visual_file_mesh(path, os.stat(path).st_mtime_ns, tuple(geom["mesh_scale"]))
+    except (OSError, _core.InputError) as e:
+        raise _core.MeshError(f'link "{link}" <visual> mesh "{geom["mesh_uri"]}": {e}') from None
 
 
 def _check_arm(arm: str) -> str:
@@ -221,6 +275,41 @@ class Robot:
 
     def link_names(self) -> list[str]:
         return self.model.link_names()
+
+    def visual_geometry(self, link: str | None = None) -> list[VisualGeometry]:
+        """The URDF ``<visual>`` shapes of ``link`` (default: of every link, parents first),
+        meshes loaded (assimp: COLLADA, STL, OBJ, ...) and scaled, m; see
+        :class:`VisualGeometry`. A link is returned with all its visuals or none: when one of
+        its visual meshes cannot be read (file not found, unreadable, no triangles), the link
+        is left out with a :class:`VisualMeshWarning` naming the file, link and reason, and
+        drawings show its collision geometry. Malformed ``<visual>`` XML never gets here: the
+        URDF loader rejects it (:class:`dualasm.UrdfError`)."""
+        links = self.link_names() if link is None else [link]
+        out: list[VisualGeometry] = []
+        for name in links:
+            try:
+                shapes = [
+                    VisualGeometry(
+                        link=name,
+                        T_link_geom=np.asarray(g["T_link_geom"], float),
+                        kind=g["kind"],
+                        mesh=_visual_mesh(name, g),
+                        rgba=None if g["rgba"] is None else tuple(map(float, g["rgba"])),
+                        name=g["name"],
+                        material=g["material"],
+                        mesh_path=g["mesh_path"],
+                    )
+                    for g in self.model.link_visual(name)
+                ]
+            except _core.MeshError as e:
+                warnings.warn(
+                    f"{e}; link {name!r} is drawn with its collision geometry",
+                    VisualMeshWarning,
+                    stacklevel=2,
+                )
+                continue
+            out += shapes
+        return out
 
     # ----------------------------------------------------------------- kinematics
     def fk(self, arm: str, q) -> np.ndarray:

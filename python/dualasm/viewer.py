@@ -1,12 +1,13 @@
 """The browser viewer: ``dualasm view OUT/plan.json`` replays a plan with viser.
 
-It serves, on localhost, the robot's primitives, a Robotiq 2F-85 on each wrist opened to
-the trajectory's jaw widths, the parts (each following its hand while held), the table
-and the chosen grasps (a translucent hand and TCP axes fixed to each part), with a
-timeline: play, pause, scrub, speed, loop. The web client ships inside viser's wheel: no
-Node, no network. Environment map and shadows are off (the first frame in a software
-WebGL browser takes seconds, not tens of seconds) and the initial camera is set on the
-server before any browser connects.
+It serves, on localhost, the robot (each link's URDF visual meshes and shapes where it has
+them, its collision geometry otherwise: :func:`dualasm.render.link_shapes`), a Robotiq
+2F-85 on each wrist opened to the trajectory's jaw widths, the parts (each following its
+hand while held), the table and the chosen grasps (a translucent hand and TCP axes fixed to
+each part), with a timeline: play, pause, scrub, speed, loop. The web client ships inside
+viser's wheel: no Node, no network. Environment map and shadows are off (the first frame in
+a software WebGL browser takes seconds, not tens of seconds) and the initial camera is set
+on the server before any browser connects.
 
 Frames: world = robot base (WAIST, x forward, y left, z up); metres, radians, seconds.
 """
@@ -16,11 +17,9 @@ from __future__ import annotations
 import threading
 import time
 from os import PathLike
-from pathlib import Path
 
 import numpy as np
 
-from ._paths import data_dir
 from .render.scene_model import (
     ARMS,
     COLOR_BACKGROUND,
@@ -28,10 +27,9 @@ from .render.scene_model import (
     COLOR_HAND,
     COLOR_TABLE,
     HAND_OPEN,
-    _link_color,
-    _primitive_mesh,
     hand_file_model,
     hand_piece_poses,
+    link_shapes,
     load_part_meshes,
 )
 
@@ -111,9 +109,12 @@ class PlanViewer:
     ``robot`` defaults to ``plan.make_robot()``. The server listens on ``host:port``
     (viser takes the next free port when ``port`` is busy; see :attr:`port`). Playback runs
     in a background thread started by :meth:`start`; :meth:`close` stops both.
+    ``geometry``: the robot's URDF ``"visual"`` shapes where it has them (default) or its
+    ``"collision"`` geometry (:func:`dualasm.render.link_shapes`).
     """
 
-    def __init__(self, plan, robot=None, *, host: str = "127.0.0.1", port: int = DEFAULT_PORT):
+    def __init__(self, plan, robot=None, *, host: str = "127.0.0.1", port: int = DEFAULT_PORT,
+                 geometry: str = "visual"):  # fmt: skip
         import viser
 
         check_address(host, port)
@@ -126,6 +127,7 @@ class PlanViewer:
         self._thread: threading.Thread | None = None
         self._t = 0.0
         self._from_timeline = False
+        self.geometry = geometry
 
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         scene = self.server.scene
@@ -147,30 +149,24 @@ class PlanViewer:
     def _build_scene(self) -> None:
         scene, plan, robot = self.server.scene, self.plan, self.robot
         quiet = {"cast_shadow": False, "receive_shadow": False}
-        hand_dir = (data_dir() / "meshes" / "robotiq_2f85").resolve()
         self._links: list[tuple[int, object]] = []
-        for li, link in enumerate(robot.link_names()):
-            geoms = [
-                g
-                for g in robot.model.link_collision(link)
-                if not (g["kind"] == "mesh" and Path(g["mesh_path"]).resolve().parent == hand_dir)
-            ]
-            if not geoms:
-                continue
-            frame = scene.add_frame(f"/robot/{link}", show_axes=False)
-            self._links.append((li, frame))
-            for k, g in enumerate(geoms):
-                T = np.asarray(g["T_link_geom"], float)
-                color = _rgb255(_link_color(link, g["kind"]))
-                pose = {"position": T[:3, 3], "wxyz": wxyz_from_matrix(T[:3, :3])}
-                if g["kind"] == "box":
-                    scene.add_box(f"/robot/{link}/geom{k}", color, g["box_size"], **pose, **quiet)
-                else:
-                    m = _primitive_mesh(g)
-                    scene.add_mesh_simple(
-                        f"/robot/{link}/geom{k}", m.vertices, m.faces, color=color,
-                        flat_shading=g["kind"] == "mesh", **pose, **quiet,
-                    )  # fmt: skip
+        frames: dict[int, object] = {}
+        for k, shape in enumerate(link_shapes(robot, self.geometry)):
+            link, g = shape.link, shape.geom
+            if shape.link_index not in frames:
+                frames[shape.link_index] = scene.add_frame(f"/robot/{link}", show_axes=False)
+                self._links.append((shape.link_index, frames[shape.link_index]))
+            T = shape.T_link_geom
+            color = _rgb255(shape.color)
+            pose = {"position": T[:3, 3], "wxyz": wxyz_from_matrix(T[:3, :3])}
+            if g["kind"] == "box":
+                scene.add_box(f"/robot/{link}/geom{k}", color, g["box_size"], **pose, **quiet)
+            else:
+                m = shape.mesh
+                scene.add_mesh_simple(
+                    f"/robot/{link}/geom{k}", m.vertices, m.faces, color=color,
+                    flat_shading=g["kind"] == "mesh", **pose, **quiet,
+                )  # fmt: skip
         names = robot.link_names()
         self._tcp_index = [names.index(robot.tcp_link(arm)) for arm in ARMS]
 

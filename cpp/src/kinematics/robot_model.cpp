@@ -88,11 +88,11 @@ urdf::ModelInterfaceSharedPtr parse_urdf(const std::string& xml, const std::stri
   return model;
 }
 
-// ---- <collision> elements, checked in the raw XML --------------------------------------------
+// ---- <collision> and <visual> elements, checked in the raw XML -------------------------------
 // urdfdom 3 stops reading a link's <collision> elements at the first one it cannot parse (a NaN
 // or inf number, an empty <geometry>, an unknown shape), keeps the earlier ones and only logs to
-// the console; it accepts negative sizes. So every <collision> is checked here, in the XML, and
-// the converter then requires urdfdom to have kept all of them.
+// the console; it accepts negative sizes. So every <collision> (and <visual>, read the same way)
+// is checked here, in the XML, and the converter then requires urdfdom to have kept all of them.
 
 /// Whitespace-separated numbers, each read as urdfdom reads one (classic locale, whole token).
 bool read_numbers(const char* text, std::vector<double>& out) {
@@ -110,14 +110,15 @@ bool read_numbers(const char* text, std::vector<double>& out) {
   return true;
 }
 
-class CollisionXmlChecker {
+/// Checks one <collision> or <visual> element (`kind`) of a link in the XML.
+class GeometryXmlChecker {
  public:
-  CollisionXmlChecker(const std::string& source, const std::string& link, int index, int count,
-                      const TiXmlElement& collision)
-      : col_(collision) {
+  GeometryXmlChecker(const std::string& source, const std::string& link, const std::string& kind,
+                     int index, int count, const TiXmlElement& element)
+      : col_(element) {
     std::ostringstream w;
-    w << source << ": link \"" << link << "\" <collision> " << index + 1 << " of " << count;
-    if (const char* name = collision.Attribute("name"))
+    w << source << ": link \"" << link << "\" <" << kind << "> " << index + 1 << " of " << count;
+    if (const char* name = element.Attribute("name"))
       w << " (\"" << name << "\")";
     else
       w << " (unnamed)";
@@ -155,9 +156,27 @@ class CollisionXmlChecker {
     }
   }
 
- private:
+  /// The <color rgba> of `material` (a <material> element) checked: 4 finite numbers in
+  /// [0, 1]. False when it has no <color>.
+  bool color(const TiXmlElement& material, Eigen::Vector4d& rgba) const {
+    const TiXmlElement* c = material.FirstChildElement("color");
+    if (!c) return false;
+    const char* text = c->Attribute("rgba");
+    if (!text) fail("<material> <color> has no rgba attribute");
+    std::vector<double> v;
+    if (!read_numbers(text, v) || v.size() != 4)
+      fail("<material> " + attribute("color", "rgba", text) + " is not 4 finite numbers");
+    for (double x : v)
+      if (x < 0 || x > 1)
+        fail("<material> " + attribute("color", "rgba", text) +
+             " has a component outside [0, 1] (red, green, blue, alpha)");
+    rgba = Eigen::Vector4d(v[0], v[1], v[2], v[3]);
+    return true;
+  }
+
   [[noreturn]] void fail(const std::string& why) const { throw UrdfError(where_ + ": " + why); }
 
+ private:
   static std::string attribute(const std::string& element, const std::string& name,
                                const char* value) {
     return "<" + element + " " + name + "=\"" + value + "\">";
@@ -191,28 +210,82 @@ class CollisionXmlChecker {
   std::string where_;
 };
 
-/// Checks every <collision> of every link; returns the number of <collision> elements per link.
-std::map<std::string, int> check_collision_xml(const std::string& xml, const std::string& source) {
-  std::map<std::string, int> counts;
+/// What the XML says of one <visual>'s material (urdfdom keeps no "has a colour" flag).
+struct VisualMaterial {
+  std::string name;
+  bool has_color = false;
+  Eigen::Vector4d rgba = Eigen::Vector4d(0, 0, 0, 1);
+};
+
+/// Per link, as read from the raw XML.
+struct LinkXml {
+  int collisions = 0;                   ///< number of <collision> elements
+  std::vector<VisualMaterial> visuals;  ///< one per <visual> element, in file order
+};
+
+/// Robot-level <material name><color rgba/></material>s: name -> rgba (checked).
+std::map<std::string, Eigen::Vector4d> robot_materials(const TiXmlElement& robot,
+                                                       const std::string& source) {
+  std::map<std::string, Eigen::Vector4d> out;
+  for (const TiXmlElement* m = robot.FirstChildElement("material"); m;
+       m = m->NextSiblingElement("material")) {
+    const char* name = m->Attribute("name");
+    if (!name) continue;  // urdfdom rejects a nameless material itself
+    const std::string where = source + ": <material name=\"" + name + "\">";
+    const TiXmlElement* c = m->FirstChildElement("color");
+    if (!c) continue;
+    const char* text = c->Attribute("rgba");
+    std::vector<double> v;
+    if (!text || !read_numbers(text, v) || v.size() != 4)
+      throw UrdfError(where + " <color rgba=\"" + (text ? text : "") +
+                      "\">: expected 4 finite numbers");
+    for (double x : v)
+      if (x < 0 || x > 1)
+        throw UrdfError(where + " <color rgba=\"" + text +
+                        "\"> has a component outside [0, 1] (red, green, blue, alpha)");
+    out[name] = Eigen::Vector4d(v[0], v[1], v[2], v[3]);
+  }
+  return out;
+}
+
+/// Checks every <collision> and <visual> of every link and reads the visuals' colours.
+std::map<std::string, LinkXml> check_link_xml(const std::string& xml, const std::string& source) {
+  std::map<std::string, LinkXml> out;
   TiXmlDocument doc;
   doc.Parse(xml.c_str());
   const TiXmlElement* robot = doc.Error() ? nullptr : doc.FirstChildElement("robot");
-  if (!robot) return counts;  // urdfdom has accepted it, so this does not happen
+  if (!robot) return out;  // urdfdom has accepted it, so this does not happen
+  const auto materials = robot_materials(*robot, source);
   for (const TiXmlElement* link = robot->FirstChildElement("link"); link;
        link = link->NextSiblingElement("link")) {
     const char* name = link->Attribute("name");
     if (!name) continue;
-    std::vector<const TiXmlElement*> cols;
-    for (const TiXmlElement* c = link->FirstChildElement("collision"); c;
-         c = c->NextSiblingElement("collision"))
-      cols.push_back(c);
-    for (std::size_t i = 0; i < cols.size(); ++i)
-      CollisionXmlChecker(source, name, static_cast<int>(i), static_cast<int>(cols.size()),
-                          *cols[i])
-          .check();
-    counts[name] = static_cast<int>(cols.size());
+    LinkXml& info = out[name];
+    for (const char* kind : {"collision", "visual"}) {
+      std::vector<const TiXmlElement*> elements;
+      for (const TiXmlElement* c = link->FirstChildElement(kind); c;
+           c = c->NextSiblingElement(kind))
+        elements.push_back(c);
+      const int n = static_cast<int>(elements.size());
+      for (int i = 0; i < n; ++i) {
+        const GeometryXmlChecker checker(source, name, kind, i, n, *elements[i]);
+        checker.check();
+        if (std::string(kind) == "collision") continue;
+        VisualMaterial vm;
+        if (const TiXmlElement* m = elements[i]->FirstChildElement("material")) {
+          if (const char* mname = m->Attribute("name")) vm.name = mname;
+          vm.has_color = checker.color(*m, vm.rgba);
+          if (!vm.has_color && materials.count(vm.name)) {
+            vm.has_color = true;
+            vm.rgba = materials.at(vm.name);
+          }
+        }
+        info.visuals.push_back(vm);
+      }
+      if (std::string(kind) == "collision") info.collisions = n;
+    }
   }
-  return counts;
+  return out;
 }
 
 bool is_file(const fs::path& p) {
@@ -290,12 +363,12 @@ class UrdfConverter {
  public:
   UrdfConverter(const urdf::ModelInterface& urdf, const RobotModelOptions& options,
                 const std::string& source, const std::string& base_dir,
-                std::map<std::string, int> xml_collisions, std::string console)
+                std::map<std::string, LinkXml> xml_links, std::string console)
       : urdf_(urdf),
         options_(options),
         source_(source),
         base_dir_(base_dir),
-        xml_collisions_(std::move(xml_collisions)),
+        xml_links_(std::move(xml_links)),
         console_(std::move(console)) {}
 
   RobotModel convert() {
@@ -347,18 +420,21 @@ class UrdfConverter {
         if (info.joint_type != JointType::Fixed) check_axis_and_limits(*joint, info);
       }
       const auto& cols = link->collision_array;
-      const auto it = xml_collisions_.find(link->name);
-      const std::size_t in_xml = it == xml_collisions_.end() ? 0 : it->second;
-      if (cols.size() != in_xml) {
-        std::ostringstream msg;
-        msg << source_ << ": link \"" << link->name << "\" has " << in_xml
-            << " <collision> elements but urdfdom read only " << cols.size() << ": <collision> "
-            << cols.size() + 1 << " and later were dropped"
-            << (console_.empty() ? std::string(".") : "; urdfdom said:\n" + console_);
-        throw UrdfError(msg.str());
+      const auto& visuals = link->visual_array;
+      const auto it = xml_links_.find(link->name);
+      const LinkXml none;
+      const LinkXml& xml = it == xml_links_.end() ? none : it->second;
+      require_all_read(link->name, "collision", cols.size(), xml.collisions);
+      require_all_read(link->name, "visual", visuals.size(), xml.visuals.size());
+      for (std::size_t k = 0; k < cols.size(); ++k) {
+        const std::string where = element_name(*link, "collision", k, cols.size());
+        if (!cols[k]->geometry) throw UrdfError(where + " has no geometry");
+        info.collision.push_back(
+            geometry(*cols[k]->geometry, cols[k]->origin, where, /*resolve_or_throw=*/true));
       }
-      for (std::size_t k = 0; k < cols.size(); ++k)
-        add_geometry(*link, *cols[k], static_cast<int>(k), info);
+      for (std::size_t k = 0; k < visuals.size(); ++k)
+        info.visual.push_back(
+            visual(*link, *visuals[k], xml.visuals[k], static_cast<int>(k), visuals.size()));
       m.link_by_name_[info.name] = static_cast<int>(m.links_.size());
       m.links_.push_back(std::move(info));
       for (const auto& child : link->child_links) queue.push_back(child);
@@ -433,23 +509,39 @@ class UrdfConverter {
           "unlimited revolute joint use type=\"continuous\")");
   }
 
-  void add_geometry(const urdf::Link& link, const urdf::Collision& col, int index,
-                    LinkInfo& info) const {
-    const std::string where = source_ + ": link \"" + link.name + "\" <collision> " +
-                              std::to_string(index + 1) + " of " +
-                              std::to_string(link.collision_array.size());
-    if (!col.geometry) throw UrdfError(where + " has no geometry");
+  void require_all_read(const std::string& link, const std::string& kind, std::size_t read,
+                        std::size_t in_xml) const {
+    if (read == in_xml) return;
+    std::ostringstream msg;
+    msg << source_ << ": link \"" << link << "\" has " << in_xml << " <" << kind
+        << "> elements but urdfdom read only " << read << ": <" << kind << "> " << read + 1
+        << " and later were dropped"
+        << (console_.empty() ? std::string(".") : "; urdfdom said:\n" + console_);
+    throw UrdfError(msg.str());
+  }
+
+  std::string element_name(const urdf::Link& link, const std::string& kind, std::size_t index,
+                           std::size_t count) const {
+    return source_ + ": link \"" + link.name + "\" <" + kind + "> " + std::to_string(index + 1) +
+           " of " + std::to_string(count);
+  }
+
+  /// The shape of a <collision> or <visual>. A mesh whose file is not found throws when
+  /// `resolve_or_throw`, else leaves mesh_path empty and says why in `mesh_error`.
+  LinkGeometry geometry(const urdf::Geometry& geom, const urdf::Pose& origin,
+                        const std::string& where, bool resolve_or_throw,
+                        std::string* mesh_error = nullptr) const {
     LinkGeometry g;
-    g.T_link_geom = to_eigen(col.origin);
-    switch (col.geometry->type) {
+    g.T_link_geom = to_eigen(origin);
+    switch (geom.type) {
       case urdf::Geometry::BOX: {
-        const auto& b = static_cast<const urdf::Box&>(*col.geometry);
+        const auto& b = static_cast<const urdf::Box&>(geom);
         g.kind = LinkGeometry::Kind::Box;
         g.box_size = Eigen::Vector3d(b.dim.x, b.dim.y, b.dim.z);
         break;
       }
       case urdf::Geometry::CYLINDER: {
-        const auto& c = static_cast<const urdf::Cylinder&>(*col.geometry);
+        const auto& c = static_cast<const urdf::Cylinder&>(geom);
         g.kind = LinkGeometry::Kind::Cylinder;
         g.radius = c.radius;
         g.length = c.length;
@@ -457,18 +549,41 @@ class UrdfConverter {
       }
       case urdf::Geometry::SPHERE: {
         g.kind = LinkGeometry::Kind::Sphere;
-        g.radius = static_cast<const urdf::Sphere&>(*col.geometry).radius;
+        g.radius = static_cast<const urdf::Sphere&>(geom).radius;
         break;
       }
       case urdf::Geometry::MESH: {
-        const auto& mesh = static_cast<const urdf::Mesh&>(*col.geometry);
+        const auto& mesh = static_cast<const urdf::Mesh&>(geom);
         g.kind = LinkGeometry::Kind::Mesh;
-        g.mesh_path = resolve_mesh(mesh.filename, options_, base_dir_, where);
         g.mesh_scale = Eigen::Vector3d(mesh.scale.x, mesh.scale.y, mesh.scale.z);
+        if (resolve_or_throw) {
+          g.mesh_path = resolve_mesh(mesh.filename, options_, base_dir_, where);
+        } else {
+          try {
+            g.mesh_path = resolve_mesh(mesh.filename, options_, base_dir_, where);
+          } catch (const UrdfError& e) {
+            *mesh_error = e.what();
+          }
+        }
         break;
       }
     }
-    info.collision.push_back(std::move(g));
+    return g;
+  }
+
+  LinkVisual visual(const urdf::Link& link, const urdf::Visual& vis, const VisualMaterial& xml,
+                    int index, std::size_t count) const {
+    const std::string where = element_name(link, "visual", index, count);
+    if (!vis.geometry) throw UrdfError(where + " has no geometry");
+    LinkVisual v;
+    v.name = vis.name;
+    v.geometry = geometry(*vis.geometry, vis.origin, where, false, &v.mesh_error);
+    if (vis.geometry->type == urdf::Geometry::MESH)
+      v.mesh_uri = static_cast<const urdf::Mesh&>(*vis.geometry).filename;
+    v.material = xml.name;
+    v.has_color = xml.has_color;
+    v.rgba = xml.rgba;
+    return v;
   }
 
   std::vector<int> path_to_root(const RobotModel& m, int link) const {
@@ -599,13 +714,13 @@ class UrdfConverter {
   const urdf::ModelInterface& urdf_;
   const RobotModelOptions& options_;
   std::string source_, base_dir_;
-  std::map<std::string, int> xml_collisions_;  ///< <collision> elements per link in the XML
-  std::string console_;                        ///< what urdfdom logged while parsing
+  std::map<std::string, LinkXml> xml_links_;  ///< per link, what the XML holds
+  std::string console_;                       ///< what urdfdom logged while parsing
 };
 
 RobotModel RobotModel::from_urdf_string(const std::string& xml, const RobotModelOptions& options,
                                         const std::string& source, const std::string& base_dir) {
-  // TinyXML (under urdfdom, and check_collision_xml) recurses once per nested element: 60,000
+  // TinyXML (under urdfdom, and check_link_xml) recurses once per nested element: 60,000
   // nested elements overflow the stack. Measured first, without recursion.
   const std::size_t depth = xml_max_depth(xml);
   if (depth > kMaxXmlDepth)
@@ -614,9 +729,8 @@ RobotModel RobotModel::from_urdf_string(const std::string& xml, const RobotModel
                     " accepted (deeper nesting would overflow the stack in the XML parser)");
   std::string console;
   const auto urdf = parse_urdf(xml, source, console);
-  auto xml_collisions = check_collision_xml(xml, source);
-  return UrdfConverter(*urdf, options, source, base_dir, std::move(xml_collisions),
-                       std::move(console))
+  auto xml_links = check_link_xml(xml, source);
+  return UrdfConverter(*urdf, options, source, base_dir, std::move(xml_links), std::move(console))
       .convert();
 }
 

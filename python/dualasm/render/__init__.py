@@ -1,9 +1,11 @@
 """Pictures of plans: the robot, its hands, the parts and the table, drawn headless.
 
-The scene is the robot's collision primitives (boxes / cylinders / spheres / meshes of
-``robot.model.link_collision``), a Robotiq 2F-85 (``meshes/robotiq_2f85/hand.json``) at
-each TCP opened to a jaw width, the part meshes and the table top. Two backends draw it
-into an RGB image (H, W, 3) uint8:
+The scene is the robot's links — each drawn with its URDF ``<visual>`` shapes (meshes read
+through assimp: COLLADA, STL, OBJ; boxes, cylinders, spheres; ``<material><color rgba>``)
+where it has them, else with its collision geometry (``robot.model.link_collision``); see
+:func:`link_shapes`, ``geometry="collision"`` to draw what the planner checks — a Robotiq
+2F-85 (``meshes/robotiq_2f85/hand.json``) at each TCP opened to a jaw width, the part meshes
+and the table top. Two backends draw it into an RGB image (H, W, 3) uint8:
 
 - ``"raster"`` (the default, ``"auto"``): the C++ z-buffer rasterizer
   (:class:`dualasm._core.Rasterizer`), flat shading, 2x2 supersampled; no GL, no display,
@@ -41,8 +43,10 @@ from .scene_model import (
     COLOR_HEAD,
     COLOR_JOINT,
     COLOR_TABLE,
+    GEOMETRIES,
     HAND_OPEN,
     PART_COLORS,
+    LinkShape,
     SceneModel,
     box_mesh,
     cylinder_mesh,
@@ -50,6 +54,7 @@ from .scene_model import (
     hand_model,
     hand_piece_poses,
     hand_pieces,
+    link_shapes,
     load_part_meshes,
     part_meshes,
     sphere_mesh,
@@ -67,7 +72,9 @@ __all__ = [
     "COLOR_HEAD",
     "COLOR_JOINT",
     "COLOR_TABLE",
+    "GEOMETRIES",
     "HAND_OPEN",
+    "LinkShape",
     "PART_COLORS",
     "Camera",
     "PlanRenderer",
@@ -84,6 +91,7 @@ __all__ = [
     "hand_pieces",
     "joint_limits",
     "joints_figure",
+    "link_shapes",
     "load_part_meshes",
     "part_meshes",
     "render_model",

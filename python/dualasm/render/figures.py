@@ -18,14 +18,18 @@ from .scene_model import ARMS, COLOR_TABLE, HAND_OPEN, SceneModel, part_meshes
 class PlanRenderer:
     """Draws one plan: builds the scene once, then renders states of it."""
 
-    def __init__(self, plan, robot=None, *, backend: str | None = None, world=None):
+    def __init__(self, plan, robot=None, *, backend: str | None = None, world=None,
+                 geometry: str = "visual"):  # fmt: skip
         """``world``: the :class:`dualasm.World` the plan was made in (robot, hand and part
-        meshes already loaded); without it they are read from what the plan records."""
+        meshes already loaded); without it they are read from what the plan records.
+        ``geometry``: the robot's ``"visual"`` shapes where the URDF has them (default) or its
+        ``"collision"`` geometry (see :func:`dualasm.render.link_shapes`)."""
         self.plan = plan
         self.robot = robot or (world.robot if world is not None else plan.make_robot())
         self.parts = part_meshes(plan, None if world is None else world.meshes)
         self.model = SceneModel(self.robot, self.parts, plan.table, hand_file=plan.hand_file,
-                                hand=None if world is None else world.hand)  # fmt: skip
+                                hand=None if world is None else world.hand,
+                                geometry=geometry)  # fmt: skip
         self.backend = backend
         self._part_poses = plan.part_poses(self.robot) if plan.trajectory is not None else None
 
@@ -146,11 +150,13 @@ class PlanRenderer:
 
 def save_plan_pictures(plan, out_dir: str | PathLike, *, robot=None, backend=None,
                        plots: PlotWorker | None = None, parallel: bool = True,
-                       world=None) -> dict[str, Path]:  # fmt: skip
+                       world=None, geometry: str = "visual") -> dict[str, Path]:  # fmt: skip
     """Write assembly.png, keyframes.png and joints.png (those two only with a
     trajectory) and funnel.png into ``out_dir``. Returns picture name → path.
     ``world``: the :class:`dualasm.World` planning loaded (robot, hand, part meshes), so no
     file is read again; without it (and ``robot``) they are rebuilt from the plan.
+    ``geometry``: draw the robot's URDF ``"visual"`` shapes where it has them (default) or its
+    ``"collision"`` geometry (:func:`dualasm.render.link_shapes`).
 
     The two matplotlib plots are drawn by ``plots`` (a :class:`PlotWorker` started before
     planning, as the CLI does) or, with ``parallel``, by one started now, while this
@@ -160,7 +166,7 @@ def save_plan_pictures(plan, out_dir: str | PathLike, *, robot=None, backend=Non
     robot = robot or (world.robot if world is not None else plan.make_robot())
     worker = plots or PlotWorker(enabled=parallel)
     worker.submit(plan, joint_limits(robot), out)
-    r = PlanRenderer(plan, robot, backend=backend, world=world)
+    r = PlanRenderer(plan, robot, backend=backend, world=world, geometry=geometry)
     written = {"assembly.png": save_figure(r.assembly_figure(), out / "assembly.png")}
     written["funnel.png"] = save_figure(funnel_figure(plan), out / "funnel.png")
     if plan.trajectory is not None and plan.trajectory.segments:

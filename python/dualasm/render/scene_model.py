@@ -1,5 +1,6 @@
-"""What is drawn: the robot's collision primitives, both hands at their jaw widths, the parts
-and the table, as :class:`dualasm.TriangleMesh` items with a pose function."""
+"""What is drawn: the robot (each link's URDF visual shapes and meshes where it has them, its
+collision geometry otherwise), both hands at their jaw widths, the parts and the table, as
+:class:`dualasm.TriangleMesh` items with a pose function."""
 
 from __future__ import annotations
 
@@ -176,6 +177,64 @@ def _primitive_mesh(geom: dict) -> TriangleMesh:
     raise InputError(f"link geometry kind {kind!r} is not box, cylinder, sphere or mesh")
 
 
+GEOMETRIES = ("visual", "collision")
+
+
+@dataclass
+class LinkShape:
+    """One drawn shape of a robot link: ``mesh`` (geometry frame, m) at
+    ``T_world_link @ T_link_geom``; ``geom`` is the ``link_visual`` / ``link_collision``
+    entry it came from (kind, sizes)."""
+
+    link_index: int
+    link: str
+    T_link_geom: np.ndarray
+    mesh: TriangleMesh
+    color: tuple[float, float, float]
+    geom: dict
+
+
+def link_shapes(robot, geometry: str = "visual") -> list[LinkShape]:
+    """The robot's drawn shapes, links in :meth:`dualasm.Robot.link_names` order.
+
+    ``geometry="visual"``: a link with URDF ``<visual>`` elements is drawn with them (meshes
+    through assimp, boxes / cylinders / spheres tessellated), coloured by their
+    ``<material><color rgba>`` (alpha ignored) or, without one, by the link's default colour;
+    a link without visuals, or whose visual mesh cannot be read (a
+    :class:`dualasm.robot.VisualMeshWarning`), is drawn with its collision geometry.
+    ``geometry="collision"``: every link's collision geometry (what the planner checks).
+    Shapes from the bundled 2F-85's mesh folder are left out: the hands are drawn from
+    hand.json at their jaw widths."""
+    if geometry not in GEOMETRIES:
+        raise InputError(f"geometry {geometry!r}: expected 'visual' or 'collision'")
+    hand_dir = (data_dir() / "meshes" / "robotiq_2f85").resolve()
+
+    def is_hand(geom: dict) -> bool:
+        return geom["kind"] == "mesh" and Path(geom["mesh_path"]).resolve().parent == hand_dir
+
+    drawn = {}
+    if geometry == "visual":
+        for v in robot.visual_geometry():
+            drawn.setdefault(v.link, []).append(v)
+    out = []
+    for li, link in enumerate(robot.link_names()):
+        visuals = robot.model.link_visual(link) if link in drawn else []
+        if visuals:
+            for v, geom in zip(drawn[link], visuals):
+                if is_hand(geom):
+                    continue
+                rgb = _link_color(link, v.kind) if v.rgba is None else tuple(v.rgba[:3])
+                out.append(LinkShape(li, link, v.T_link_geom, v.mesh, rgb, geom))
+            continue
+        for geom in robot.model.link_collision(link):
+            if is_hand(geom):
+                continue
+            T = np.asarray(geom["T_link_geom"], float)
+            color = _link_color(link, geom["kind"])
+            out.append(LinkShape(li, link, T, _primitive_mesh(geom), color, geom))
+    return out
+
+
 def _link_color(link: str, kind: str) -> tuple[float, float, float]:
     if kind == "cylinder":
         return COLOR_JOINT
@@ -187,7 +246,11 @@ def _link_color(link: str, kind: str) -> tuple[float, float, float]:
 
 
 class SceneModel:
-    """Everything that is drawn, built once: robot primitives, two hands, parts, table.
+    """Everything that is drawn, built once: robot links, two hands, parts, table.
+
+    ``geometry``: ``"visual"`` (default) draws each link's URDF visual shapes and meshes
+    where it has them, its collision geometry otherwise; ``"collision"`` draws what the
+    planner checks (see :func:`link_shapes`).
 
     ``parts``: name → (mesh in the part frame, m: anything with ``.vertices`` (V, 3) and
     ``.faces`` (F, 3), e.g. a :class:`dualasm.TriangleMesh`; RGB colour) ; ``table``: a
@@ -205,21 +268,19 @@ class SceneModel:
         floor: bool = True,
         hand_file=None,
         hand=None,
+        geometry: str = "visual",
     ):
         self.robot = robot
         self.hand_file = _str_or_none(hand_file)
         # A loaded dualasm.Hand (the world's) is drawn as it is; else hand_file is read.
         self._hand = hand_pieces(hand) if hand is not None else hand_file_model(self.hand_file)
         self.items: list[_Item] = []
+        self.geometry = geometry
         self._link_items: list[tuple[int, np.ndarray]] = []  # (link index, T_link_geom)
-        hand_dir = (data_dir() / "meshes" / "robotiq_2f85").resolve()
         names = robot.link_names()
-        for li, link in enumerate(names):
-            for geom in robot.model.link_collision(link):
-                if geom["kind"] == "mesh" and Path(geom["mesh_path"]).resolve().parent == hand_dir:
-                    continue  # the hands are drawn from hand.json at the jaw width
-                self.items.append(_Item(_primitive_mesh(geom), _link_color(link, geom["kind"])))
-                self._link_items.append((li, np.asarray(geom["T_link_geom"], float)))
+        for shape in link_shapes(robot, geometry):
+            self.items.append(_Item(shape.mesh, shape.color))
+            self._link_items.append((shape.link_index, shape.T_link_geom))
         self._tcp_index = [names.index(robot.tcp_link(arm)) for arm in ARMS]
         _, pieces = self._hand
         self._hand_start = len(self.items)

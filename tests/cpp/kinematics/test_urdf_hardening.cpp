@@ -435,3 +435,110 @@ TEST(UrdfText, PercentConversionsInValuesAreAUrdfErrorNotACrash) {
               "link=\"base\"/><child link=\"100%\"/></joint>");
   EXPECT_NO_THROW(RobotModel::from_urdf_file(write_urdf(xml, "_name"), toy_options()));
 }
+
+// ---------------------------------------------------------------------------------------------
+// Issue 15: <visual> elements, checked like <collision>; a missing visual mesh is recorded.
+
+TEST(UrdfVisual, ShapesOriginsAndColoursAreRead) {
+  ToySpec s;
+  s.collisions =
+      "<visual name=\"shell\"><origin xyz=\"0.01 0.02 0.03\" rpy=\"0.1 0.2 0.3\"/>"
+      "<geometry><box size=\"0.1 0.2 0.3\"/></geometry>"
+      "<material name=\"red\"><color rgba=\"1 0 0 0.5\"/></material></visual>"
+      "<visual><geometry><cylinder radius=\"0.02\" length=\"0.1\"/></geometry>"
+      "<material name=\"grey\"/></visual>"
+      "<visual><geometry><sphere radius=\"0.04\"/></geometry></visual>";
+  std::string xml = toy_urdf(s);
+  xml.insert(xml.find("<link name=\"base\"/>"),
+             "<material name=\"grey\"><color rgba=\"0.5 0.5 0.5 1\"/></material>");
+  const RobotModel m = RobotModel::from_urdf_file(write_urdf(xml), toy_options());
+  const auto& v = m.links()[m.link_index("R3")].visual;
+  ASSERT_EQ(v.size(), 3u);
+  EXPECT_EQ(v[0].name, "shell");
+  EXPECT_EQ(v[0].geometry.kind, LinkGeometry::Kind::Box);
+  EXPECT_TRUE(v[0].geometry.box_size.isApprox(Eigen::Vector3d(0.1, 0.2, 0.3)));
+  // URDF rpy: R = Rz(yaw) Ry(pitch) Rx(roll), fixed axes.
+  const Eigen::Matrix3d R = (Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ()) *
+                             Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitY()) *
+                             Eigen::AngleAxisd(0.1, Eigen::Vector3d::UnitX()))
+                                .toRotationMatrix();
+  EXPECT_TRUE(v[0].geometry.T_link_geom.linear().isApprox(R, 1e-12));
+  EXPECT_TRUE(v[0].geometry.T_link_geom.translation().isApprox(Eigen::Vector3d(0.01, 0.02, 0.03)));
+  EXPECT_TRUE(v[0].has_color);
+  EXPECT_TRUE(v[0].rgba.isApprox(Eigen::Vector4d(1, 0, 0, 0.5)));
+  EXPECT_EQ(v[1].geometry.kind, LinkGeometry::Kind::Cylinder);
+  EXPECT_DOUBLE_EQ(v[1].geometry.radius, 0.02);
+  EXPECT_DOUBLE_EQ(v[1].geometry.length, 0.1);
+  EXPECT_EQ(v[1].material, "grey");
+  EXPECT_TRUE(v[1].has_color);  // from the robot-level material of that name
+  EXPECT_TRUE(v[1].rgba.isApprox(Eigen::Vector4d(0.5, 0.5, 0.5, 1)));
+  EXPECT_EQ(v[2].geometry.kind, LinkGeometry::Kind::Sphere);
+  EXPECT_FALSE(v[2].has_color);
+  // The collision geometry is untouched: the toy's one sphere.
+  EXPECT_EQ(m.links()[m.link_index("R3")].collision.size(), 1u);
+  EXPECT_TRUE(m.links()[m.link_index("R2")].visual.empty());
+}
+
+TEST(UrdfVisual, MalformedVisualNamesFileLinkAndField) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"<visual><geometry><box size=\"0.1 nan 0.1\"/></geometry></visual>", "size"},
+      {"<visual><geometry><box size=\"0.1 -0.1 0.1\"/></geometry></visual>", "negative"},
+      {"<visual><geometry><sphere radius=\"-1\"/></geometry></visual>", "radius"},
+      {"<visual><geometry/></visual>", "empty <geometry>"},
+      {"<visual><origin xyz=\"0 0 inf\"/><geometry><sphere radius=\"1\"/></geometry></visual>",
+       "xyz"},
+      {"<visual><geometry><mesh filename=\"a.stl\" scale=\"1 0 1\"/></geometry></visual>",
+       "zero component"},
+      {"<visual><geometry><capsule radius=\"1\" length=\"1\"/></geometry></visual>",
+       "unsupported geometry"},
+      {"<visual><geometry><sphere radius=\"0.1\"/></geometry><material name=\"m\">"
+       "<color rgba=\"1 0 0\"/></material></visual>",
+       "rgba"},
+      {"<visual><geometry><sphere radius=\"0.1\"/></geometry><material name=\"m\">"
+       "<color rgba=\"2 0 0 1\"/></material></visual>",
+       "outside [0, 1]"},
+  };
+  int k = 0;
+  for (const auto& [xml, field] : cases) {
+    SCOPED_TRACE(xml);
+    ToySpec s;
+    s.collisions = xml;
+    const std::string msg = load_error(s, std::to_string(k++));
+    EXPECT_MENTIONS(msg, "\"R3\"");
+    EXPECT_MENTIONS(msg, "<visual> 1 of 1");
+    EXPECT_MENTIONS(msg, field);
+    EXPECT_MENTIONS(msg, ".urdf");
+  }
+}
+
+TEST(UrdfVisual, RobotLevelColourOutOfRangeIsAUrdfError) {
+  std::string xml = toy_urdf();
+  xml.insert(xml.find("<link name=\"base\"/>"),
+             "<material name=\"glow\"><color rgba=\"0.5 0.5 1.5 1\"/></material>");
+  const std::string msg = urdf_error(xml);
+  EXPECT_MENTIONS(msg, "\"glow\"");
+  EXPECT_MENTIONS(msg, "outside [0, 1]");
+}
+
+TEST(UrdfVisual, MissingVisualMeshIsRecordedNotThrown) {
+  ToySpec s;
+  s.collisions =
+      "<visual><geometry><mesh filename=\"package://nowhere/shell.stl\"/></geometry></visual>"
+      "<visual><geometry><mesh filename=\"missing.stl\" scale=\"2 2 2\"/></geometry></visual>";
+  const RobotModel m = load(s);
+  const auto& v = m.links()[m.link_index("R3")].visual;
+  ASSERT_EQ(v.size(), 2u);
+  for (const auto& vis : v) {
+    EXPECT_EQ(vis.geometry.kind, LinkGeometry::Kind::Mesh);
+    EXPECT_TRUE(vis.geometry.mesh_path.empty());
+    EXPECT_MENTIONS(vis.mesh_error, "\"R3\" <visual>");
+  }
+  EXPECT_EQ(v[0].mesh_uri, "package://nowhere/shell.stl");
+  EXPECT_MENTIONS(v[0].mesh_error, "package_dirs");
+  EXPECT_MENTIONS(v[1].mesh_error, "missing.stl");
+  EXPECT_TRUE(v[1].geometry.mesh_scale.isApprox(Eigen::Vector3d(2, 2, 2)));
+  // The same mesh as a <collision> still fails the load: collisions are needed to plan.
+  ToySpec c;
+  c.collisions = "<collision><geometry><mesh filename=\"missing.stl\"/></geometry></collision>";
+  EXPECT_MENTIONS(load_error(c, "_collision"), "missing.stl");
+}

@@ -24,6 +24,22 @@ struct LinkGeometry {
   Eigen::Vector3d mesh_scale = Eigen::Vector3d::Ones();
 };
 
+/// One visual shape of a link (what pictures and the viewer draw; never collision-checked).
+/// A <visual> that is malformed in the XML is a UrdfError like a bad <collision>; a mesh file
+/// that cannot be found is not (visuals are cosmetic): it is recorded in `mesh_error`, and the
+/// drawings show the link's collision geometry instead, with a warning.
+struct LinkVisual {
+  std::string name;       ///< <visual name="...">, empty when unnamed
+  LinkGeometry geometry;  ///< shape and T_link_geom (m), as for collision; mesh_path empty on error
+  std::string material;   ///< <material name="...">, empty when none
+  /// <color rgba="..."> of the material (inline, else the robot-level material of that name),
+  /// each component in [0, 1]; has_color false when the URDF gives none (or only a texture).
+  bool has_color = false;
+  Eigen::Vector4d rgba = Eigen::Vector4d(0, 0, 0, 1);
+  std::string mesh_uri;    ///< <mesh filename="..."> as written (Mesh)
+  std::string mesh_error;  ///< why the mesh file was not resolved; empty when it was (or no mesh)
+};
+
 enum class JointType { Fixed, Revolute, Prismatic };
 
 /// A link and the joint that connects it to its parent (none for the root).
@@ -38,6 +54,7 @@ struct LinkInfo {
   int q_index = -1;
   double held_value = 0.0;
   std::vector<LinkGeometry> collision;
+  std::vector<LinkVisual> visual;  ///< <visual> elements in file order (may be empty)
 };
 
 struct RobotModelOptions {
@@ -63,6 +80,8 @@ class RobotModel {
   /// Parse a URDF file. Throws UrdfError naming the file and element on malformed input. Every
   /// <collision> is checked in the XML (finite numbers; sizes, radii, lengths >= 0; non-zero
   /// mesh scale; one box, cylinder, sphere or mesh): a link gets all its shapes or none load.
+  /// Every <visual> is checked the same way, and its <material> <color rgba> must be 4 finite
+  /// numbers in [0, 1]; an unresolvable visual mesh is recorded, not thrown (LinkVisual).
   static RobotModel from_urdf_file(const std::string& path, const RobotModelOptions& options = {});
   /// Parse URDF text; `source` names it in error messages, `base_dir` resolves relative meshes.
   static RobotModel from_urdf_string(const std::string& xml, const RobotModelOptions& options,

@@ -129,6 +129,12 @@ EXPECTED = {
         rf"^four pictures, joints\.png in a new worker\s+median {NUM} s",
         rf"^four pictures, one process, matplotlib warm\s+median {NUM} s",
     ],
+    "visuals.py": [
+        rf"^bundled \(primitives, today\)\s+\d+\s+{NUM} ms\s+1\.00x\s+{NUM} s\s+{NUM} s\s+1\.00x",
+        rf"^published, visual meshes\s+\d+\s+{NUM} ms\s+{NUM}x\s+{NUM} s\s+{NUM} s\s+{NUM}x"
+        if (BENCH.parents[1] / "shared" / "reference" / "nextage").is_dir()
+        else r"^published Nextage skipped",
+    ],
     "timing.py": [
         rf"^  dualasm C\+\+ TOPP-RA\s+{NUM} ms per call",
         rf"^  import dualasm\.motion {NUM} s",

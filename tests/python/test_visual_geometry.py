@@ -183,6 +183,8 @@ def test_visuals_are_placed_by_fk_times_their_origin(toy):
          '<color rgba="0.5 0.5 1.5 1"/></material></visual>', "outside [0, 1]"),
         ('<visual><geometry><sphere radius="0.1"/></geometry><material name="m">'
          '<color rgba="red"/></material></visual>', "rgba"),
+        ('<visual><geometry><sphere radius="0.1"/></geometry><material/></visual>',
+         "<material> has no name"),
     ],
 )  # fmt: skip
 def test_malformed_visual_is_a_urdf_error_naming_file_link_and_field(tmp_path, visual, field):

@@ -273,7 +273,10 @@ std::map<std::string, LinkXml> check_link_xml(const std::string& xml, const std:
         if (std::string(kind) == "collision") continue;
         VisualMaterial vm;
         if (const TiXmlElement* m = elements[i]->FirstChildElement("material")) {
-          if (const char* mname = m->Attribute("name")) vm.name = mname;
+          const char* mname = m->Attribute("name");
+          // urdfdom then drops the link's <visual> and <collision> elements alike
+          if (!mname) checker.fail("<material> has no name attribute");
+          vm.name = mname;
           vm.has_color = checker.color(*m, vm.rgba);
           if (!vm.has_color && materials.count(vm.name)) {
             vm.has_color = true;

@@ -497,6 +497,8 @@ TEST(UrdfVisual, MalformedVisualNamesFileLinkAndField) {
       {"<visual><geometry><sphere radius=\"0.1\"/></geometry><material name=\"m\">"
        "<color rgba=\"2 0 0 1\"/></material></visual>",
        "outside [0, 1]"},
+      {"<visual><geometry><sphere radius=\"0.1\"/></geometry><material/></visual>",
+       "<material> has no name"},
   };
   int k = 0;
   for (const auto& [xml, field] : cases) {

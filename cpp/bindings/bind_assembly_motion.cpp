@@ -29,6 +29,29 @@ Eigen::Vector2d to_widths(const py::handle& h, const std::string& what) {
   return to_vector(h, 2, what, ": (right, left) jaw widths in m");
 }
 
+using PlaceList = std::vector<std::pair<py::object, std::shared_ptr<StateValidator>>>;
+
+/// The cycle from the binding's arguments; the candidates' validators join `used`.
+AssemblyCycle to_cycle(bool release, bool place, bool home, const std::string& insert_arm,
+                       const py::handle& T_tcp_product, const PlaceList& candidates,
+                       double preplace_height, std::vector<const StateValidator*>& used) {
+  AssemblyCycle c;
+  c.release = release;
+  c.place = place;
+  c.home = home;
+  c.insert_arm = arm_from_string(insert_arm);
+  if (!T_tcp_product.is_none()) c.T_tcp_product = to_pose(T_tcp_product, "T_tcp_product");
+  c.preplace_height = preplace_height;
+  for (std::size_t i = 0; i < candidates.size(); ++i) {
+    const std::string where = "place_candidates[" + std::to_string(i) + "]";
+    if (!candidates[i].second) throw InputError(where + ": its validator must not be None");
+    c.place_candidates.push_back(
+        {to_pose(candidates[i].first, where + " T_world_product"), candidates[i].second.get()});
+    used.push_back(candidates[i].second.get());
+  }
+  return c;
+}
+
 }  // namespace
 
 void bind_assembly_motion(py::module_& m) {
@@ -119,6 +142,19 @@ void bind_assembly_motion(py::module_& m) {
           },
           "[(name, first, last)]: the samples of each timed segment (consecutive ones share\n"
           "their boundary sample).")
+      .def_property_readonly(
+          "place_index",
+          [](const AssemblyMotionResult& r) {
+            return r.place_index ? py::object(py::int_(*r.place_index)) : py::object(py::none());
+          },
+          "Index of the place candidate used, or None (no place planned).")
+      .def_property_readonly(
+          "T_world_product_placed",
+          [](const AssemblyMotionResult& r) -> py::object {
+            if (!r.place_index) return py::none();
+            return from_pose(r.T_world_product_placed);
+          },
+          "(4, 4) the product where place_down ended (FK, m), or None.")
       .def_readonly("planning_time", &AssemblyMotionResult::planning_time, "s, the whole call.");
 
   const AssemblyMotionOptions d;
@@ -135,7 +171,10 @@ void bind_assembly_motion(py::module_& m) {
          std::uint64_t seed, double range, double goal_bias, int shortcut_attempts,
          double segment_time_budget, double resolution, double velocity_scale,
          const py::handle& acceleration_limits, double dt, double gripper_time, double line_step,
-         double lift_height, bool release, double retreat_distance) {
+         double lift_height, bool release, double retreat_distance, bool cycle_release,
+         bool cycle_place, bool cycle_home, const std::string& insert_arm,
+         const py::handle& T_tcp_product, const PlaceList& place_candidates,
+         double preplace_height) {
         const auto ik = ik_pair(model, ik_right, ik_left, 20000);
         AssemblyMotionProblem p;
         p.ik = {ik[0].get(), ik[1].get()};
@@ -174,6 +213,8 @@ void bind_assembly_motion(py::module_& m) {
         o.lift_height = lift_height;
         o.release = release;
         o.retreat_distance = retreat_distance;
+        p.cycle = to_cycle(cycle_release, cycle_place, cycle_home, insert_arm, T_tcp_product,
+                           place_candidates, preplace_height, used);
         return guarded(used, termination, 0.0,
                        [&](const Termination& t) { return plan_assembly_motion(p, o, t); });
       },
@@ -189,7 +230,10 @@ void bind_assembly_motion(py::module_& m) {
       py::arg("acceleration_limits") = Eigen::VectorXd(d.acceleration_limits), py::arg("dt") = d.dt,
       py::arg("gripper_time") = d.gripper_time, py::arg("line_step") = ld.step,
       py::arg("lift_height") = d.lift_height, py::arg("release") = d.release,
-      py::arg("retreat_distance") = d.retreat_distance,
+      py::arg("retreat_distance") = d.retreat_distance, py::arg("cycle_release") = false,
+      py::arg("cycle_place") = false, py::arg("cycle_home") = false, py::arg("insert_arm") = "left",
+      py::arg("T_tcp_product") = py::none(), py::arg("place_candidates") = PlaceList{},
+      py::arg("preplace_height") = AssemblyCycle{}.preplace_height,
       "The assembly motion of a search solution, GIL released: to_pregrasp (12-D plan),\n"
       "approach (lines), close, lift (lines), transfer (12-D plan), insert (lines), and with\n"
       "release: release, retreat. validators {segment name: StateValidator} for every moving\n"
@@ -199,7 +243,14 @@ void bind_assembly_motion(py::module_& m) {
       "(right, left) names (None: that hand takes nothing); jaw widths (2,) m. Each 12-D\n"
       "segment gets segment_time_budget s within `termination` (None: no budget; Ctrl-C\n"
       "still stops it). Every segment is timed from rest to rest within velocity_scale x the\n"
-      "URDF velocity limits and acceleration_limits (12,) rad/s², sampled every dt s.");
+      "URDF velocity limits and acceleration_limits (12,) rad/s², sampled every dt s.\n"
+      "The cycle (instead of release): cycle_release: release_insert, retreat_insert (the\n"
+      "insert_arm hand opens and backs off retreat_distance m); cycle_place: to_preplace,\n"
+      "place_down, place_release, place_retreat with the first of place_candidates\n"
+      "[(T_world_product (4, 4), StateValidator once placed)] that plans, the product at\n"
+      "T_tcp_product (4, 4) in the placing TCP's frame, preplace_height m above; cycle_home:\n"
+      "to_home. Validators: retreat_insert, to_preplace, place_down (or to_home without\n"
+      "place) in `validators`.");
 }
 
 }  // namespace dualasm::bindings

@@ -45,6 +45,7 @@ _LAZY = {
     **{
         n: ("motion", n)
         for n in (
+            "AssemblyCycle",
             "AssemblyKeyframes",
             "AssemblyMotionTask",
             "CallbackValidator",

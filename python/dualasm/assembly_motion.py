@@ -1,9 +1,10 @@
 """The assembly motion of a search solution (C++: ``plan_assembly_motion`` in
 planning/assembly_motion.h): home → pre-grasp (12-D plan) → grasp (straight lines) → close →
 lift → pre-assembly (12-D plan, parts held) → assembly (straight lines) → optionally release
-and retreat, every segment timed from rest to rest and joined into one
-:class:`dualasm.plan.Trajectory`. This module builds the validators of the segments and
-converts to and from the C++ call.
+and retreat, or the cycle (:class:`AssemblyCycle`: the inserting hand lets go and backs off,
+the other hand puts the product down and backs off, both arms go home), every segment timed
+from rest to rest and joined into one :class:`dualasm.plan.Trajectory`. This module builds
+the validators of the segments and converts to and from the C++ call.
 """
 
 from __future__ import annotations
@@ -50,8 +51,41 @@ class AssemblyMotionTask:
     gripper_time: float = 0.5  # s, to close or open the grippers
     line_step: float = 0.005  # m
     lift_height: float = 0.05  # m, straight up from the grasp when the keyframes have no q_lift
-    release: bool = False  # open both grippers and retreat at the end
+    release: bool = False  # open both grippers and retreat at the end (not with the cycle)
     retreat_distance: float = 0.05  # m, back along each TCP's -z after release
+    cycle: AssemblyCycle | None = None  # what follows the insertion (None: nothing)
+
+
+#: The scene object standing for the assembled product in the cycle's scenes.
+PRODUCT = "product"
+
+
+@dataclass
+class AssemblyCycle:
+    """What follows the insertion (C++: ``AssemblyCycle`` in planning/assembly_motion.h).
+
+    ``release``: the ``insert_arm`` hand (the one holding the part that moved along the
+    assembly direction) opens to its pre-grasp width and backs off along its TCP -z
+    (segments release_insert, retreat_insert); the other hand then holds the product.
+    ``place``: that hand puts it down at the first of ``place_candidates`` (T_world_product
+    (4, 4) each, the product = the placing hand's part frame, resting on the table) whose
+    motion plans: to_preplace (12-D plan, ``preplace_height`` m above; the inserting arm goes
+    home), place_down (line), place_release, place_retreat (line back along its TCP -z).
+    ``home``: to_home (12-D plan, both arms). ``T_tcp_product`` (4, 4): the product in the
+    placing TCP's frame. ``carry_scene``: a :class:`dualasm.Scene` with the table and the
+    product as the object :data:`PRODUCT` (held by the placing hand from the release on);
+    ``placed_scene(T_world_product)`` returns the Scene with the product resting there.
+    """
+
+    insert_arm: str
+    T_tcp_product: np.ndarray
+    carry_scene: Any
+    placed_scene: Any = None
+    place_candidates: list = field(default_factory=list)
+    release: bool = True
+    place: bool = True
+    home: bool = True
+    preplace_height: float = 0.05  # m
 
 
 @dataclass
@@ -124,6 +158,9 @@ class MotionPlan:
     gripper: np.ndarray
     planning_time: float
     failed_segment: str | None = None
+    #: With the cycle's place: {"index": candidate used, "T_world_product": its planned pose,
+    #: "T_world_product_reached": where place_down ended (FK)}; None otherwise.
+    placed: dict | None = None
 
     @property
     def solved(self) -> bool:
@@ -217,6 +254,8 @@ def plan_assembly_motion(
         for stage in _MOVING
         if stage != SegmentName.RETREAT or task.release
     }
+    cycle = task.cycle if task.cycle is not None and task.cycle.release else None
+    cycle_args = {} if cycle is None else _cycle_args(cycle, validators, g_open, g_closed)
     r = _core.plan_assembly_motion(
         robot.model,
         robot.ik_solver("right"),
@@ -249,7 +288,15 @@ def plan_assembly_motion(
         lift_height=float(task.lift_height),
         release=bool(task.release),
         retreat_distance=float(task.retreat_distance),
+        **cycle_args,
     )
+    placed = None
+    if r.place_index is not None:
+        placed = {
+            "index": int(r.place_index),
+            "T_world_product": np.asarray(cycle.place_candidates[r.place_index], float),
+            "T_world_product_reached": np.asarray(r.T_world_product_placed),
+        }
     return MotionPlan(
         status=r.status,
         segments=[_segment(s) for s in r.segments],
@@ -267,7 +314,49 @@ def plan_assembly_motion(
         gripper=r.gripper,
         planning_time=r.planning_time,
         failed_segment=None if r.failed_segment is None else SegmentName(r.failed_segment),
+        placed=placed,
     )
+
+
+def _cycle_args(cycle: AssemblyCycle, validators: dict, g_open, g_closed) -> dict:
+    """The C++ call's cycle arguments; adds the cycle's validators to ``validators``: the
+    product held by the placing hand (touching the table allowed while placing it down), and
+    per place candidate the scene with the product resting there, both hands open."""
+    arms = ("right", "left")
+    if cycle.insert_arm not in arms:
+        raise _core.InputError(
+            f"cycle.insert_arm must be 'right' or 'left', got {cycle.insert_arm!r}"
+        )
+    ia = arms.index(cycle.insert_arm)
+    place_arm = arms[1 - ia]
+    T_tcp_product = np.asarray(cycle.T_tcp_product, float)
+    widths = np.array(g_closed, float)
+    widths[ia] = g_open[ia]
+    held = {place_arm: (PRODUCT, T_tcp_product)}
+    carry = as_validator(cycle.carry_scene, held, jaw_width=tuple(widths))
+    validators[str(SegmentName.RETREAT_INSERT)] = carry
+    if cycle.place:
+        validators[str(SegmentName.TO_PREPLACE)] = carry
+        validators[str(SegmentName.PLACE_DOWN)] = as_validator(
+            cycle.carry_scene, held, jaw_width=tuple(widths), allowed=[(PRODUCT, "table")]
+        )
+    elif cycle.home:
+        validators[str(SegmentName.TO_HOME)] = carry
+    candidates = []
+    if cycle.place:
+        for T in cycle.place_candidates:
+            scene = cycle.placed_scene(np.asarray(T, float))
+            v = as_validator(scene, {}, jaw_width=tuple(g_open), allowed=[(PRODUCT, "table")])
+            candidates.append((np.asarray(T, float), v))
+    return {
+        "cycle_release": True,
+        "cycle_place": bool(cycle.place),
+        "cycle_home": bool(cycle.home),
+        "insert_arm": cycle.insert_arm,
+        "T_tcp_product": T_tcp_product,
+        "place_candidates": candidates,
+        "preplace_height": float(cycle.preplace_height),
+    }
 
 
 def _stage_validator(task, stage, parts, T_tcp_part, g_open, g_closed) -> StateValidator:

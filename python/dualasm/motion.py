@@ -41,6 +41,7 @@ PLANNERS = ("rrt", "rrtconnect", "bitrrt", "rrtstar", "prm")
 _MOVED = {
     "time_parameterize": "timing",
     "AssemblyMotionTask": "assembly_motion",
+    "AssemblyCycle": "assembly_motion",
     "AssemblyKeyframes": "assembly_motion",
     "MotionSegment": "assembly_motion",
     "MotionPlan": "assembly_motion",

@@ -202,6 +202,7 @@ def plan(
         "robot", f"{robot.name}, {len(robot.link_names())} links, hand {hand.name}"
     )
 
+    _check_place_xy(task, world)
     base, other = task.assembly.base, task.assembly.other
     progress.start("grasps", f"{base}, {other}")
     grasp_sets = _grasp_sets(world, grasp_db, task, termination)
@@ -250,6 +251,25 @@ def plan(
     return result_plan
 
 
+def _check_place_xy(task: Task, world: World) -> None:
+    """``cycle.place_xy`` on the table top within reach of an arm that may place (the arm
+    holding the base part: ``assembly.arm_for_base``, either for "auto"), else TaskError."""
+    if task.cycle.place_xy is None or not task.cycle.place:
+        return
+    x, y = task.cycle.place_xy
+    point = np.array([x, y, world.table.height])
+    arms = ARMS if task.arm_for_base == "auto" else (task.arm_for_base,)
+    reach = {}
+    for arm in arms:
+        ik = world.robot.ik_solver(arm)
+        reach[arm] = (float(np.linalg.norm(point - ik.shoulder)), float(ik.reach_radius))
+    if all(d > r for d, r in reach.values()):
+        shown = ", ".join(f"{a} arm {d:.3f} m from its shoulder, reach {r:.3f} m"
+                          for a, (d, r) in reach.items())  # fmt: skip
+        raise TaskError(f"{task.path or '<task>'}: cycle.place_xy: [{x:g}, {y:g}] m on the table "
+                        f"top is out of reach of the placing arm ({shown})")  # fmt: skip
+
+
 def _plan_placed(
     task, world, grasp_sets, result_plan, progress, max_motion_attempts, termination
 ) -> Plan:
@@ -288,14 +308,19 @@ def _plan_placed(
     # sliver of collision between the planner's checked states) sends the next solution in.
     motion = solution = None
     tried, rejected, verify_time, problems = 0, [], 0.0, []
+    product = Product.of(task, world) if task.cycle.place else None
+    if product is not None and not product.candidates:
+        raise TaskError(f"{task.path or '<task>'}: cycle.place_xy: the assembled product at "
+                        f"[{product.xy[0]:g}, {product.xy[1]:g}] m reaches over the table's "
+                        "edge in every resting pose")  # fmt: skip
     for solution in search.solutions[:max_motion_attempts]:
         tried += 1
-        motion = _motion(task, world, solution, termination)
+        motion = _motion(task, world, solution, termination, product)
         if motion.status in (Status.timeout, Status.cancelled) and termination.should_stop():
             break  # the whole plan's termination fired: no next solution
         if not motion.solved:
             continue
-        _fill(result_plan, task, robot, solution, motion)
+        _fill(result_plan, task, robot, solution, motion, product)
         t0 = time.perf_counter()
         problems = verify(result_plan, robot, hand=hand, world=world)
         verify_time += time.perf_counter() - t0
@@ -319,7 +344,7 @@ def _plan_placed(
         - verify_time
     )
     if not motion.solved and not rejected:
-        _fill(result_plan, task, robot, solution, motion)
+        _fill(result_plan, task, robot, solution, motion, product)
         if termination.should_stop():  # the plan's own termination, not a segment's budget
             result_plan.status = getattr(Status, termination.reason.label)
             result_plan.message = (
@@ -354,7 +379,14 @@ def motion_failure_message(motion, tried: int) -> str:
         shown = ", ".join(f"{a} with {b}" for a, b in pairs[:6])
         more = f" and {len(pairs) - 6} more pairs" if len(pairs) > 6 else ""
         text += f"; {where} collides: {shown}{more}"
+    elif seg is not None and seg.message and motion.failed_segment in _PLACING:
+        text += f"; {seg.message}"  # which place candidates failed, and how
     return text + ")"
+
+
+#: The cycle's segments that put the product down: their failures say why no place planned.
+_PLACING = (SegmentName.TO_PREPLACE, SegmentName.PLACE_DOWN, SegmentName.PLACE_RETREAT,
+            SegmentName.TO_HOME)  # fmt: skip
 
 
 def _placement_name(world: World, choice: dict) -> str:
@@ -514,8 +546,101 @@ def keyframes(task: Task, solution):
     )
 
 
-def _motion(task: Task, world: World, solution, termination=None):
-    """The assembly motion of one search solution (the task's planner settings)."""
+@dataclass
+class Product:
+    """The assembled pair for placing it: its mesh (vertices (V, 3) m, faces) in the base
+    part's frame, and the poses it may rest in on the table, T_world_product (4, 4) each,
+    most probable placement first and each at yaws 0, ±π/2, π about z through its centre of
+    mass above ``xy`` (m); candidates reaching over the table's edge are left out."""
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    candidates: list[np.ndarray]
+    placements: list  # (placement index, probability, yaw rad) per candidate
+    xy: tuple[float, float]
+
+    @classmethod
+    def of(cls, task: Task, world: World) -> Product:
+        from .placement import stable_placements
+
+        a = task.assembly
+        V, F, masses = [], [], []
+        for name, T in ((a.base, np.eye(4)), (a.other, a.T_base_other)):
+            v, f = world.mesh_arrays(name)
+            V.append(v @ T[:3, :3].T + T[:3, 3])
+            F.append(f + sum(len(x) for x in V[:-1]))
+            masses.append(_mass_centre(V[-1], f))
+        vertices, faces = np.vstack(V), np.vstack(F)
+        vol = np.array([m[0] for m in masses])
+        com = sum(w * c for w, (_, c) in zip(vol, masses)) / max(vol.sum(), 1e-18)
+        xy = task.cycle.place_xy or tuple((world.T_world_part[a.base] @ np.r_[masses[0][1], 1])[:2])
+        cands, info = [], []
+        for p in stable_placements((vertices, faces), center_mass=com):
+            for yaw in (0.0, np.pi / 2, -np.pi / 2, np.pi):
+                T = np.eye(4)
+                T[:2, :2] = [[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]]
+                T = T @ p.T_table_part
+                T[:3, 3] += (xy[0], xy[1], world.table.height)
+                if _on_table(world.table, vertices @ T[:3, :3].T + T[:3, 3]):
+                    cands.append(T)
+                    info.append((p.index, p.probability, yaw))
+        return cls(vertices, faces, cands, info, (float(xy[0]), float(xy[1])))
+
+    def scene(self, world: World, T_world_product=None):
+        """A collision scene of the world's robot, hand and table with the product (the
+        object :data:`dualasm.assembly_motion.PRODUCT`) at ``T_world_product`` (default:
+        identity; it is held then) and no parts."""
+        from . import _core
+        from .assembly_motion import PRODUCT
+        from .scene import Scene
+
+        scene = Scene(world.robot, world.hand)
+        world.table.add_to(scene)
+        T = np.eye(4) if T_world_product is None else T_world_product
+        scene.core.add_object(PRODUCT, _core.TriangleMesh(self.vertices, self.faces), T)
+        return scene
+
+
+def _mass_centre(vertices: np.ndarray, faces: np.ndarray) -> tuple[float, np.ndarray]:
+    """(volume m³, centre of mass (3,) m) of a closed mesh (its hull's when it is not)."""
+    import trimesh
+
+    tm = trimesh.Trimesh(vertices, faces, process=True)
+    tm = tm if tm.is_volume else tm.convex_hull
+    return float(tm.volume), np.asarray(tm.center_mass, float)
+
+
+def _on_table(table, points: np.ndarray) -> bool:
+    (cx, cy), (sx, sy) = table.center, table.size
+    return bool(np.all(np.abs(points[:, 0] - cx) <= sx / 2) and np.all(
+        np.abs(points[:, 1] - cy) <= sy / 2))  # fmt: skip
+
+
+def _cycle(task: Task, world: World, solution, product: Product | None):
+    """The motion's :class:`AssemblyCycle` for a solution (None: the task ends at insert)."""
+    from .motion import AssemblyCycle
+
+    c = task.cycle
+    if not c.release:
+        return None
+    names = {"A": task.assembly.base, "B": task.assembly.other}
+    insert_arm = next(arm for arm in ARMS if names[solution.part[arm]] == task.assembly.other)
+    place_arm = ARMS[1 - ARMS.index(insert_arm)]
+    prod = product or Product.of(task, world)
+    return AssemblyCycle(
+        insert_arm=insert_arm,
+        T_tcp_product=solution.T_tcp_part[place_arm],
+        carry_scene=prod.scene(world),
+        placed_scene=lambda T: prod.scene(world, T),
+        place_candidates=prod.candidates if c.place else [],
+        release=True,
+        place=c.place,
+        home=c.home,
+    )
+
+
+def _motion(task: Task, world: World, solution, termination=None, product=None):
+    """The assembly motion of one search solution (the task's planner settings and cycle)."""
     from .motion import AssemblyMotionTask, plan_assembly_motion
 
     mtask = AssemblyMotionTask(
@@ -530,6 +655,7 @@ def _motion(task: Task, world: World, solution, termination=None):
         # 0.005 rad per joint between checked states moves the hand at most ~3 mm at full
         # reach: the 2 cm default can step over a finger grazing a part.
         resolution=0.005,
+        cycle=_cycle(task, world, solution, product),
     )
     return plan_assembly_motion(mtask, keyframes(task, solution), termination=termination)
 
@@ -598,8 +724,9 @@ def _jsonable(value):
     return str(value)
 
 
-def _fill(p: Plan, task: Task, robot: Robot, solution, motion) -> None:
+def _fill(p: Plan, task: Task, robot: Robot, solution, motion, product=None) -> None:
     names = {"A": task.assembly.base, "B": task.assembly.other}
+    p.cycle = _cycle_record(task, solution, motion, product)
     p.assembly = AssemblyPose(names["A"], names["B"], solution.T_world_A, solution.T_world_B)
     for arm in ARMS:
         T_part_tcp = np.linalg.inv(solution.T_tcp_part[arm])
@@ -607,6 +734,30 @@ def _fill(p: Plan, task: Task, robot: Robot, solution, motion) -> None:
     p.key_configurations = {k: np.asarray(v, dtype=float) for k, v in solution.q.items()}
     if motion.trajectory is not None and len(motion.trajectory.times) > 1:
         p.trajectory = motion.trajectory  # segments and attachment flags from the motion
+
+
+def _cycle_record(task: Task, solution, motion, product: Product | None) -> dict | None:
+    """plan.json's ``cycle``: which parts of it ran and where the product was put down."""
+    c = task.cycle
+    if not c.release:
+        return None
+    names = {"A": task.assembly.base, "B": task.assembly.other}
+    insert_arm = next(arm for arm in ARMS if names[solution.part[arm]] == task.assembly.other)
+    out = {"release": True, "place": c.place, "home": c.home, "insert_arm": insert_arm,
+           "placed": None}  # fmt: skip
+    placed = getattr(motion, "placed", None)
+    if placed is not None and product is not None:
+        k = placed["index"]
+        index, probability, yaw = product.placements[k]
+        out["placed"] = {
+            "part": task.assembly.base,
+            "T_world_product": placed["T_world_product"],
+            "placement": {"index": index, "probability": probability, "yaw": yaw},
+            "xy": list(product.xy),
+            "candidate": k,
+            "of": len(product.candidates),
+        }
+    return out
 
 
 # ---------------------------------------------------------------------------- checks
@@ -637,33 +788,50 @@ def verify(
     - while inserting, B moves relative to A along one straight line without turning, so
       the contact the check above allows between the parts is that of a straight insertion
       (within ``tol_pos`` m off the line / ``tol_rot`` rad);
-    - at the end, B relative to A equals ``T_A_B`` within ``tol_pos`` m / ``tol_rot`` rad.
+    - at the end, B relative to A equals ``T_A_B`` within ``tol_pos`` m / ``tol_rot`` rad;
+    - with the cycle's place (``p.cycle["placed"]``): both hands open at the end, the product
+      (the base part's pose) at its planned place pose and its lowest point at the table top,
+      within ``tol_pos`` / ``tol_rot``. The parts stay mated after the insertion (their
+      contact allowed) and may touch the table once the product is put down.
     """
-    from .scene import Scene
-
     traj = p.trajectory
     problems = []
     lo = np.r_[robot.joint_limits("right")[0], robot.joint_limits("left")[0]]
     hi = np.r_[robot.joint_limits("right")[1], robot.joint_limits("left")[1]]
     if np.any(traj.q < lo - 1e-9) or np.any(traj.q > hi + 1e-9):
         problems.append("a sample leaves the joint limits")
-    scene = Scene(robot, (world.hand if world else p.make_hand()) if hand is None else hand)
-    p.table.add_to(scene)
-    for name, part in p.parts.items():
-        if world is not None:  # the meshes as loaded (and warned about) once
-            scene.core.add_object(name, world.meshes[name], part.T_world_part)
-        else:
-            scene.add_object(name, part.mesh, part.T_world_part, unit=part.scale)
+    hand = (world.hand if world else p.make_hand()) if hand is None else hand
+    scene = _verify_scene(p, robot, hand, world)
     base, other = p.assembly.base, p.assembly.other
     all_poses = p.part_poses(robot)
     rel = [np.linalg.inv(A) @ B for A, B in zip(all_poses[base], all_poses[other])]
+    on_table, mated = {(base, "table"), (other, "table")}, {(base, other)}
     allowed_in = {
-        SegmentName.LIFT: {(base, "table"), (other, "table")},
-        SegmentName.CLOSE: {(base, "table"), (other, "table")},
-        SegmentName.INSERT: {(base, other)},
+        SegmentName.LIFT: on_table,
+        SegmentName.CLOSE: on_table,
+        SegmentName.INSERT: mated,
+        # The cycle: the parts stay mated; the product touches the table once put down.
+        SegmentName.RELEASE_INSERT: mated,
+        SegmentName.RETREAT_INSERT: mated,
+        SegmentName.TO_PREPLACE: mated,
+        SegmentName.PLACE_DOWN: mated | on_table,
+        SegmentName.PLACE_RELEASE: mated | on_table,
+        SegmentName.PLACE_RETREAT: mated | on_table,
+        SegmentName.TO_HOME: mated | on_table,
     }
     bad = 0
-    for i, pairs in enumerate(_colliding_pairs_along(p, scene, all_poses)):
+    # From the cycle's release on the parts stay mated (allowed below): a scene that skips
+    # the pair saves enumerating their contact at every sample.
+    release = next((s for s in traj.segments if s.name == SegmentName.RELEASE_INSERT), None)
+    mated_scene = None
+    if release is not None:
+        mated_scene = _verify_scene(p, robot, hand, world)
+        mated_scene.allow(base, other)
+    split = len(traj.times) if release is None else release.start + 1
+    along = _colliding_pairs_along(p, scene, all_poses, 0, split)
+    if mated_scene is not None:
+        along += _colliding_pairs_along(p, mated_scene, all_poses, split, len(traj.times))
+    for i, pairs in enumerate(along):
         seg = traj.segment_at(i).name
         allowed = allowed_in.get(seg, set())
         pairs = [
@@ -685,21 +853,70 @@ def verify(
     dr = _angle(want[:3, :3].T @ T_A_B[:3, :3])
     if dp > tol_pos or dr > tol_rot:
         problems.append(f"final B relative to A is off by {dp * 1e3:.2f} mm / {dr * 1e3:.2f} mrad")
+    placed = (p.cycle or {}).get("placed")
+    if placed is not None:
+        problems += _resting_problems(p, world, all_poses, placed, tol_pos, tol_rot)
     return problems
 
 
-def _colliding_pairs_along(p: Plan, scene, all_poses: dict) -> list[list[tuple[str, str]]]:
-    """Every colliding pair at every trajectory sample, checked in C++ in one call per run of
-    samples whose free (not held) parts stay put: held parts ride on their hand (HeldParts),
-    the others are placed where :meth:`Plan.part_poses` puts them (on the table, or where a
-    hand released them)."""
+def _resting_problems(p: Plan, world, all_poses: dict, placed: dict, tol_pos, tol_rot):
+    """After placing: both hands open, the product where it was planned (the base part's
+    final pose) and its lowest point on the table top, within tol_pos m / tol_rot rad."""
+    traj, out = p.trajectory, []
+    if traj.attached[-1].any():
+        out.append("the product was placed but a hand still holds a part at the end")
+    T_end, T_plan = all_poses[p.assembly.base][-1], np.asarray(placed["T_world_product"])
+    dp = float(np.linalg.norm(T_end[:3, 3] - T_plan[:3, 3]))
+    dr = _angle(T_plan[:3, :3].T @ T_end[:3, :3])
+    if dp > tol_pos or dr > tol_rot:
+        out.append(f"the product ends {dp * 1e3:.2f} mm / {dr * 1e3:.2f} mrad off its planned "
+                   "place pose")  # fmt: skip
+    low = min(float((_part_vertices(p, world, n) @ P[-1][:3, :3].T + P[-1][:3, 3])[:, 2].min())
+              for n, P in all_poses.items())  # fmt: skip
+    if abs(low - p.table.height) > tol_pos:
+        out.append(f"the product's lowest point ends {(low - p.table.height) * 1e3:+.2f} mm from "
+                   "the table top, not resting on it")  # fmt: skip
+    return out
+
+
+def _part_vertices(p: Plan, world, name: str) -> np.ndarray:
+    """(V, 3) m vertices of a part: the world's mesh, else the plan's mesh file."""
+    if world is not None:
+        return np.asarray(world.meshes[name].vertices, float)
+    import trimesh
+
+    part = p.parts[name]
+    return np.asarray(trimesh.load(part.mesh, force="mesh").vertices, float) * part.scale
+
+
+def _verify_scene(p: Plan, robot, hand, world):
+    """The plan's table and parts (the world's meshes as loaded, else the plan's files)."""
+    from .scene import Scene
+
+    scene = Scene(robot, hand)
+    p.table.add_to(scene)
+    for name, part in p.parts.items():
+        if world is not None:  # the meshes as loaded (and warned about) once
+            scene.core.add_object(name, world.meshes[name], part.T_world_part)
+        else:
+            scene.add_object(name, part.mesh, part.T_world_part, unit=part.scale)
+    return scene
+
+
+def _colliding_pairs_along(
+    p: Plan, scene, all_poses: dict, first: int = 0, stop: int | None = None
+) -> list[list[tuple[str, str]]]:
+    """Every colliding pair at trajectory samples first .. stop - 1 (default: all), checked
+    in C++ in one call per run of samples whose free (not held) parts stay put: held parts
+    ride on their hand (HeldParts), the others are placed where :meth:`Plan.part_poses` puts
+    them (on the table, or where a hand released them)."""
     from . import _core
 
     traj = p.trajectory
-    n = len(traj.times)
+    n = len(traj.times) if stop is None else stop
     holds = [(k, arm, p.grasps[arm]) for k, arm in enumerate(ARMS) if arm in p.grasps]
-    held, free_key = [], []
-    for i in range(n):
+    held, free_key = [None] * first, [None] * first
+    for i in range(first, n):
         h = _core.HeldParts()
         held_names = set()
         for k, arm, g in holds:
@@ -712,7 +929,7 @@ def _colliding_pairs_along(p: Plan, scene, all_poses: dict) -> list[list[tuple[s
         free = sorted(name for name in all_poses if name not in held_names)
         free_key.append(b"".join(f.encode() + all_poses[f][i].tobytes() for f in free))
     out: list[list[tuple[str, str]]] = []
-    start = 0
+    start = first
     while start < n:
         end = start
         while end + 1 < n and free_key[end + 1] == free_key[start]:

@@ -180,6 +180,14 @@ class SegmentName(str, enum.Enum):
     INSERT = "insert"  #: straight lines along the assembly direction
     RELEASE = "release"  #: grippers open
     RETREAT = "retreat"  #: straight lines back along each approach axis
+    # The cycle (after insert): the inserting hand lets go, the other one puts the product down.
+    RELEASE_INSERT = "release_insert"  #: the inserting hand opens to its pre-grasp width
+    RETREAT_INSERT = "retreat_insert"  #: it backs off along its approach axis (TCP -z)
+    TO_PREPLACE = "to_preplace"  #: 12-D plan: the product above its place pose, other arm home
+    PLACE_DOWN = "place_down"  #: straight line down until the product rests on the table
+    PLACE_RELEASE = "place_release"  #: the placing hand opens
+    PLACE_RETREAT = "place_retreat"  #: it backs off along its approach axis
+    TO_HOME = "to_home"  #: 12-D plan: both arms home
 
     def __str__(self) -> str:
         return self.value
@@ -356,6 +364,12 @@ class Plan:
     timings: dict[str, float] = field(default_factory=dict)
     message: str = ""
     versions: dict[str, str] = field(default_factory=default_versions)
+    #: What followed the insertion (None: the plan ends at insert): ``{"release", "place",
+    #: "home": bool, "insert_arm": arm, "placed": None or {"part": the base part,
+    #: "T_world_product": (4, 4) its planned resting pose (the product = base part frame),
+    #: "placement": {"index", "probability", "yaw"}, "xy": [x, y] m, "candidate": k,
+    #: "of": n}}``.
+    cycle: dict | None = None
     #: The :class:`dualasm.World` the plan was made in (robot, hand, part meshes), or None
     #: for a plan read from a file; not stored. :meth:`save` draws the pictures from it.
     world: Any = field(default=None, repr=False, compare=False)
@@ -446,6 +460,8 @@ class Plan:
         }
         if self.hand is not None:  # only then: plans with the bundled hand read as before
             d["hand"] = dict(self.hand)
+        if self.cycle is not None:
+            d["cycle"] = self.cycle
         if include_timings:
             d["timings"] = {k: float(v) for k, v in self.timings.items()}
         return _jsonable(d, "plan")
@@ -507,6 +523,8 @@ class Plan:
                 FunnelStage(s["stage"], int(s["count"]), dict(s.get("reasons", {})))
                 for s in d.get("funnel", [])
             ]
+            field_name = "cycle"
+            cycle = _cycle_from_dict(d.get("cycle"))
             field_name = "status"
             return cls(
                 status=d["status"],
@@ -525,6 +543,7 @@ class Plan:
                 timings=d.get("timings") or {},
                 message=d.get("message", ""),
                 versions=d.get("versions") or {},
+                cycle=cycle,
             )
         except InputError as e:
             raise InputError(f"{where}: {e}") from None
@@ -656,7 +675,9 @@ class Plan:
         """T_world_part (T, 4, 4) of every part over the trajectory (T = samples).
 
         A part lies at its initial pose until its hand holds it; while held it follows the
-        TCP (``T_world_tcp @ inv(T_part_tcp)``); once released it stays where it was left.
+        TCP (``T_world_tcp @ inv(T_part_tcp)``); once released it stays where it was left,
+        except a part let go of at ``release_insert``: it sits in the other part and moves
+        with it while the other hand holds that one (the product).
         Without a trajectory every part gets its initial pose, shape (1, 4, 4).
         """
         traj = self.trajectory
@@ -678,7 +699,39 @@ class Plan:
                     P[i] = robot.link_pose(tip, traj.q[i]) @ T_tcp_part
                 elif i > 0 and held[:i].any():
                     P[i] = P[i - 1]
+        self._carry_inserted(poses, traj)
         return poses
+
+    def _carry_inserted(self, poses: dict[str, np.ndarray], traj) -> None:
+        """The cycle: a part its hand lets go of at ``release_insert`` sits in the other
+        part, so it moves with it while the other hand holds that one (the product)."""
+        seg = next((s for s in traj.segments if s.name == SegmentName.RELEASE_INSERT), None)
+        if seg is None:
+            return
+        r = seg.start
+        for k, arm in enumerate(ARMS):
+            g, g_other = self.grasps.get(arm), self.grasps.get(ARMS[1 - k])
+            if g is None or g_other is None or r + 1 >= len(traj.times):
+                continue
+            if not (traj.attached[r, k] and not traj.attached[r + 1, k]):
+                continue
+            X, Y = poses[g.part], poses[g_other.part]
+            T_Y_X = np.linalg.inv(Y[r]) @ X[r]
+            for i in range(r + 1, len(traj.times)):
+                X[i] = Y[i] @ T_Y_X if traj.attached[i, 1 - k] else X[i - 1]
+
+
+def _cycle_from_dict(c) -> dict | None:
+    """plan.json's ``cycle`` with its place pose as a (4, 4) array."""
+    if c is None:
+        return None
+    out = dict(c)
+    if out.get("placed") is not None:
+        out["placed"] = dict(out["placed"])
+        out["placed"]["T_world_product"] = _array(
+            out["placed"]["T_world_product"], (4, 4), "cycle.placed.T_world_product"
+        )
+    return out
 
 
 # ------------------------------------------------------------------------ output folder

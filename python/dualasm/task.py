@@ -136,6 +136,19 @@ class PlannerSpec:
 
 
 @dataclass
+class CycleSpec:
+    """``[cycle]``: what follows the insertion. ``release``: the inserting hand opens and
+    backs off; ``place``: the other hand puts the assembled product down on the table (false:
+    the plan ends holding it); ``home``: both arms go home; ``place_xy`` (m, world): where
+    the product's centre of mass goes (None: where the base part started)."""
+
+    release: bool = True
+    place: bool = True
+    home: bool = True
+    place_xy: tuple[float, float] | None = None
+
+
+@dataclass
 class Task:
     path: Path | None
     parts: dict[str, PartSpec]
@@ -147,6 +160,7 @@ class Task:
     search: SearchSpec = field(default_factory=SearchSpec)
     planner: PlannerSpec = field(default_factory=PlannerSpec)
     grasps: GraspsSpec = field(default_factory=GraspsSpec)
+    cycle: CycleSpec = field(default_factory=CycleSpec)
     seed: int = 0
     output: Path | None = None
     raw: dict = field(default_factory=dict)  # the file as read, echoed into plan.json
@@ -233,8 +247,10 @@ _SCHEMA: dict[str, dict[str, str]] = {
         "time_budget": "float",
         "time_limit": "float",
     },
+    "cycle": {"release": "bool", "place": "bool", "home": "bool", "place_xy": "lvec2"},
 }
-_SECTIONS = ["robot", "hand", "table", "parts", "assembly", "grasps", "search", "planner"]
+_SECTIONS = ["robot", "hand", "table", "parts", "assembly", "grasps", "search", "planner",
+             "cycle"]  # fmt: skip
 #: Old key → today's name, per section: every time budget is called time_budget now.
 _OLD_KEYS = {"search": {"budget": "time_budget"}, "planner": {"time_limit": "time_budget"}}
 _CHOICES = {
@@ -731,11 +747,13 @@ def task_from_dict(data: dict, path: Path | None = None) -> Task:
     _check_planner(r, planner)
     grasps = GraspsSpec(**r.table(data.get("grasps", {}), "grasps", _SCHEMA["grasps"]))
     _check_grasps(r, grasps, top.get("seed", 0))
+    cycle = CycleSpec(**r.table(data.get("cycle", {}), "cycle", _SCHEMA["cycle"]))
+    _check_cycle(r, cycle, table, data.get("cycle", {}))
     output = Path(top["output"]) if "output" in top else None
     return Task(
         path=path, parts=parts, assembly=assembly, arm_for_base=arm, robot=robot, hand=hand,
-        table=table, search=search, planner=planner, grasps=grasps, seed=top.get("seed", 0),
-        output=output, raw=data,
+        table=table, search=search, planner=planner, grasps=grasps, cycle=cycle,
+        seed=top.get("seed", 0), output=output, raw=data,
     )  # fmt: skip
 
 
@@ -758,6 +776,26 @@ def _check_grasps(r: _Reader, grasps: GraspsSpec, seed) -> None:
         message = str(e)
         field_name = message.split(" ", 1)[0].split(".", 1)[-1]
         r.fail(f"grasps.{field_name}", message.split(" ", 1)[1])
+
+
+def _check_cycle(r: _Reader, cycle: CycleSpec, table: Table, given: dict) -> None:
+    """Placing and going home need the inserting hand to let go first; a place position lies
+    on the table top."""
+    for key in ("place", "home"):
+        if getattr(cycle, key) and not cycle.release and key in given:
+            r.fail(f"cycle.{key}", f"{key} = true needs cycle.release = true (the inserting "
+                   "hand lets go of its part first)")  # fmt: skip
+    if not cycle.release:  # the defaults of place and home follow release = false
+        cycle.place = cycle.home = False
+    if cycle.place_xy is None:
+        return
+    if not cycle.place:
+        r.fail("cycle.place_xy", "a place position needs cycle.place = true")
+    (cx, cy), (sx, sy) = table.center, table.size
+    x, y = cycle.place_xy
+    if abs(x - cx) > sx / 2 or abs(y - cy) > sy / 2:
+        r.fail("cycle.place_xy", f"[{x:g}, {y:g}] m is off the table top (x {cx - sx / 2:g}.."
+               f"{cx + sx / 2:g}, y {cy - sy / 2:g}..{cy + sy / 2:g} m)")  # fmt: skip
 
 
 def _check_search(r: _Reader, search: SearchSpec) -> None:

@@ -14,8 +14,57 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 constexpr SegmentName kAllSegments[] = {
-    SegmentName::ToPregrasp, SegmentName::Approach, SegmentName::Close,   SegmentName::Lift,
-    SegmentName::Transfer,   SegmentName::Insert,   SegmentName::Release, SegmentName::Retreat};
+    SegmentName::ToPregrasp,    SegmentName::Approach,     SegmentName::Close,
+    SegmentName::Lift,          SegmentName::Transfer,     SegmentName::Insert,
+    SegmentName::Release,       SegmentName::Retreat,      SegmentName::ReleaseInsert,
+    SegmentName::RetreatInsert, SegmentName::ToPreplace,   SegmentName::PlaceDown,
+    SegmentName::PlaceRelease,  SegmentName::PlaceRetreat, SegmentName::ToHome};
+
+Arm arm_of(int index) { return index == 0 ? Arm::Right : Arm::Left; }
+
+/// The segments whose validator comes from `validators` for these options and cycle.
+bool needs_validator(SegmentName s, const AssemblyMotionOptions& o, const AssemblyCycle& c) {
+  switch (s) {
+    case SegmentName::Close:
+    case SegmentName::Release:
+    case SegmentName::ReleaseInsert:
+    case SegmentName::PlaceRelease:
+    case SegmentName::PlaceRetreat:  // the place candidate's
+      return false;
+    case SegmentName::Retreat:
+      return o.release;
+    case SegmentName::RetreatInsert:
+      return c.release;
+    case SegmentName::ToPreplace:
+    case SegmentName::PlaceDown:
+      return c.release && c.place;
+    case SegmentName::ToHome:
+      return c.release && c.home && !c.place;
+    default:
+      return true;
+  }
+}
+
+void check_cycle(const AssemblyCycle& c, const AssemblyMotionOptions& o) {
+  if ((c.place || c.home) && !c.release)
+    throw InputError("cycle.place and cycle.home need cycle.release (the inserting hand lets go)");
+  if (c.release && o.release)
+    throw InputError("give options.release (both hands open) or cycle.release, not both");
+  if (!c.place) return;
+  if (c.place_candidates.empty())
+    throw InputError("cycle.place needs at least one place candidate (T_world_product)");
+  for (std::size_t i = 0; i < c.place_candidates.size(); ++i) {
+    const PlaceCandidate& pc = c.place_candidates[i];
+    const std::string where = "cycle.place_candidates[" + std::to_string(i) + "]";
+    if (!pc.T_world_product.matrix().allFinite())
+      throw InputError(where + ".T_world_product must be finite");
+    if (pc.placed == nullptr) throw InputError(where + ".placed (its validator) is missing");
+  }
+  if (!c.T_tcp_product.matrix().allFinite()) throw InputError("cycle.T_tcp_product must be finite");
+  if (!(c.preplace_height >= 0) || !std::isfinite(c.preplace_height))
+    throw InputError("cycle.preplace_height must be >= 0 m, got " +
+                     std::to_string(c.preplace_height));
+}
 
 Eigen::MatrixXd to_rows(const JointPath& path) {
   Eigen::MatrixXd out(static_cast<Eigen::Index>(path.size()), kDualDof);
@@ -40,9 +89,9 @@ void check_inputs(const AssemblyMotionProblem& p, const AssemblyMotionOptions& o
   if (!k.gripper_open.allFinite() || !k.gripper_closed.allFinite() ||
       (k.gripper_open.array() < 0).any() || (k.gripper_closed.array() < 0).any())
     throw InputError("gripper_open and gripper_closed must be finite jaw widths ≥ 0 m");
+  check_cycle(p.cycle, o);
   for (SegmentName s : kAllSegments) {
-    if (s == SegmentName::Close || s == SegmentName::Release) continue;
-    if (s == SegmentName::Retreat && !o.release) continue;
+    if (!needs_validator(s, o, p.cycle)) continue;
     const auto it = p.validators.find(s);
     if (it == p.validators.end() || it->second == nullptr)
       throw InputError(std::string("validators has none for the segment \"") + to_string(s) + "\"");
@@ -83,8 +132,8 @@ class Sequence {
 
   /// A 12-D plan from a to b; the k-th such segment plans with seed + k.
   bool plan(SegmentName name, const Vector12& a, const Vector12& b, const Eigen::Vector2d& width,
-            const std::array<std::string, 2>& held) {
-    const StateValidator& v = validator(name);
+            const std::array<std::string, 2>& held, const StateValidator* own = nullptr) {
+    const StateValidator& v = own ? *own : validator(name);
     MotionPlannerOptions po = planner_;
     po.seed = planner_.seed + plans_++;
     const MotionPlanResult r =
@@ -100,8 +149,9 @@ class Sequence {
 
   /// Straight TCP lines from a to the goal poses.
   bool line(SegmentName name, const Vector12& a, const std::array<Eigen::Isometry3d, 2>& goal,
-            const Eigen::Vector2d& width, const std::array<std::string, 2>& held) {
-    const StateValidator& v = validator(name);
+            const Eigen::Vector2d& width, const std::array<std::string, 2>& held,
+            const StateValidator* own = nullptr) {
+    const StateValidator& v = own ? *own : validator(name);
     const StraightLineResult r = plan_straight_line(p_.ik, v, a, goal, line_, termination_);
     MotionSegment s = segment(name, SegmentKind::Line, r.status, r.message, width, held);
     s.colliding_pairs = r.colliding_pairs;
@@ -133,9 +183,25 @@ class Sequence {
 
   const Vector12& last_q() const { return segments_.back().path.back(); }
   const RobotModel& model() const { return model_; }
+  const AssemblyMotionProblem& problem() const { return p_; }
+  const AssemblyMotionOptions& options() const { return o_; }
+  const Termination& termination() const { return termination_; }
+  const StateValidator& validator(SegmentName name) const { return *p_.validators.at(name); }
 
-  AssemblyMotionResult finish(Clock::time_point t0) && {
-    AssemblyMotionResult r;
+  /// Where to roll back to when an attempt (one place candidate) fails.
+  std::size_t mark() const { return segments_.size(); }
+  void rollback(std::size_t mark) { segments_.resize(mark); }
+  /// A failed segment that was never planned (nothing to plan it from).
+  void fail(SegmentName name, Status status, std::string message) {
+    segments_.push_back(
+        segment(name, SegmentKind::Plan, status, std::move(message), Eigen::Vector2d::Zero(), {}));
+    segments_.back().gripper.resize(0, 2);
+  }
+  MotionSegment& back() { return segments_.back(); }
+  const std::vector<MotionSegment>& segments() const { return segments_; }
+  void push(MotionSegment s) { segments_.push_back(std::move(s)); }
+
+  AssemblyMotionResult finish(Clock::time_point t0, AssemblyMotionResult r = {}) && {
     r.status = Status::Success;
     for (const MotionSegment& s : segments_) {
       if (s.status == Status::Success) continue;
@@ -150,8 +216,6 @@ class Sequence {
   }
 
  private:
-  const StateValidator& validator(SegmentName name) const { return *p_.validators.at(name); }
-
   static MotionSegment segment(SegmentName name, SegmentKind kind, Status status,
                                std::string message, const Eigen::Vector2d& width,
                                const std::array<std::string, 2>& held) {
@@ -221,6 +285,144 @@ class Sequence {
   std::vector<MotionSegment> segments_;
 };
 
+/// The jaws and parts of the cycle's phases: (right, left) widths and held part names.
+struct CycleState {
+  Eigen::Vector2d width;
+  std::array<std::string, 2> held;
+};
+
+/// IK of one arm for T_world_tcp near the arm's joints in q; the other arm keeps q_other.
+std::optional<Vector12> arm_ik(const IkSolver& ik, const Eigen::Isometry3d& T_world_tcp,
+                               const Vector12& q, const Vector12& q_other) {
+  const int a = arm_index(ik.arm());
+  const Vector6 seed = q.segment<kArmDof>(a * kArmDof);
+  IkOptions io;
+  const IkResult r = ik.solve(T_world_tcp, &seed, io, *ik.make_workspace());
+  if (!r.ok) return std::nullopt;
+  Vector12 out = q_other;
+  out.segment<kArmDof>(a * kArmDof) = r.q;
+  return out;
+}
+
+/// `arm`'s TCP moved by d along its own -z; the other TCP stays.
+std::array<Eigen::Isometry3d, 2> backed_off(const RobotModel& model, const Vector12& q, Arm arm,
+                                            double d) {
+  std::array<Eigen::Isometry3d, 2> T = tcp_poses(model, q);
+  Eigen::Isometry3d& Ta = T[static_cast<std::size_t>(arm_index(arm))];
+  Ta.translation() -= d * Ta.linear().col(2);
+  return T;
+}
+
+/// How one place candidate went.
+enum class PlaceOutcome { Planned, Unreachable, Colliding, SegmentFailed };
+
+/// One place candidate: to_preplace, place_down, place_release, place_retreat[, to_home].
+/// A failed segment leaves the segments as far as they got; a pose out of reach or in
+/// collision adds none.
+PlaceOutcome try_place(Sequence& seq, const PlaceCandidate& pc, const CycleState& carry) {
+  const AssemblyMotionProblem& p = seq.problem();
+  const AssemblyCycle& c = p.cycle;
+  const int pa = 1 - arm_index(c.insert_arm);
+  const IkSolver& ik = *p.ik[static_cast<std::size_t>(pa)];
+  const Vector12 q0 = seq.last_q();
+  const Eigen::Isometry3d T_place = pc.T_world_product * c.T_tcp_product.inverse();
+  Eigen::Isometry3d T_pre = T_place;
+  T_pre.translation().z() += c.preplace_height;
+  // The inserting arm goes home on the way to the pre-place pose.
+  const auto q_place = arm_ik(ik, T_place, q0, p.keyframes.q_home);
+  const auto q_pre = q_place ? arm_ik(ik, T_pre, *q_place, *q_place) : std::nullopt;
+  if (!q_place || !q_pre) return PlaceOutcome::Unreachable;
+  if (!seq.validator(SegmentName::PlaceDown).is_valid(*q_place) || !pc.placed->is_valid(*q_place))
+    return PlaceOutcome::Colliding;
+  CycleState open = carry;
+  open.width[pa] = p.keyframes.gripper_open[pa];
+  open.held = {};
+  const double back = seq.options().retreat_distance;
+  if (!seq.plan(SegmentName::ToPreplace, q0, *q_pre, carry.width, carry.held) ||
+      !seq.line(SegmentName::PlaceDown, *q_pre, tcp_poses(seq.model(), *q_place), carry.width,
+                carry.held))
+    return PlaceOutcome::SegmentFailed;
+  const Vector12 q_down = seq.last_q();
+  seq.gripper(SegmentName::PlaceRelease, q_down, carry.width, open.width, open.held);
+  if (!seq.line(SegmentName::PlaceRetreat, q_down,
+                backed_off(seq.model(), q_down, arm_of(pa), back), open.width, open.held,
+                pc.placed))
+    return PlaceOutcome::SegmentFailed;
+  if (c.home && !seq.plan(SegmentName::ToHome, seq.last_q(), p.keyframes.q_home, open.width,
+                          open.held, pc.placed))
+    return PlaceOutcome::SegmentFailed;
+  return PlaceOutcome::Planned;
+}
+
+/// The product's pose where place_down (planned after segment `start`) really ended (FK).
+Eigen::Isometry3d placed_pose(const Sequence& seq, std::size_t start) {
+  const AssemblyCycle& c = seq.problem().cycle;
+  const std::size_t pa = static_cast<std::size_t>(1 - arm_index(c.insert_arm));
+  for (std::size_t i = start; i < seq.segments().size(); ++i)
+    if (seq.segments()[i].name == SegmentName::PlaceDown)
+      return tcp_poses(seq.model(), seq.segments()[i].path.back())[pa] * c.T_tcp_product;
+  return Eigen::Isometry3d::Identity();
+}
+
+/// The place candidates in order until one plans; none: the last attempt's failure stays, or
+/// one failed to_preplace segment when no candidate got as far as planning.
+void place(Sequence& seq, const CycleState& carry, AssemblyMotionResult& out) {
+  const auto& cands = seq.problem().cycle.place_candidates;
+  std::size_t unreachable = 0, colliding = 0;
+  std::optional<std::size_t> last_planned;
+  std::vector<MotionSegment> last_failure;
+  const std::size_t start = seq.mark();
+  for (std::size_t i = 0; i < cands.size(); ++i) {
+    if (seq.termination().should_stop()) break;
+    const PlaceOutcome got = try_place(seq, cands[i], carry);
+    if (got == PlaceOutcome::Planned) {
+      out.place_index = i;
+      out.T_world_product_placed = placed_pose(seq, start);
+      return;
+    }
+    if (got == PlaceOutcome::SegmentFailed) {  // kept in case no candidate plans
+      last_planned = i;
+      seq.back().message = "place candidate " + std::to_string(i) + ": " + seq.back().message;
+      last_failure.assign(seq.segments().begin() + static_cast<std::ptrdiff_t>(start),
+                          seq.segments().end());
+    }
+    unreachable += got == PlaceOutcome::Unreachable ? 1 : 0;
+    colliding += got == PlaceOutcome::Colliding ? 1 : 0;
+    seq.rollback(start);
+  }
+  const std::string counts =
+      std::to_string(cands.size()) + " place candidates: " + std::to_string(unreachable) +
+      " out of the placing arm's reach, " + std::to_string(colliding) + " in collision";
+  if (last_planned) {
+    for (MotionSegment& s : last_failure) seq.push(std::move(s));
+    seq.back().message += " (" + counts + ")";
+    return;
+  }
+  const Status st =
+      seq.termination().should_stop() ? seq.termination().reason() : Status::Infeasible;
+  seq.fail(SegmentName::ToPreplace, st, "no place pose planned of " + counts);
+}
+
+/// After the insertion: release_insert, retreat_insert, then place (or home holding it).
+void cycle(Sequence& seq, AssemblyMotionResult& out) {
+  const AssemblyMotionProblem& p = seq.problem();
+  const AssemblyCycle& c = p.cycle;
+  const int ia = arm_index(c.insert_arm);
+  const Vector12 q_end = seq.last_q();
+  CycleState carry{p.keyframes.gripper_closed, p.keyframes.parts};
+  carry.width[ia] = p.keyframes.gripper_open[ia];
+  carry.held[static_cast<std::size_t>(ia)].clear();
+  seq.gripper(SegmentName::ReleaseInsert, q_end, p.keyframes.gripper_closed, carry.width,
+              carry.held);
+  if (!seq.line(SegmentName::RetreatInsert, q_end,
+                backed_off(seq.model(), q_end, c.insert_arm, seq.options().retreat_distance),
+                carry.width, carry.held))
+    return;
+  if (c.place) return place(seq, carry, out);
+  if (c.home)
+    seq.plan(SegmentName::ToHome, seq.last_q(), p.keyframes.q_home, carry.width, carry.held);
+}
+
 }  // namespace
 
 const char* to_string(SegmentName name) {
@@ -241,6 +443,20 @@ const char* to_string(SegmentName name) {
       return "release";
     case SegmentName::Retreat:
       return "retreat";
+    case SegmentName::ReleaseInsert:
+      return "release_insert";
+    case SegmentName::RetreatInsert:
+      return "retreat_insert";
+    case SegmentName::ToPreplace:
+      return "to_preplace";
+    case SegmentName::PlaceDown:
+      return "place_down";
+    case SegmentName::PlaceRelease:
+      return "place_release";
+    case SegmentName::PlaceRetreat:
+      return "place_retreat";
+    case SegmentName::ToHome:
+      return "to_home";
   }
   return "?";
 }
@@ -290,8 +506,13 @@ AssemblyMotionResult plan_assembly_motion(const AssemblyMotionProblem& problem,
       !seq.plan(SegmentName::Transfer, seq.last_q(), k.q_preassembly, closed, parts) ||
       !seq.line(SegmentName::Insert, k.q_preassembly, tcp_poses(model, k.q_assembly), closed,
                 parts) ||
-      !options.release)
+      !(options.release || problem.cycle.release))
     return std::move(seq).finish(t0);
+  if (problem.cycle.release) {
+    AssemblyMotionResult r;
+    cycle(seq, r);
+    return std::move(seq).finish(t0, std::move(r));
+  }
   const Vector12 q_end = seq.last_q();
   seq.gripper(SegmentName::Release, q_end, closed, open, nothing);
   std::array<Eigen::Isometry3d, 2> T_back = tcp_poses(model, q_end);

@@ -247,3 +247,105 @@ TEST_F(AssemblyMotionTest, BadInputNamesTheField) {
   EXPECT_EQ(segment_name_from_string("transfer"), SegmentName::Transfer);
   EXPECT_THROW(segment_name_from_string("carry"), InputError);
 }
+
+namespace {
+
+/// The fixture's problem with the cycle: the left hand (the peg's) lets go, the right one puts
+/// the block down hands-down at the candidates given, both go home.
+void with_cycle(AssemblyMotionProblem& p, AssemblyMotionOptions& o, const RobotModel& model,
+                const StateValidator& v, const std::vector<Eigen::Vector3d>& place_at) {
+  o.release = false;
+  AssemblyCycle& c = p.cycle;
+  c.release = c.place = c.home = true;
+  c.insert_arm = Arm::Left;
+  // The block 5 cm below the right TCP of the grasp, its frame aligned with the world.
+  const Eigen::Isometry3d T_grasp = model.fk(Arm::Right, p.keyframes.q_grasp.head<kArmDof>());
+  Eigen::Isometry3d T_world_block = Eigen::Isometry3d::Identity();
+  T_world_block.translation() = T_grasp.translation() - Eigen::Vector3d(0, 0, 0.05);
+  c.T_tcp_product = T_grasp.inverse() * T_world_block;
+  for (const Eigen::Vector3d& xyz : place_at) {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.translation() = xyz;
+    c.place_candidates.push_back({T, &v});
+  }
+  for (SegmentName s :
+       {SegmentName::RetreatInsert, SegmentName::ToPreplace, SegmentName::PlaceDown})
+    p.validators[s] = &v;
+}
+
+}  // namespace
+
+TEST_F(AssemblyMotionTest, CycleLetsGoPlacesTheProductAtTheFirstReachableCandidateAndGoesHome) {
+  // The first candidate is 3 m away (out of reach): the second is used.
+  with_cycle(problem_, options_, *model_, *table_,
+             {{3.0, -0.2, -0.15}, {0.45, -0.20, -0.15}, {0.40, -0.25, -0.15}});
+  const AssemblyMotionResult r = plan_assembly_motion(problem_, options_, Termination(120.0));
+  ASSERT_EQ(r.status, Status::Success) << (r.segments.empty() ? "" : r.segments.back().message);
+  const std::vector<SegmentName> order = {
+      SegmentName::ToPregrasp,    SegmentName::Approach,      SegmentName::Close,
+      SegmentName::Lift,          SegmentName::Transfer,      SegmentName::Insert,
+      SegmentName::ReleaseInsert, SegmentName::RetreatInsert, SegmentName::ToPreplace,
+      SegmentName::PlaceDown,     SegmentName::PlaceRelease,  SegmentName::PlaceRetreat,
+      SegmentName::ToHome};
+  ASSERT_EQ(r.segments.size(), order.size());
+  for (std::size_t i = 0; i < order.size(); ++i) EXPECT_EQ(r.spans[i].name, order[i]) << i;
+  for (std::size_t i = 1; i < r.segments.size(); ++i)
+    EXPECT_LE((r.segments[i].path.front() - r.segments[i - 1].path.back()).cwiseAbs().maxCoeff(),
+              1e-12)
+        << to_string(r.segments[i].name);
+  ASSERT_TRUE(r.place_index);
+  EXPECT_EQ(*r.place_index, 1u);
+  // Where place_down ended, the block is at the candidate (FK, independent of the result's).
+  const Vector12 q_down = r.segments[9].path.back();
+  const Eigen::Isometry3d T_block =
+      model_->fk(Arm::Right, q_down.head<kArmDof>()) * problem_.cycle.T_tcp_product;
+  EXPECT_LT((T_block.translation() - Eigen::Vector3d(0.45, -0.20, -0.15)).norm(), 1e-4);
+  EXPECT_LT(Eigen::AngleAxisd(T_block.linear()).angle(), 1e-3);
+  EXPECT_LT((T_block.translation() - r.T_world_product_placed.translation()).norm(), 1e-9);
+  // The left hand opens and backs off along its -z while the right one stays put.
+  const Vector12 q_ins = r.segments[5].path.back(), q_back = r.segments[7].path.back();
+  const Eigen::Isometry3d L0 = model_->fk(Arm::Left, q_ins.tail<kArmDof>());
+  const Eigen::Isometry3d L1 = model_->fk(Arm::Left, q_back.tail<kArmDof>());
+  EXPECT_LT((L1.translation() - (L0.translation() - 0.05 * L0.linear().col(2))).norm(), 1e-4);
+  EXPECT_LT((q_back.head<kArmDof>() - q_ins.head<kArmDof>()).cwiseAbs().maxCoeff(), 1e-9);
+  // Jaws and attachment: the left lets go first, the right at place_release; home at the end.
+  EXPECT_TRUE(r.attached(r.spans[6].first + 1, 0));
+  EXPECT_FALSE(r.attached(r.spans[6].first + 1, 1));
+  EXPECT_TRUE(r.attached.row(r.spans[9].last)(0));
+  EXPECT_FALSE(r.attached.row(r.spans[10].first + 1).any());
+  EXPECT_TRUE(r.gripper.bottomRows(1).transpose().isApprox(problem_.keyframes.gripper_open));
+  EXPECT_LT(
+      (r.trajectory.q.bottomRows(1).transpose() - problem_.keyframes.q_home).cwiseAbs().maxCoeff(),
+      1e-9);
+}
+
+TEST_F(AssemblyMotionTest, NoReachablePlacePoseIsAnInfeasibleToPreplaceWithTheReason) {
+  with_cycle(problem_, options_, *model_, *table_, {{3.0, -0.2, -0.15}, {2.0, 1.0, -0.15}});
+  const AssemblyMotionResult r = plan_assembly_motion(problem_, options_, Termination(120.0));
+  EXPECT_EQ(r.status, Status::Infeasible);
+  ASSERT_TRUE(r.failed_segment);
+  EXPECT_EQ(*r.failed_segment, SegmentName::ToPreplace);
+  EXPECT_FALSE(r.place_index);
+  EXPECT_NE(r.segments.back().message.find("2 out of the placing arm's reach"), std::string::npos)
+      << r.segments.back().message;
+  EXPECT_EQ(r.spans.back().name, SegmentName::RetreatInsert);  // timed as far as it got
+}
+
+TEST_F(AssemblyMotionTest, CycleBadInputNamesTheField) {
+  with_cycle(problem_, options_, *model_, *table_, {{0.45, -0.2, -0.15}});
+  options_.release = true;
+  EXPECT_THROW(plan_assembly_motion(problem_, options_), InputError);
+  options_.release = false;
+  problem_.cycle.release = false;
+  try {
+    plan_assembly_motion(problem_, options_);
+    ADD_FAILURE() << "expected an InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("cycle.release"), std::string::npos) << e.what();
+  }
+  problem_.cycle.release = true;
+  problem_.cycle.place_candidates[0].placed = nullptr;
+  EXPECT_THROW(plan_assembly_motion(problem_, options_), InputError);
+  problem_.cycle.place_candidates.clear();
+  EXPECT_THROW(plan_assembly_motion(problem_, options_), InputError);
+}

@@ -2,9 +2,11 @@
 // The whole motion of an assembly-search solution, segment by segment: home → pre-grasp (12-D
 // plan, grippers open) → grasp (straight TCP lines along the approach axes) → close (parts
 // attached) → lift (lines) → pre-assembly (12-D plan, both parts held) → assembly (lines along
-// the assembly direction) → optionally release and retreat. Each segment is timed from rest to
-// rest (time_parameterize, its spline checked against the segment's validator) and the timings
-// are joined into one trajectory. Stops at the first failed segment.
+// the assembly direction) → optionally release and retreat, or the cycle (AssemblyCycle): the
+// inserting hand lets go and backs off, the other hand puts the assembled product down on the
+// table and backs off, both arms go home. Each segment is timed from rest to rest
+// (time_parameterize, its spline checked against the segment's validator) and the timings are
+// joined into one trajectory. Stops at the first failed segment.
 #include <array>
 #include <map>
 #include <optional>
@@ -23,8 +25,27 @@
 namespace dualasm {
 
 /// The segments of an assembly motion, in order (Python's dualasm.plan.SegmentName).
-enum class SegmentName { ToPregrasp, Approach, Close, Lift, Transfer, Insert, Release, Retreat };
-/// "to_pregrasp", "approach", "close", "lift", "transfer", "insert", "release", "retreat".
+/// ReleaseInsert .. ToHome are the cycle's (AssemblyCycle).
+enum class SegmentName {
+  ToPregrasp,
+  Approach,
+  Close,
+  Lift,
+  Transfer,
+  Insert,
+  Release,
+  Retreat,
+  ReleaseInsert,  ///< the inserting hand opens to its pre-grasp width
+  RetreatInsert,  ///< it backs off along its TCP -z (line); the other hand holds the product
+  ToPreplace,     ///< 12-D plan: placing hand above the place pose, the other arm home
+  PlaceDown,      ///< line straight down until the product rests on the table
+  PlaceRelease,   ///< the placing hand opens
+  PlaceRetreat,   ///< it backs off along its TCP -z (line)
+  ToHome          ///< 12-D plan: both arms home
+};
+/// "to_pregrasp", "approach", "close", "lift", "transfer", "insert", "release", "retreat",
+/// "release_insert", "retreat_insert", "to_preplace", "place_down", "place_release",
+/// "place_retreat", "to_home".
 const char* to_string(SegmentName name);
 /// The inverse of to_string; anything else throws InputError listing the names.
 SegmentName segment_name_from_string(const std::string& name);
@@ -48,14 +69,41 @@ struct AssemblyKeyframes {
   Eigen::Vector2d gripper_closed{0.02, 0.02};  ///< m
 };
 
+/// A pose the product may be put down at, and the validator once it rests there.
+struct PlaceCandidate {
+  /// The product (the placing hand's part, with the other part assembled in it) resting on the
+  /// table, world frame (m).
+  Eigen::Isometry3d T_world_product = Eigen::Isometry3d::Identity();
+  /// Validity once the product rests there, both hands open (place_retreat, to_home). Not
+  /// owned: it must outlive the call.
+  const StateValidator* placed = nullptr;
+};
+
+/// What follows the insertion in a full cycle (all off: the motion ends at insert).
+struct AssemblyCycle {
+  bool release = false;  ///< the inserting hand opens and backs off (needed by place and home)
+  bool place = false;    ///< the other hand puts the product down (false: it ends holding it)
+  bool home = false;     ///< both arms go home at the end
+  Arm insert_arm = Arm::Left;  ///< the hand holding the part that moved along the direction
+  /// The product in the placing hand's TCP frame (the placing hand's part frame, m).
+  Eigen::Isometry3d T_tcp_product = Eigen::Isometry3d::Identity();
+  /// Tried in order (most wanted first); the first whose whole place motion plans is used.
+  std::vector<PlaceCandidate> place_candidates;
+  double preplace_height = 0.05;  ///< m, the placing TCP starts this far above its place pose
+};
+
 struct AssemblyMotionProblem {
   /// {right, left} IK solvers on one model (its limits bound the plans and timings).
   std::array<const IkSolver*, 2> ik{};
   AssemblyKeyframes keyframes;
   /// The validator of every moving segment: to_pregrasp, approach, lift, transfer, insert and,
   /// with release, retreat (e.g. SceneValidators with the parts attached from lift on and the
-  /// intended contacts allowed). Not owned: they must outlive the call.
+  /// intended contacts allowed); with the cycle: retreat_insert, and with place to_preplace
+  /// and place_down (the product held by the placing hand, touching the table allowed while
+  /// placing), without place but with home to_home (product held). Not owned: they must
+  /// outlive the call.
   std::map<SegmentName, const StateValidator*> validators;
+  AssemblyCycle cycle;
 };
 
 struct AssemblyMotionOptions {
@@ -70,8 +118,8 @@ struct AssemblyMotionOptions {
   Vector12 acceleration_limits = Vector12::Constant(2.0);  ///< rad/s², > 0
   double dt = 0.01;                                        ///< s, sampling period
   double gripper_time = 0.5;                               ///< s, to close or open the jaws
-  double lift_height = 0.05;       ///< m, straight up from the grasp when there is no q_lift
-  bool release = false;            ///< open both grippers and retreat at the end
+  double lift_height = 0.05;  ///< m, straight up from the grasp when there is no q_lift
+  bool release = false;       ///< open both grippers and retreat at the end (not with the cycle)
   double retreat_distance = 0.05;  ///< m, back along each TCP's -z after release
 };
 
@@ -110,6 +158,10 @@ struct AssemblyMotionResult {
   Eigen::MatrixXd gripper;
   Eigen::Matrix<bool, Eigen::Dynamic, 2> attached;
   std::vector<SegmentSpan> spans;
+  /// With the cycle's place: the index of the place candidate used (none when none planned)
+  /// and the product's pose at the end of place_down (world, from FK; m).
+  std::optional<std::size_t> place_index;
+  Eigen::Isometry3d T_world_product_placed = Eigen::Isometry3d::Identity();
   double planning_time = 0.0;  ///< s, the whole call
 };
 

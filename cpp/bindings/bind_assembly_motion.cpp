@@ -34,7 +34,8 @@ using PlaceList = std::vector<std::pair<py::object, std::shared_ptr<StateValidat
 /// The cycle from the binding's arguments; the candidates' validators join `used`.
 AssemblyCycle to_cycle(bool release, bool place, bool home, const std::string& insert_arm,
                        const py::handle& T_tcp_product, const PlaceList& candidates,
-                       double preplace_height, std::vector<const StateValidator*>& used) {
+                       double preplace_height, std::optional<double> release_width,
+                       std::vector<const StateValidator*>& used) {
   AssemblyCycle c;
   c.release = release;
   c.place = place;
@@ -42,6 +43,7 @@ AssemblyCycle to_cycle(bool release, bool place, bool home, const std::string& i
   c.insert_arm = arm_from_string(insert_arm);
   if (!T_tcp_product.is_none()) c.T_tcp_product = to_pose(T_tcp_product, "T_tcp_product");
   c.preplace_height = preplace_height;
+  c.release_width = release_width;
   for (std::size_t i = 0; i < candidates.size(); ++i) {
     const std::string where = "place_candidates[" + std::to_string(i) + "]";
     if (!candidates[i].second) throw InputError(where + ": its validator must not be None");
@@ -173,8 +175,8 @@ void bind_assembly_motion(py::module_& m) {
          const py::handle& acceleration_limits, double dt, double gripper_time, double line_step,
          double lift_height, bool release, double retreat_distance, bool cycle_release,
          bool cycle_place, bool cycle_home, const std::string& insert_arm,
-         const py::handle& T_tcp_product, const PlaceList& place_candidates,
-         double preplace_height) {
+         const py::handle& T_tcp_product, const PlaceList& place_candidates, double preplace_height,
+         std::optional<double> release_width) {
         const auto ik = ik_pair(model, ik_right, ik_left, 20000);
         AssemblyMotionProblem p;
         p.ik = {ik[0].get(), ik[1].get()};
@@ -214,7 +216,7 @@ void bind_assembly_motion(py::module_& m) {
         o.release = release;
         o.retreat_distance = retreat_distance;
         p.cycle = to_cycle(cycle_release, cycle_place, cycle_home, insert_arm, T_tcp_product,
-                           place_candidates, preplace_height, used);
+                           place_candidates, preplace_height, release_width, used);
         return guarded(used, termination, 0.0,
                        [&](const Termination& t) { return plan_assembly_motion(p, o, t); });
       },
@@ -234,6 +236,7 @@ void bind_assembly_motion(py::module_& m) {
       py::arg("cycle_place") = false, py::arg("cycle_home") = false, py::arg("insert_arm") = "left",
       py::arg("T_tcp_product") = py::none(), py::arg("place_candidates") = PlaceList{},
       py::arg("preplace_height") = AssemblyCycle{}.preplace_height,
+      py::arg("release_width") = py::none(),
       "The assembly motion of a search solution, GIL released: to_pregrasp (12-D plan),\n"
       "approach (lines), close, lift (lines), transfer (12-D plan), insert (lines), and with\n"
       "release: release, retreat. validators {segment name: StateValidator} for every moving\n"
@@ -248,7 +251,8 @@ void bind_assembly_motion(py::module_& m) {
       "insert_arm hand opens and backs off retreat_distance m); cycle_place: to_preplace,\n"
       "place_down, place_release, place_retreat with the first of place_candidates\n"
       "[(T_world_product (4, 4), StateValidator once placed)] that plans, the product at\n"
-      "T_tcp_product (4, 4) in the placing TCP's frame, preplace_height m above; cycle_home:\n"
+      "T_tcp_product (4, 4) in the placing TCP's frame, preplace_height m above; release_width\n"
+      "m: how far the inserting hand opens (None: gripper_open); cycle_home:\n"
       "to_home. Validators: retreat_insert, to_preplace, place_down (or to_home without\n"
       "place) in `validators`.");
 }

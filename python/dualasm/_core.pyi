@@ -997,6 +997,11 @@ class AssemblyMotionResult:
     The assembly motion: segments in order and the timed ones joined into one trajectory.
     """
     @property
+    def T_world_product_placed(self) -> typing.Any:
+        """
+        (4, 4) the product where place_down ended (FK, m), or None.
+        """
+    @property
     def attached(self) -> typing.Annotated[numpy.typing.NDArray[numpy.bool], "[m, 2]"]:
         """
         (M, 2) bool: whether the right / left hand holds its part.
@@ -1010,6 +1015,11 @@ class AssemblyMotionResult:
     def gripper(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]:
         """
         Jaw widths (M, 2) m.
+        """
+    @property
+    def place_index(self) -> typing.Any:
+        """
+        Index of the place candidate used, or None (no place planned).
         """
     @property
     def planning_time(self) -> float:
@@ -1506,7 +1516,7 @@ def path_length(path: typing.Any) -> float:
     """
     Sum of the 12-D segment lengths (rad) of a path (N, 12).
     """
-def plan_assembly_motion(model: RobotModel, ik_right: IkSolver | None, ik_left: IkSolver | None, validators: collections.abc.Mapping[str, StateValidator], *, q_home: typing.Any, q_pregrasp: typing.Any, q_grasp: typing.Any, q_preassembly: typing.Any, q_assembly: typing.Any, parts: tuple[str | None, str | None], gripper_open: typing.Any, gripper_closed: typing.Any, q_lift: typing.Any = None, termination: Termination | None = None, planner: str = 'rrt', seed: typing.SupportsInt | typing.SupportsIndex = 0, range: typing.SupportsFloat | typing.SupportsIndex = 0.0, goal_bias: typing.SupportsFloat | typing.SupportsIndex = 0.3, shortcut_attempts: typing.SupportsInt | typing.SupportsIndex = 500, segment_time_budget: typing.SupportsFloat | typing.SupportsIndex = 5.0, resolution: typing.SupportsFloat | typing.SupportsIndex = 0.02, velocity_scale: typing.SupportsFloat | typing.SupportsIndex = 1.0, acceleration_limits: typing.Any = ..., dt: typing.SupportsFloat | typing.SupportsIndex = 0.01, gripper_time: typing.SupportsFloat | typing.SupportsIndex = 0.5, line_step: typing.SupportsFloat | typing.SupportsIndex = 0.005, lift_height: typing.SupportsFloat | typing.SupportsIndex = 0.05, release: bool = False, retreat_distance: typing.SupportsFloat | typing.SupportsIndex = 0.05) -> AssemblyMotionResult:
+def plan_assembly_motion(model: RobotModel, ik_right: IkSolver | None, ik_left: IkSolver | None, validators: collections.abc.Mapping[str, StateValidator], *, q_home: typing.Any, q_pregrasp: typing.Any, q_grasp: typing.Any, q_preassembly: typing.Any, q_assembly: typing.Any, parts: tuple[str | None, str | None], gripper_open: typing.Any, gripper_closed: typing.Any, q_lift: typing.Any = None, termination: Termination | None = None, planner: str = 'rrt', seed: typing.SupportsInt | typing.SupportsIndex = 0, range: typing.SupportsFloat | typing.SupportsIndex = 0.0, goal_bias: typing.SupportsFloat | typing.SupportsIndex = 0.3, shortcut_attempts: typing.SupportsInt | typing.SupportsIndex = 500, segment_time_budget: typing.SupportsFloat | typing.SupportsIndex = 5.0, resolution: typing.SupportsFloat | typing.SupportsIndex = 0.02, velocity_scale: typing.SupportsFloat | typing.SupportsIndex = 1.0, acceleration_limits: typing.Any = ..., dt: typing.SupportsFloat | typing.SupportsIndex = 0.01, gripper_time: typing.SupportsFloat | typing.SupportsIndex = 0.5, line_step: typing.SupportsFloat | typing.SupportsIndex = 0.005, lift_height: typing.SupportsFloat | typing.SupportsIndex = 0.05, release: bool = False, retreat_distance: typing.SupportsFloat | typing.SupportsIndex = 0.05, cycle_release: bool = False, cycle_place: bool = False, cycle_home: bool = False, insert_arm: str = 'left', T_tcp_product: typing.Any = None, place_candidates: collections.abc.Sequence[tuple[typing.Any, StateValidator]] = [], preplace_height: typing.SupportsFloat | typing.SupportsIndex = 0.05, release_width: typing.SupportsFloat | typing.SupportsIndex | None = None) -> AssemblyMotionResult:
     """
     The assembly motion of a search solution, GIL released: to_pregrasp (12-D plan),
     approach (lines), close, lift (lines), transfer (12-D plan), insert (lines), and with
@@ -1517,6 +1527,14 @@ def plan_assembly_motion(model: RobotModel, ik_right: IkSolver | None, ik_left: 
     segment gets segment_time_budget s within `termination` (None: no budget; Ctrl-C
     still stops it). Every segment is timed from rest to rest within velocity_scale x the
     URDF velocity limits and acceleration_limits (12,) rad/s², sampled every dt s.
+    The cycle (instead of release): cycle_release: release_insert, retreat_insert (the
+    insert_arm hand opens and backs off retreat_distance m); cycle_place: to_preplace,
+    place_down, place_release, place_retreat with the first of place_candidates
+    [(T_world_product (4, 4), StateValidator once placed)] that plans, the product at
+    T_tcp_product (4, 4) in the placing TCP's frame, preplace_height m above; release_width
+    m: how far the inserting hand opens (None: gripper_open); cycle_home:
+    to_home. Validators: retreat_insert, to_preplace, place_down (or to_home without
+    place) in `validators`.
     """
 def read_hand_json(path: str) -> HandDescription:
     """

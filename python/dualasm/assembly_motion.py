@@ -86,6 +86,11 @@ class AssemblyCycle:
     place: bool = True
     home: bool = True
     preplace_height: float = 0.05  # m
+    #: m, how far the inserting hand opens at release_insert; None: its pre-grasp (open)
+    #: width, or, when the open fingers would hit the other hand at the assembly pose, the
+    #: widest of 8 steps down to the closed width + 2 mm that does not (fully open later, at
+    #: place_release, with the arm home).
+    release_width: float | None = None
 
 
 @dataclass
@@ -255,7 +260,9 @@ def plan_assembly_motion(
         if stage != SegmentName.RETREAT or task.release
     }
     cycle = task.cycle if task.cycle is not None and task.cycle.release else None
-    cycle_args = {} if cycle is None else _cycle_args(cycle, validators, g_open, g_closed)
+    cycle_args = (
+        {} if cycle is None else _cycle_args(cycle, validators, g_open, g_closed, sol["q_assembly"])
+    )
     r = _core.plan_assembly_motion(
         robot.model,
         robot.ik_solver("right"),
@@ -318,7 +325,7 @@ def plan_assembly_motion(
     )
 
 
-def _cycle_args(cycle: AssemblyCycle, validators: dict, g_open, g_closed) -> dict:
+def _cycle_args(cycle: AssemblyCycle, validators: dict, g_open, g_closed, q_assembly) -> dict:
     """The C++ call's cycle arguments; adds the cycle's validators to ``validators``: the
     product held by the placing hand (touching the table allowed while placing it down), and
     per place candidate the scene with the product resting there, both hands open."""
@@ -330,9 +337,10 @@ def _cycle_args(cycle: AssemblyCycle, validators: dict, g_open, g_closed) -> dic
     ia = arms.index(cycle.insert_arm)
     place_arm = arms[1 - ia]
     T_tcp_product = np.asarray(cycle.T_tcp_product, float)
-    widths = np.array(g_closed, float)
-    widths[ia] = g_open[ia]
     held = {place_arm: (PRODUCT, T_tcp_product)}
+    width = _release_width(cycle, held, ia, g_open, g_closed, q_assembly)
+    widths = np.array(g_closed, float)
+    widths[ia] = width
     carry = as_validator(cycle.carry_scene, held, jaw_width=tuple(widths))
     validators[str(SegmentName.RETREAT_INSERT)] = carry
     if cycle.place:
@@ -356,7 +364,21 @@ def _cycle_args(cycle: AssemblyCycle, validators: dict, g_open, g_closed) -> dic
         "T_tcp_product": T_tcp_product,
         "place_candidates": candidates,
         "preplace_height": float(cycle.preplace_height),
+        "release_width": float(width),
     }
+
+
+def _release_width(cycle, held, ia, g_open, g_closed, q_assembly) -> float:
+    """The cycle's release width (see :class:`AssemblyCycle`), checked at ``q_assembly``."""
+    if cycle.release_width is not None:
+        return float(cycle.release_width)
+    lo = min(float(g_closed[ia]) + 0.002, float(g_open[ia]))
+    for w in np.linspace(float(g_open[ia]), lo, 8):
+        widths = np.array(g_closed, float)
+        widths[ia] = w
+        if as_validator(cycle.carry_scene, held, jaw_width=tuple(widths)).is_valid(q_assembly):
+            return float(w)
+    return float(g_open[ia])  # the retreat then reports the collision
 
 
 def _stage_validator(task, stage, parts, T_tcp_part, g_open, g_closed) -> StateValidator:

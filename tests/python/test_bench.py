@@ -71,6 +71,12 @@ EXPECTED = {
         rf"^search\.level=0, .*\s+{NUM}\s+{NUM}\s+{NUM}  success",
         rf"^grasp-set loads \(\d+ grasps\) sqlite\s*: 1 readers\s+{NUM}/s",
     ],
+    "cycle.py": [
+        rf"^insert only\s+planned in {NUM} s median .* trajectory {NUM} s median, 6 segments",
+        rf"^full cycle\s+planned in {NUM} s median .* trajectory {NUM} s median, 13 segments",
+        rf"^  place_down\s+line\s+success\s+{NUM} ms",
+        rf"^dualasm\.plan, full cycle, warm: {NUM} s median .*success, trajectory {NUM} s",
+    ],
     "e2e.py": [
         rf"^python -c pass \(baseline\)\s+{NUM}",
         rf"^import dualasm\s+{NUM}",

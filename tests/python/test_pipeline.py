@@ -49,8 +49,11 @@ def test_demo_plan_reverifies(demo):
     np.testing.assert_allclose(T_A_B[:3, 3], task.assembly.T_base_other[:3, 3], atol=1e-3)
     R = task.assembly.T_base_other[:3, :3].T @ T_A_B[:3, :3]
     assert np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1)) < 1e-3
-    # Both parts are held at the end, each by the arm its grasp names.
-    assert plan.trajectory.attached[-1].all()
+    # Both parts are held at the end of the insertion, each by the arm its grasp names; the
+    # full cycle (the default) then lets go of both.
+    insert = next(s for s in plan.trajectory.segments if s.name == "insert")
+    assert plan.trajectory.attached[insert.end].all()
+    assert not plan.trajectory.attached[-1].any()
     assert {g.part for g in plan.grasps.values()} == {"block", "peg"}
 
 

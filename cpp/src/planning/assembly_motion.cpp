@@ -50,6 +50,9 @@ void check_cycle(const AssemblyCycle& c, const AssemblyMotionOptions& o) {
     throw InputError("cycle.place and cycle.home need cycle.release (the inserting hand lets go)");
   if (c.release && o.release)
     throw InputError("give options.release (both hands open) or cycle.release, not both");
+  if (c.release_width && (!(*c.release_width >= 0) || !std::isfinite(*c.release_width)))
+    throw InputError("cycle.release_width must be a jaw width >= 0 m, got " +
+                     std::to_string(*c.release_width));
   if (!c.place) return;
   if (c.place_candidates.empty())
     throw InputError("cycle.place needs at least one place candidate (T_world_product)");
@@ -335,7 +338,7 @@ PlaceOutcome try_place(Sequence& seq, const PlaceCandidate& pc, const CycleState
   if (!seq.validator(SegmentName::PlaceDown).is_valid(*q_place) || !pc.placed->is_valid(*q_place))
     return PlaceOutcome::Colliding;
   CycleState open = carry;
-  open.width[pa] = p.keyframes.gripper_open[pa];
+  open.width = p.keyframes.gripper_open;  // the inserting hand, far off by now, opens fully too
   open.held = {};
   const double back = seq.options().retreat_distance;
   if (!seq.plan(SegmentName::ToPreplace, q0, *q_pre, carry.width, carry.held) ||
@@ -410,7 +413,7 @@ void cycle(Sequence& seq, AssemblyMotionResult& out) {
   const int ia = arm_index(c.insert_arm);
   const Vector12 q_end = seq.last_q();
   CycleState carry{p.keyframes.gripper_closed, p.keyframes.parts};
-  carry.width[ia] = p.keyframes.gripper_open[ia];
+  carry.width[ia] = c.release_width ? *c.release_width : p.keyframes.gripper_open[ia];
   carry.held[static_cast<std::size_t>(ia)].clear();
   seq.gripper(SegmentName::ReleaseInsert, q_end, p.keyframes.gripper_closed, carry.width,
               carry.held);

@@ -85,6 +85,9 @@ struct AssemblyCycle {
   bool place = false;    ///< the other hand puts the product down (false: it ends holding it)
   bool home = false;     ///< both arms go home at the end
   Arm insert_arm = Arm::Left;  ///< the hand holding the part that moved along the direction
+  /// m, how far the inserting hand opens at release_insert (none: its gripper_open; less
+  /// when the open fingers would hit the other hand); fully open at place_release.
+  std::optional<double> release_width;
   /// The product in the placing hand's TCP frame (the placing hand's part frame, m).
   Eigen::Isometry3d T_tcp_product = Eigen::Isometry3d::Identity();
   /// Tried in order (most wanted first); the first whose whole place motion plans is used.

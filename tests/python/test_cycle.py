@@ -119,19 +119,23 @@ def test_verify_refuses_a_product_not_where_it_was_planned(full):
     assert any("off its planned place pose" in p for p in problems), problems
 
 
-def test_place_false_ends_holding_the_product(full):
+@pytest.mark.parametrize("home", [False, True])
+def test_place_false_ends_holding_the_product(full, home):
     _, _, db = full
-    plan = pipeline.plan(peg_hole(place=False, home=False), grasp_db=db)
+    plan = pipeline.plan(peg_hole(place=False, home=home), grasp_db=db)
     assert plan.ok, plan.message
-    assert [s.name for s in plan.trajectory.segments] == CYCLE[:8]
+    assert [s.name for s in plan.trajectory.segments] == CYCLE[:8] + CYCLE[-1:] * home
     traj = plan.trajectory
+    if home:
+        np.testing.assert_allclose(traj.q[-1], plan.make_robot().initial_pose, atol=1e-9)
     assert traj.attached[-1].tolist() == [True, False]  # the block's hand holds the product
     robot = plan.make_robot()
     poses = plan.part_poses(robot)
     T_A_B = np.linalg.inv(plan.assembly.T_world_A) @ plan.assembly.T_world_B
     np.testing.assert_allclose(np.linalg.inv(poses["block"][-1]) @ poses["peg"][-1], T_A_B,
                                atol=1e-3)  # fmt: skip
-    assert poses["block"][-1][2, 3] > plan.table.height + 0.05  # in the air
+    low = mesh_at(plan, "block", poses["block"][-1]).vertices[:, 2].min()
+    assert low > plan.table.height  # held, not put down (at home it hangs 1.6 mm above it)
     assert plan.cycle["placed"] is None
     assert pipeline.verify(plan, robot, world=plan.world) == []
 

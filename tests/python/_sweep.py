@@ -631,7 +631,8 @@ def _task_fields() -> list[tuple[str, str]]:
     extra = [("search", "budget"), ("search", "weights"), ("planner", "range"),
              ("planner", "shortcut_attempts"), ("planner", "resolution"), ("robot", "urdf"),
              ("robot", "base_link"), ("robot", "home"), ("robot", "tcp"),
-             ("grasps", "spacing")]  # fmt: skip
+             ("grasps", "spacing"), ("cycle", "place"), ("cycle", "place_xy"),
+             ("cycle", "release"), ("cycle", "home")]  # fmt: skip
     return out + [e for e in extra if e not in out]
 
 

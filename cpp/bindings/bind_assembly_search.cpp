@@ -120,7 +120,9 @@ void bind_assembly_search(py::module_& m) {
       .def_readonly("name", &FunnelStage::name)
       .def_readonly("arm", &FunnelStage::arm, "\"right\", \"left\" or \"both\".")
       .def_readonly("tested", &FunnelStage::tested)
-      .def_readonly("passed", &FunnelStage::passed);
+      .def_readonly("passed", &FunnelStage::passed)
+      .def_readonly("reasons", &FunnelStage::reasons,
+                    "[(reason, count)] of the rejections, most frequent first (ties by name).");
 
   py::class_<SearchResult>(m, "SearchResult", "Raw result of AssemblySearch.search.")
       .def_readonly("status", &SearchResult::status,
@@ -236,7 +238,8 @@ void bind_assembly_search(py::module_& m) {
           [](const PyAssemblySearch& s, const std::string& method, std::uint64_t seed, int workers,
              int max_solutions, const std::optional<Termination>& termination,
              const std::vector<int>& candidate_order, int ik_max_attempts, bool side_constraint,
-             bool symmetry_filter, bool workspace_test, const std::array<double, 4>& weights) {
+             bool symmetry_filter, bool workspace_test, const std::array<double, 4>& weights,
+             bool reasons, bool straight_lines, double lift_height, double retreat_distance) {
             SearchOptions o;
             o.method = search_method_from_string(method);
             o.seed = seed;
@@ -247,6 +250,15 @@ void bind_assembly_search(py::module_& m) {
             o.side_constraint = side_constraint;
             o.symmetry_filter = symmetry_filter;
             o.workspace_test = workspace_test;
+            o.reasons = reasons;
+            o.lines.enabled = straight_lines;
+            o.lines.lift_height = lift_height;
+            o.lines.retreat_distance = retreat_distance;
+            if (!(lift_height >= 0) || !std::isfinite(lift_height))
+              throw InputError("lift_height must be ≥ 0 m, got " + std::to_string(lift_height));
+            if (!(retreat_distance >= 0) || !std::isfinite(retreat_distance))
+              throw InputError("retreat_distance must be ≥ 0 m, got " +
+                               std::to_string(retreat_distance));
             o.weights = {weights[0], weights[1], weights[2], weights[3]};
             SignalTermination guard(termination);  // the caller's, joined with Ctrl-C
             SearchResult r;
@@ -262,12 +274,18 @@ void bind_assembly_search(py::module_& m) {
           py::arg("candidate_order") = std::vector<int>{}, py::arg("ik_max_attempts") = 7,
           py::arg("side_constraint") = true, py::arg("symmetry_filter") = true,
           py::arg("workspace_test") = true,
-          py::arg("weights") = std::array<double, 4>{1.0, 1.0, 1.0, 0.5},
+          py::arg("weights") = std::array<double, 4>{1.0, 1.0, 1.0, 0.5}, py::arg("reasons") = true,
+          py::arg("straight_lines") = true, py::arg("lift_height") = 0.05,
+          py::arg("retreat_distance") = 0.0,
           "Run one search without the GIL (method 'method1' | 'method2' | 'exhaustive').\n"
           "Deterministic for a seed and the same for any number of workers. termination: a\n"
           "Termination (None = none) ending the search with Status.timeout / .cancelled and\n"
           "the solutions so far; max_solutions 0 = all (exhaustive); candidate_order:\n"
-          "candidate indices to try, in order (empty = all). Ctrl-C raises KeyboardInterrupt.")
+          "candidate indices to try, in order (empty = all); reasons: record why each stage\n"
+          "rejects (FunnelStage.reasons); straight_lines: the last stage checks that each arm\n"
+          "follows the approach, the lift (lift_height m up), the insertion and the retreat\n"
+          "(retreat_distance m back; 0 = none) in one IK branch (1 mm samples, no joint\n"
+          "jump over 0.1 rad). Ctrl-C raises KeyboardInterrupt.")
       .def(
           "check_hand",
           [](const PyAssemblySearch& s, const std::string& arm, const py::handle& T, double width,

@@ -664,16 +664,19 @@ class SearchResult:
 
     def funnel_table(self) -> str:
         """The funnel as an aligned text table."""
-        lines = [f"{'stage':<18} {'arm':<6} {'tested':>9} {'passed':>9}"]
+        lines = [f"{'stage':<18} {'arm':<6} {'tested':>9} {'passed':>9}  top reason"]
         for s in self.funnel:
-            lines.append(f"{s.name:<18} {s.arm:<6} {s.tested:>9} {s.passed:>9}")
+            top = s.reasons_text(1)
+            lines.append(f"{s.name:<18} {s.arm:<6} {s.tested:>9} {s.passed:>9}  {top}".rstrip())
         return "\n".join(lines)
 
 
 def _funnel_stage(raw) -> FunnelStage:
     """The one funnel record (:class:`dualasm.plan.FunnelStage`) of a C++ stage: ``passed``
-    candidates of ``tested`` got through."""
-    return FunnelStage(raw.name, int(raw.passed), arm=raw.arm, tested=int(raw.tested))
+    candidates of ``tested`` got through; ``reasons`` (most frequent first) why the others
+    did not."""
+    reasons = {str(k): int(v) for k, v in raw.reasons}
+    return FunnelStage(raw.name, int(raw.passed), reasons, arm=raw.arm, tested=int(raw.tested))
 
 
 def _solution(task: AssemblyTask, raw) -> Solution:
@@ -732,6 +735,10 @@ def search_assembly(
     symmetry_filter: bool = True,
     workspace_test: bool = True,
     weights: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 0.5),
+    reasons: bool = True,
+    straight_lines: bool = True,
+    lift_height: float = 0.05,
+    retreat_distance: float = 0.0,
 ) -> SearchResult:
     """Search assembly poses for ``task``.
 
@@ -744,8 +751,16 @@ def search_assembly(
     stop flag; None = none) that ends the search, candidate generation included, with
     ``Status.timeout`` / ``Status.cancelled`` and the solutions so far; Ctrl-C raises
     KeyboardInterrupt. ``weights``: (grasp, joint margin, manipulability, separation) of the
-    score. The result is the same for any ``workers`` and deterministic for a ``seed``; an
-    infeasible task returns ``Status.infeasible`` with the funnel, not an exception.
+    score. ``reasons``: record why each stage rejects (each funnel stage's ``reasons``: what
+    the hand touched first, which pose was out of reach or had no IK; off only saves that
+    bookkeeping). ``straight_lines``: the last stage, "straight_lines", rejects a solution
+    unless each arm follows its straight TCP segments in one IK branch (samples 1 mm apart, no
+    joint jump over 0.1 rad; IK only, no collision checks), as the motion plans them: the
+    approach (pre-grasp → grasp), the lift (``lift_height`` m straight up, 0 = none), the
+    insertion (pre-assembly → assembly) and the retreat (``retreat_distance`` m back along the
+    TCP's −z, 0 = none). The result is the same for any ``workers`` and deterministic for a
+    ``seed``; an infeasible task returns ``Status.infeasible`` with the funnel, not an
+    exception.
     """
     if method not in METHODS:
         raise _core.InputError(f"method must be one of {METHODS}, got {method!r}")
@@ -780,6 +795,10 @@ def search_assembly(
         symmetry_filter=bool(symmetry_filter),
         workspace_test=bool(workspace_test),
         weights=tuple(float(w) for w in weights),
+        reasons=bool(reasons),
+        straight_lines=bool(straight_lines),
+        lift_height=float(lift_height),
+        retreat_distance=float(retreat_distance),
     )
     return SearchResult(
         status=raw.status,

@@ -218,10 +218,13 @@ def _check_grasp_db_path(path) -> None:
 def _funnel_text(result) -> str:
     lines = ["funnel (candidates surviving each stage, and why the others did not):"]
     for stage in result.funnel:
-        why = ", ".join(
-            f"{k}: {v}" for k, v in sorted(stage.reasons.items(), key=lambda kv: -kv[1])
-        )
-        lines.append(f"  {stage.stage:<28} {stage.count:>8}" + (f"   ({why})" if why else ""))
+        top = stage.top_reasons(3)
+        rejected = sum(int(v) for v in stage.reasons.values())
+        why = ", ".join(f"{p:.0f} % {k}" for k, _, p in top)
+        if len(stage.reasons) > len(top):
+            why += ", ..."
+        line = f"  {stage.stage:<28} {stage.count:>8}"
+        lines.append(line + (f"   {rejected:,} rejected — {why}" if why else ""))
     return "\n".join(lines)
 
 

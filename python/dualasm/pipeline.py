@@ -262,13 +262,24 @@ def _plan_placed(
                    f"{task.search.spins} spins")  # fmt: skip
     search_task, search = _search(task, world, grasp_sets, termination)
     for s in search.funnel:
-        rejected = int(s.tested - s.passed)
-        reasons = {"rejected": rejected} if rejected > 0 else {}
+        # What the search says rejected them (the hand piece and what it touched, the pose
+        # out of reach or without IK, ...); "rejected" keeps a remainder without a reason.
+        reasons = dict(s.reasons)
+        rest = int(s.tested - s.passed) - sum(reasons.values())
+        if rest > 0:
+            reasons["rejected"] = rest
         funnel.append(FunnelStage(f"{s.name} ({s.arm})", int(s.passed), reasons))
     timings["search"] = timings.get("search", 0.0) + progress.done(
         "search", f"{len(search.solutions)} solutions, {search.candidates_examined} "
-        f"orientations examined, status {search.status}"
+        f"orientations examined, status {search.status}",
+        funnel=[{"stage": s.name, "arm": s.arm, "tested": s.tested, "passed": s.passed,
+                 "reasons": s.reasons} for s in search.funnel],
     )  # fmt: skip
+    if progress.mode == "human":
+        for s in search.funnel:  # the stages that rejected, with their top reasons
+            if s.tested and s.tested > s.passed and s.reasons:
+                print(f"        {s.name} ({s.arm}): {s.tested - s.passed:,} rejected — "
+                      f"{s.reasons_text(2)}", file=progress.stream)  # fmt: skip
     if not search.solutions:
         emptied = search.emptied_stage
         result_plan.status = (

@@ -311,6 +311,20 @@ class FunnelStage:
         """Candidates let through (alias of ``count``)."""
         return self.count
 
+    def top_reasons(self, n: int = 3) -> list[tuple[str, int, float]]:
+        """The ``n`` most frequent rejection reasons as (reason, count, percent of the
+        rejections), most frequent first, ties by name. The percentages are of ``tested −
+        count`` when ``tested`` is known, else of the reasons' sum."""
+        items = sorted(((k, int(v)) for k, v in self.reasons.items() if int(v) > 0),
+                       key=lambda kv: (-kv[1], kv[0]))  # fmt: skip
+        total = self.tested - self.count if self.tested is not None else 0
+        total = max(total, sum(v for _, v in items), 1)
+        return [(k, v, 100.0 * v / total) for k, v in items[:n]]
+
+    def reasons_text(self, n: int = 3) -> str:
+        """The top ``n`` reasons as text: "97 % fingers below the table top at grasp, ..."."""
+        return ", ".join(f"{p:.0f} % {k}" for k, _, p in self.top_reasons(n))
+
 
 def default_versions() -> dict[str, str]:
     """Versions of dualasm, Python and numpy that produced a plan."""

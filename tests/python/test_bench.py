@@ -71,6 +71,10 @@ EXPECTED = {
         rf"^search\.level=0, .*\s+{NUM}\s+{NUM}\s+{NUM}  success",
         rf"^grasp-set loads \(\d+ grasps\) sqlite\s*: 1 readers\s+{NUM}/s",
     ],
+    "funnel_overhead.py": [
+        rf"^reasons on / off: {NUM}x",
+        rf"^straight lines on / off: {NUM}x",
+    ],
     "e2e.py": [
         rf"^python -c pass \(baseline\)\s+{NUM}",
         rf"^import dualasm\s+{NUM}",

@@ -30,6 +30,7 @@ SceneAssemblyCollision::SceneAssemblyCollision(
       air_(robot, hand),
       on_table_(robot, hand),
       apart_(robot, hand),
+      hand_(hand),
       has_table_(table) {
   add_table(hands_, table);
   for (CollisionScene* s : {&air_, &on_table_, &apart_}) add_table(*s, table);
@@ -66,10 +67,17 @@ SceneAssemblyCollision::SceneAssemblyCollision(
 
 bool SceneAssemblyCollision::hand_collides(Arm arm, const Eigen::Isometry3d& T_world_tcp,
                                            double width, const HandObstacles& obstacles) const {
+  return hand_hit(arm, T_world_tcp, width, obstacles).hit();
+}
+
+HandHit SceneAssemblyCollision::hand_hit(Arm arm, const Eigen::Isometry3d& T_world_tcp,
+                                         double width, const HandObstacles& obstacles) const {
+  HandHit h;
   const Eigen::Vector3d& tcp = T_world_tcp.translation();
-  if (obstacles.table && has_table_ && tcp.z() - hand_radius_ <= table_top_ &&
-      hands_.check_hand(arm, width, {T_world_tcp}, {"table"})[0])
-    return true;
+  if (obstacles.table && has_table_ && tcp.z() - hand_radius_ <= table_top_) {
+    const HandContact c = hands_.hand_contacts(arm, width, {T_world_tcp}, {"table"})[0];
+    if (c.hit) return {HandObstacle::Table, c.piece, -1};
+  }
   for (int p = 0; p < 2; ++p) {
     const Eigen::Isometry3d* T_world_part = obstacles.parts[p];
     if (!T_world_part) continue;
@@ -77,19 +85,36 @@ bool SceneAssemblyCollision::hand_collides(Arm arm, const Eigen::Isometry3d& T_w
     const Eigen::Isometry3d T_part_tcp = T_world_part->inverse() * T_world_tcp;
     const double reach = hand_radius_ + part_radius_[p];
     if ((T_part_tcp.translation() - part_center_[p]).squaredNorm() > reach * reach) continue;
-    if (hands_.check_hand(arm, width, {T_part_tcp}, {origin_name(p)})[0]) return true;
+    const HandContact c = hands_.hand_contacts(arm, width, {T_part_tcp}, {origin_name(p)})[0];
+    if (c.hit) return {p == 0 ? HandObstacle::PartA : HandObstacle::PartB, c.piece, -1};
   }
-  return false;
+  return h;
 }
 
 bool SceneAssemblyCollision::hands_collide(const Eigen::Isometry3d& T_world_right,
                                            double width_right,
                                            const Eigen::Isometry3d& T_world_left,
                                            double width_left) const {
+  return hands_hit(T_world_right, width_right, T_world_left, width_left).hit();
+}
+
+HandHit SceneAssemblyCollision::hands_hit(const Eigen::Isometry3d& T_world_right,
+                                          double width_right, const Eigen::Isometry3d& T_world_left,
+                                          double width_left) const {
   const double reach = 2.0 * hand_radius_;
   if ((T_world_right.translation() - T_world_left.translation()).squaredNorm() > reach * reach)
-    return false;
-  return hands_.check_hand_pairs(width_right, {T_world_right}, width_left, {T_world_left})[0];
+    return {};
+  const HandPairContact c =
+      hands_.hand_pair_contacts(width_right, {T_world_right}, width_left, {T_world_left})[0];
+  if (!c.hit) return {};
+  return {HandObstacle::OtherHand, c.piece[0], c.piece[1]};
+}
+
+std::vector<std::string> SceneAssemblyCollision::hand_piece_labels() const {
+  std::vector<std::string> out;
+  for (std::size_t i = 0; i < hand_->size(); ++i)
+    out.push_back(hand_->piece(i).moves != 0 ? "fingers" : hand_->piece(i).name);
+  return out;
 }
 
 bool SceneAssemblyCollision::parts_collide(const Eigen::Isometry3d& T_A_B) const {

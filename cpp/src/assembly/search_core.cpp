@@ -5,6 +5,7 @@
 #include <string>
 
 #include "dualasm/core/parallel.h"
+#include "dualasm/planning/straight_line.h"
 
 namespace dualasm::search_detail {
 
@@ -13,8 +14,9 @@ namespace {
 constexpr const char* kArmStageNames[kArmStageCount] = {
     "grasps",        "table_hand",       "table_reach", "table_ik",      "assembly_reach",
     "assembly_hand", "preassembly_hand", "assembly_ik", "preassembly_ik"};
-constexpr const char* kPairStageNames[kPairStageCount] = {"pairs", "symmetry", "hand_vs_hand",
-                                                          "state_assembly", "state_table"};
+constexpr const char* kPairStageNames[kPairStageCount] = {
+    "pairs", "symmetry", "hand_vs_hand", "state_assembly", "state_table", "straight_lines"};
+constexpr const char* kLineNames[kLineSegmentCount] = {"approach", "lift", "insert", "retreat"};
 
 std::uint64_t splitmix(std::uint64_t x) {
   x += 0x9E3779B97F4A7C15ull;
@@ -54,33 +56,29 @@ double inverse_condition(IkWorkspace& ws, const Vector6& q) {
   return s[0] > 0 ? s[5] / s[0] : 0.0;
 }
 
-/// Each stage is evaluated at most once per (candidate, arm, grasp) and counted then.
+/// Each stage is evaluated at most once per (candidate, arm, grasp) and counted then, with
+/// its reason: `check` returns kPass or why it failed.
 template <class Check>
 bool once(std::int8_t& memo, Cand& k, int arm, ArmStage stage, Check&& check) {
   if (memo < 0) {
-    const bool ok = check();
-    memo = ok;
-    k.cnt->arm[arm][stage].add(ok);
+    const Why why = check();
+    memo = why == kPass;
+    k.cnt->arm[arm][stage].add(why == kPass, k.reasons ? why : kPass);
   }
   return memo > 0;
 }
+
+const char* const kPoseNames[kPoseCount] = {"grasp", "pre-grasp", "assembly", "pre-assembly"};
 
 int other_index(int part) { return 1 - part; }
 
 }  // namespace
 
 void Counters::operator+=(const Counters& o) {
-  side.tested += o.side.tested;
-  side.passed += o.side.passed;
+  side += o.side;
   for (int a = 0; a < 2; ++a)
-    for (int s = 0; s < kArmStageCount; ++s) {
-      arm[a][s].tested += o.arm[a][s].tested;
-      arm[a][s].passed += o.arm[a][s].passed;
-    }
-  for (int s = 0; s < kPairStageCount; ++s) {
-    pair[s].tested += o.pair[s].tested;
-    pair[s].passed += o.pair[s].passed;
-  }
+    for (int s = 0; s < kArmStageCount; ++s) arm[a][s] += o.arm[a][s];
+  for (int s = 0; s < kPairStageCount; ++s) pair[s] += o.pair[s];
   solutions += o.solutions;
 }
 
@@ -122,6 +120,8 @@ SearchCore::SearchCore(const AssemblySearch& search, const RobotModel& model,
     const std::size_t n = p_.grasps[0].size() * p_.grasps[1].size();
     pair_table_[a] = std::make_unique<std::atomic<std::int8_t>[]>(n);
     hands_table_[a] = std::make_unique<std::atomic<std::int8_t>[]>(n);
+    pair_why_[a] = std::make_unique<Why[]>(n);
+    hands_why_[a] = std::make_unique<Why[]>(n);
     for (std::size_t i = 0; i < n; ++i) {
       pair_table_[a][i].store(-1);
       hands_table_[a][i].store(-1);
@@ -134,6 +134,12 @@ SearchCore::SearchCore(const AssemblySearch& search, const RobotModel& model,
         items_.push_back({arm, part, g});
     }
   rel_ = candidate_poses(p_, Eigen::Isometry3d::Identity());
+  for (const std::string& l : col.hand_piece_labels()) {
+    const auto it = std::find(labels_.begin(), labels_.end(), l);
+    piece_label_.push_back(static_cast<int>(it - labels_.begin()));
+    if (it == labels_.end()) labels_.push_back(l);
+  }
+  labels_.push_back("hand");  // a piece the collision model does not name
   counters_.resize(total_);
   solutions_.resize(total_);
   done_.assign(total_, 0);
@@ -223,13 +229,16 @@ bool SearchCore::run_one(Worker& w, int c) {
   k.part = k.arm_for_A == Arm::Right ? std::array<int, 2>{0, 1} : std::array<int, 2>{1, 0};
   k.poses = candidate_poses(p_, p_.candidates[k.orientation]);
   k.cnt = &counters_[c];
+  k.reasons = opt_.reasons;
   if (opt_.side_constraint) {
-    bool ok = true;
-    for (int a = 0; a < 2; ++a) {
+    Why why = kPass;
+    for (int a = 0; a < 2 && why == kPass; ++a) {
       const int part = k.part[a];
-      ok = ok && side_ok(Arm(a), k.poses.T_world_assembly[part] * p_.center[part], p_.side_margin);
+      if (!side_ok(Arm(a), k.poses.T_world_assembly[part] * p_.center[part], p_.side_margin))
+        why = static_cast<Why>(kSideBase + a);
     }
-    k.cnt->side.add(ok);
+    const bool ok = why == kPass;
+    k.cnt->side.add(ok, opt_.reasons ? why : kPass);
     if (!ok) return true;
   }
   for (int a = 0; a < 2; ++a) k.eval[a].assign(p_.grasps[k.part[a]].size(), GraspEval{});
@@ -250,10 +259,11 @@ Eigen::Isometry3d SearchCore::tcp_on_table(int part, int g) const {
   return p_.T_world_table[part] * p_.grasps[part][g].T_part_tcp;
 }
 
-bool SearchCore::reachable(int arm, const Eigen::Isometry3d& T) const {
-  if (!opt_.workspace_test) return true;
-  if ((T.translation() - ik_[arm]->shoulder()).norm() > ik_[arm]->reach_radius()) return false;
-  return wrist_[arm].admits(T);
+Why SearchCore::unreachable(int arm, const Eigen::Isometry3d& T, Pose pose) const {
+  if (!opt_.workspace_test) return kPass;
+  if ((T.translation() - ik_[arm]->shoulder()).norm() > ik_[arm]->reach_radius())
+    return static_cast<Why>(kReachBase + 2 * pose);
+  return wrist_[arm].admits(T) ? kPass : static_cast<Why>(kReachBase + 2 * pose + 1);
 }
 
 IkResult SearchCore::solve(Worker& w, int arm, const Eigen::Isometry3d& T, const Vector6& seed_q,
@@ -278,18 +288,22 @@ const TableEntry& SearchCore::table_hand_entry(Worker& w, int arm, int part, int
     at_grasp.parts[other_index(part)] = &p_.T_world_table[other_index(part)];
     HandObstacles at_pre = at_grasp;
     at_pre.parts[part] = &p_.T_world_table[part];
-    t.hand_ok = timed(w.t_hand, [&] {
-      return !col_.hand_collides(Arm(arm), T, gr.width, at_grasp) &&
-             !col_.hand_collides(Arm(arm), pregrasp_pose(T, p_.approach_distance), p_.open_width,
-                                 at_pre);
+    t.hand_why = timed(w.t_hand, [&] {
+      const Why why = contact_why(col_.hand_hit(Arm(arm), T, gr.width, at_grasp), part, kAtGrasp);
+      if (why != kPass) return why;
+      return contact_why(
+          col_.hand_hit(Arm(arm), pregrasp_pose(T, p_.approach_distance), p_.open_width, at_pre),
+          part, kAtPregrasp);
     });
+    t.hand_ok = t.hand_why == kPass;
   });
   return t;
 }
 
-bool SearchCore::table_reachable(int arm, int part, int g) const {
+Why SearchCore::table_unreachable(int arm, int part, int g) const {
   const Eigen::Isometry3d T = tcp_on_table(part, g);
-  return reachable(arm, T) && reachable(arm, pregrasp_pose(T, p_.approach_distance));
+  const Why why = unreachable(arm, T, kAtGrasp);
+  return why != kPass ? why : unreachable(arm, pregrasp_pose(T, p_.approach_distance), kAtPregrasp);
 }
 
 /// IK at pre-grasp (seeded from home) and grasp (seeded from the pre-grasp solution).
@@ -299,9 +313,12 @@ const TableEntry& SearchCore::table_ik_entry(Worker& w, int arm, int part, int g
     const Eigen::Isometry3d T = tcp_on_table(part, g);
     const IkResult pre = solve(w, arm, pregrasp_pose(T, p_.approach_distance), home(arm),
                                key_seed(opt_.seed, arm, part, g, -1, 0));
+    t.ik_why = kIkBase + kAtPregrasp;
     if (!pre.ok) return;
     const IkResult gr = solve(w, arm, T, pre.q, key_seed(opt_.seed, arm, part, g, -1, 1));
+    t.ik_why = kIkBase + kAtGrasp;
     if (!gr.ok) return;
+    t.ik_why = kPass;
     t.ik_ok = true;
     t.q_pregrasp = pre.q;
     t.q_grasp = gr.q;
@@ -320,10 +337,14 @@ const TableEntry& SearchCore::other_part_entry(Worker& w, int arm, int part, int
     at_asm.parts[o] = &rel_.T_world_assembly[o];
     at_pre.parts[o] = &rel_.T_world_preassembly[o];
     timed(w.t_hand, [&] {
-      t.asm_other_ok = !col_.hand_collides(Arm(arm), rel_.T_world_assembly[part] * gr.T_part_tcp,
-                                           gr.width, at_asm);
-      t.preasm_other_ok = !col_.hand_collides(
-          Arm(arm), rel_.T_world_preassembly[part] * gr.T_part_tcp, gr.width, at_pre);
+      t.asm_other_why = contact_why(
+          col_.hand_hit(Arm(arm), rel_.T_world_assembly[part] * gr.T_part_tcp, gr.width, at_asm),
+          part, kAtAssembly);
+      t.preasm_other_why = contact_why(
+          col_.hand_hit(Arm(arm), rel_.T_world_preassembly[part] * gr.T_part_tcp, gr.width, at_pre),
+          part, kAtPreassembly);
+      t.asm_other_ok = t.asm_other_why == kPass;
+      t.preasm_other_ok = t.preasm_other_why == kPass;
       return 0;
     });
   });
@@ -333,66 +354,73 @@ const TableEntry& SearchCore::other_part_entry(Worker& w, int arm, int part, int
 // ---------------------------------------------------------------------------------- per grasp
 bool SearchCore::table_hand(Worker& w, Cand& k, int arm, int g) {
   return once(k.eval[arm][g].table_hand, k, arm, kTableHand,
-              [&] { return table_hand_entry(w, arm, k.part[arm], g).hand_ok; });
+              [&] { return table_hand_entry(w, arm, k.part[arm], g).hand_why; });
 }
 
 bool SearchCore::table_reach(Cand& k, int arm, int g) {
   return once(k.eval[arm][g].table_reach, k, arm, kTableReach,
-              [&] { return table_reachable(arm, k.part[arm], g); });
+              [&] { return table_unreachable(arm, k.part[arm], g); });
 }
 
 bool SearchCore::table_ik(Worker& w, Cand& k, int arm, int g) {
   return once(k.eval[arm][g].table_ik, k, arm, kTableIk,
-              [&] { return table_ik_entry(w, arm, k.part[arm], g).ik_ok; });
+              [&] { return table_ik_entry(w, arm, k.part[arm], g).ik_why; });
 }
 
 bool SearchCore::asm_reach(Cand& k, int arm, int g) {
   return once(k.eval[arm][g].asm_reach, k, arm, kAssemblyReach, [&] {
-    return reachable(arm, tcp_asm(k, arm, g)) && reachable(arm, tcp_preasm(k, arm, g));
+    const Why why = unreachable(arm, tcp_asm(k, arm, g), kAtAssembly);
+    return why != kPass ? why : unreachable(arm, tcp_preasm(k, arm, g), kAtPreassembly);
   });
 }
 
-bool SearchCore::hand_vs_table(Worker& w, int arm, const Eigen::Isometry3d& T, double width) const {
+Why SearchCore::hand_vs_table(Worker& w, int arm, const Eigen::Isometry3d& T, double width,
+                              Pose pose) const {
   HandObstacles obs;
   obs.table = true;
-  return timed(w.t_hand, [&] { return col_.hand_collides(Arm(arm), T, width, obs); });
+  return timed(w.t_hand,
+               [&] { return contact_why(col_.hand_hit(Arm(arm), T, width, obs), -1, pose); });
 }
 
 bool SearchCore::asm_hand(Worker& w, Cand& k, int arm, int g) {
   return once(k.eval[arm][g].asm_hand, k, arm, kAssemblyHand, [&] {
-    return other_part_entry(w, arm, k.part[arm], g).asm_other_ok &&
-           !hand_vs_table(w, arm, tcp_asm(k, arm, g), grasp(k, arm, g).width);
+    const Why why = other_part_entry(w, arm, k.part[arm], g).asm_other_why;
+    return why != kPass
+               ? why
+               : hand_vs_table(w, arm, tcp_asm(k, arm, g), grasp(k, arm, g).width, kAtAssembly);
   });
 }
 
 bool SearchCore::preasm_hand(Worker& w, Cand& k, int arm, int g) {
   return once(k.eval[arm][g].preasm_hand, k, arm, kPreassemblyHand, [&] {
-    return other_part_entry(w, arm, k.part[arm], g).preasm_other_ok &&
-           !hand_vs_table(w, arm, tcp_preasm(k, arm, g), grasp(k, arm, g).width);
+    const Why why = other_part_entry(w, arm, k.part[arm], g).preasm_other_why;
+    return why != kPass ? why
+                        : hand_vs_table(w, arm, tcp_preasm(k, arm, g), grasp(k, arm, g).width,
+                                        kAtPreassembly);
   });
 }
 
 bool SearchCore::asm_ik(Worker& w, Cand& k, int arm, int g) {
   GraspEval& e = k.eval[arm][g];
-  return once(e.asm_ik, k, arm, kAssemblyIk, [&] {
+  return once(e.asm_ik, k, arm, kAssemblyIk, [&]() -> Why {
     const IkResult r = solve(w, arm, tcp_asm(k, arm, g), home(arm),
                              key_seed(opt_.seed, arm, k.part[arm], g, k.orientation, 2));
     if (r.ok) e.q_asm = r.q;
-    return r.ok;
+    return r.ok ? kPass : kIkBase + kAtAssembly;
   });
 }
 
 bool SearchCore::preasm_ik(Worker& w, Cand& k, int arm, int g) {
   GraspEval& e = k.eval[arm][g];
-  return once(e.preasm_ik, k, arm, kPreassemblyIk, [&] {
+  return once(e.preasm_ik, k, arm, kPreassemblyIk, [&]() -> Why {
     if (k.part[arm] == part_index(Part::A)) {
       e.q_preasm = e.q_asm;  // A does not move between pre-assembly and assembly
-      return true;
+      return kPass;
     }
     const IkResult r = solve(w, arm, tcp_preasm(k, arm, g), e.q_asm,
                              key_seed(opt_.seed, arm, k.part[arm], g, k.orientation, 3));
     if (r.ok) e.q_preasm = r.q;
-    return r.ok;
+    return r.ok ? kPass : kIkBase + kAtPreassembly;
   });
 }
 
@@ -404,12 +432,13 @@ bool SearchCore::pair_poses_ok(Worker& w, Cand& k, int gr, int gl) {
   if (opt_.symmetry_filter) {
     const bool ok = symmetry_ok(tcp_asm(k, 0, gr).translation(), tcp_asm(k, 1, gl).translation(),
                                 p_.symmetry_margin);
-    c.pair[kSymmetry].add(ok);
+    c.pair[kSymmetry].add(ok, opt_.reasons ? kSymmetryWhy : kPass);
     if (!ok) return false;
   }
   // Hands vs hands: the relative pose of the hands does not depend on the candidate, so it is
   // asked once per grasp pair, in A's frame.
-  auto& slot = hands_table_[assignment(k)][pair_slot(k, g)];
+  const std::size_t at = pair_slot(k, g);
+  auto& slot = hands_table_[assignment(k)][at];
   std::int8_t v = slot.load();
   if (v < 0) {
     std::array<Eigen::Isometry3d, 2> Ra, Rp;
@@ -418,13 +447,16 @@ bool SearchCore::pair_poses_ok(Worker& w, Cand& k, int gr, int gl) {
       Rp[a] = rel_.T_world_preassembly[k.part[a]] * grasp(k, a, g[a]).T_part_tcp;
     }
     const double wr = grasp(k, 0, gr).width, wl = grasp(k, 1, gl).width;
-    const bool ok = timed(w.t_hand, [&] {
-      return !col_.hands_collide(Ra[0], wr, Ra[1], wl) && !col_.hands_collide(Rp[0], wr, Rp[1], wl);
+    const Why why = timed(w.t_hand, [&] {
+      const Why at_asm = pair_why(col_.hands_hit(Ra[0], wr, Ra[1], wl), kAtAssembly);
+      return at_asm != kPass ? at_asm
+                             : pair_why(col_.hands_hit(Rp[0], wr, Rp[1], wl), kAtPreassembly);
     });
-    v = ok ? 1 : 0;
+    hands_why_[assignment(k)][at] = why;
+    v = why == kPass ? 1 : 0;
     slot.store(v);
   }
-  c.pair[kHandVsHand].add(v > 0);
+  c.pair[kHandVsHand].add(v > 0, opt_.reasons ? hands_why_[assignment(k)][at] : kPass);
   return v > 0;
 }
 
@@ -435,6 +467,8 @@ const std::array<bool, 2>& SearchCore::parts_apart() {
     parts_apart_[0] = !col_.parts_collide(A.inverse() * rel_.T_world_assembly[1]);
     parts_apart_[1] =
         !col_.parts_collide(rel_.T_world_preassembly[0].inverse() * rel_.T_world_preassembly[1]);
+    apart_why_[0] = parts_apart_[0] ? kPass : static_cast<Why>(kPartsTouchBase + kAtAssembly);
+    apart_why_[1] = parts_apart_[1] ? kPass : static_cast<Why>(kPartsTouchBase + kAtPreassembly);
   });
   return parts_apart_;
 }
@@ -468,16 +502,20 @@ bool SearchCore::pair_assembly_ok(Worker& w, Cand& k, int gr, int gl) {
   qa << er.q_asm, el.q_asm;
   qp << er.q_preasm, el.q_preasm;
   const std::array<bool, 2>& apart = parts_apart();
-  const bool ok =
-      apart[0] && apart[1] && timed(w.t_state, [&] {
-        return col_.state_valid_parts_apart(qp, hold) && col_.state_valid_parts_apart(qa, hold);
-      });
-  k.cnt->pair[kStateAssembly].add(ok);
-  return ok;
+  Why why = !apart[1] ? apart_why_[1] : !apart[0] ? apart_why_[0] : kPass;
+  if (why == kPass)
+    why = timed(w.t_state, [&]() -> Why {
+      if (!col_.state_valid_parts_apart(qp, hold)) return kStateBase + kAtPreassembly;
+      if (!col_.state_valid_parts_apart(qa, hold)) return kStateBase + kAtAssembly;
+      return kPass;
+    });
+  k.cnt->pair[kStateAssembly].add(why == kPass, opt_.reasons ? why : kPass);
+  return why == kPass;
 }
 
 bool SearchCore::pair_table_ok(Worker& w, Cand& k, int gr, int gl) {
-  auto& slot = pair_table_[assignment(k)][pair_slot(k, {gr, gl})];
+  const std::size_t at = pair_slot(k, {gr, gl});
+  auto& slot = pair_table_[assignment(k)][at];
   std::int8_t v = slot.load();
   if (v < 0) {
     const TableEntry& tr = table_[0][k.part[0]][gr];
@@ -488,14 +526,109 @@ bool SearchCore::pair_table_ok(Worker& w, Cand& k, int gr, int gl) {
     qpre << tr.q_pregrasp, tl.q_pregrasp;
     std::array<ArmHolding, 2> empty;
     empty[0].width = empty[1].width = p_.open_width;
-    const bool ok = timed(w.t_state, [&] {
-      return col_.state_valid(qg, hold, true) && col_.state_valid(qpre, empty, false);
+    const Why why = timed(w.t_state, [&]() -> Why {
+      if (!col_.state_valid(qg, hold, true)) return kStateBase + kAtGrasp;
+      if (!col_.state_valid(qpre, empty, false)) return kStateBase + kAtPregrasp;
+      return kPass;
     });
-    v = ok ? 1 : 0;
+    pair_why_[assignment(k)][at] = why;
+    v = why == kPass ? 1 : 0;
     slot.store(v);
   }
-  k.cnt->pair[kStateTable].add(v > 0);
+  k.cnt->pair[kStateTable].add(v > 0, opt_.reasons ? pair_why_[assignment(k)][at] : kPass);
   return v > 0;
+}
+
+// ---------------------------------------------------------------------------------- lines
+void SearchCore::mark_stopped(Status why) {
+  int none = static_cast<int>(Status::Success);
+  reason_.compare_exchange_strong(none, static_cast<int>(why));
+  stop_.store(true);
+}
+
+int SearchCore::line_why(Worker& w, int arm, const Vector6& q_start,
+                         const Eigen::Isometry3d& T_goal, LineSegment segment, Vector6& q_end) {
+  // plan_straight_line itself, kinematics only: every state valid, the other arm still.
+  static const FunctionValidator kAnyState([](const Vector12&) { return true; });
+  StraightLineOptions o;
+  o.step = opt_.lines.step;
+  o.rotation_step = 0.01;  // rad; unused: the segments here are pure translations
+  o.max_joint_step = opt_.lines.max_joint_step;
+  o.resolution = kMaxResolution;  // no collision checks between the samples
+  o.ik = opt_.ik;
+  Vector12 q = p_.q_home;
+  q.segment<kArmDof>(arm_offset(Arm(arm))) = q_start;
+  std::array<Eigen::Isometry3d, 2> goal = {model_.fk(Arm::Right, q.head<kArmDof>()),
+                                           model_.fk(Arm::Left, q.tail<kArmDof>())};
+  goal[arm] = T_goal;
+  // Only worker 0 may ask the caller's termination; the others its deadline and the flag.
+  const Termination stop(term_.remaining(), [this] { return stopping(); });
+  const StraightLineResult r = timed(w.t_ik, [&] {
+    return plan_straight_line(ik_, kAnyState, q, goal, o, w.main_thread ? term_ : stop);
+  });
+  if (r.status == Status::Timeout || r.status == Status::Cancelled) {
+    mark_stopped(r.status);
+    return -1;
+  }
+  q_end = r.path.back().segment<kArmDof>(arm_offset(Arm(arm)));
+  if (r.status == Status::Success) return kPass;
+  const int failure = r.failure == StraightLineResult::Failure::JointJump ? kLineJump
+                      : r.failure == StraightLineResult::Failure::OffLine ? kLineOff
+                                                                          : kLineIk;
+  return kLineBase + (segment * 2 + arm) * kLineFailureCount + failure;
+}
+
+/// Approach (pre-grasp → grasp) and lift (straight up from the approach's end): the same for
+/// every candidate, so once per (arm, part, grasp).
+int SearchCore::table_lines(Worker& w, int arm, int part, int g) {
+  TableEntry& t = table_[arm][part][g];
+  std::lock_guard<std::mutex> lock(t.line_mu);
+  if (t.line_state == 1) return kPass;
+  if (t.line_state == 0) return t.line_why;
+  Vector6 q_grasp, q_lift;
+  int why = line_why(w, arm, t.q_pregrasp, tcp_on_table(part, g), kApproach, q_grasp);
+  if (why == kPass && opt_.lines.lift_height > 0) {
+    Eigen::Isometry3d T = model_.fk(Arm(arm), q_grasp);
+    T.translation().z() += opt_.lines.lift_height;
+    why = line_why(w, arm, q_grasp, T, kLift, q_lift);
+  }
+  if (why < 0) return why;  // stopped: left unknown
+  t.line_why = static_cast<Why>(why);
+  t.line_state = why == kPass ? 1 : 0;
+  return why;
+}
+
+/// Insert (pre-assembly → assembly; the arm holding A holds still) and retreat (from the
+/// insert's end along the TCP's −z), once per (candidate, arm, grasp).
+int SearchCore::candidate_lines(Worker& w, Cand& k, int arm, int g) {
+  GraspEval& e = k.eval[arm][g];
+  if (e.lines >= 0) return e.lines_why;
+  Vector6 q_in = e.q_asm, q_out;
+  int why = kPass;
+  if (k.part[arm] != part_index(Part::A))
+    why = line_why(w, arm, e.q_preasm, tcp_asm(k, arm, g), kInsert, q_in);
+  if (why == kPass && opt_.lines.retreat_distance > 0) {
+    Eigen::Isometry3d T = model_.fk(Arm(arm), q_in);
+    T.translation() -= opt_.lines.retreat_distance * T.linear().col(2);
+    why = line_why(w, arm, q_in, T, kRetreat, q_out);
+  }
+  if (why < 0) return why;
+  e.lines_why = static_cast<Why>(why);
+  e.lines = 1;
+  return why;
+}
+
+bool SearchCore::pair_lines_ok(Worker& w, Cand& k, int gr, int gl) {
+  if (!opt_.lines.enabled) return true;
+  const std::array<int, 2> g = {gr, gl};
+  int why = kPass;
+  for (int a = 0; a < 2 && why == kPass; ++a) {
+    why = table_lines(w, a, k.part[a], g[a]);
+    if (why == kPass) why = candidate_lines(w, k, a, g[a]);
+  }
+  if (why < 0) return false;  // stopped: not counted, the candidate is abandoned
+  k.cnt->pair[kStraightLines].add(why == kPass, k.reasons ? static_cast<Why>(why) : kPass);
+  return why == kPass;
 }
 
 void SearchCore::fill_solution(Worker& w, const Cand& k, int gr, int gl,
@@ -542,19 +675,116 @@ std::array<double, 4> SearchCore::terms(Worker& w, const AssemblySolution& s) co
 }
 
 // ---------------------------------------------------------------------------------- result
+// ---------------------------------------------------------------------------------- reasons
+namespace {
+constexpr int kObstacleKinds = 3;  // the table, the hand's own part, the other part
+}
+
+Why SearchCore::contact_why(const HandHit& h, int part, Pose pose) const {
+  if (!h.hit()) return kPass;
+  const int np = static_cast<int>(labels_.size());
+  const int unknown = np - 1;
+  if (h.against == HandObstacle::OtherHand) return pair_why(h, pose);
+  const int piece = h.piece >= 0 && h.piece < static_cast<int>(piece_label_.size())
+                        ? piece_label_[static_cast<std::size_t>(h.piece)]
+                        : unknown;
+  int obstacle = 0;  // the table
+  if (h.against != HandObstacle::Table) {
+    const int hit_part = h.against == HandObstacle::PartA ? 0 : 1;
+    obstacle = hit_part == part ? 1 : 2;
+  }
+  return static_cast<Why>(kContactBase + (pose * np + piece) * kObstacleKinds + obstacle);
+}
+
+Why SearchCore::pair_why(const HandHit& h, Pose pose) const {
+  if (!h.hit()) return kPass;
+  const int np = static_cast<int>(labels_.size());
+  auto label = [&](int piece) {
+    return piece >= 0 && piece < static_cast<int>(piece_label_.size())
+               ? piece_label_[static_cast<std::size_t>(piece)]
+               : np - 1;
+  };
+  const int base = kContactBase + kPoseCount * np * kObstacleKinds;
+  return static_cast<Why>(base + (pose * np + label(h.piece)) * np + label(h.other_piece));
+}
+
+std::string SearchCore::reason_name(Why why) const {
+  static const char* const kStateAt[kPoseCount] = {
+      "robot collides at grasp (parts on the table)", "robot collides at pre-grasp",
+      "robot collides at assembly", "robot collides at pre-assembly"};
+  if (why >= kReachBase && why < kIkBase) {
+    const int pose = (why - kReachBase) / 2;
+    return std::string((why - kReachBase) % 2 ? "wrist" : "TCP") + " beyond the arm's reach at " +
+           kPoseNames[pose];
+  }
+  if (why >= kIkBase && why < kStateBase)
+    return std::string("no IK at ") + kPoseNames[why - kIkBase];
+  if (why >= kStateBase && why < kPartsTouchBase) return kStateAt[why - kStateBase];
+  if (why >= kPartsTouchBase && why < kSideBase)
+    return std::string("parts A and B touch at ") + kPoseNames[why - kPartsTouchBase];
+  if (why >= kSideBase && why < kSymmetryWhy)
+    return std::string("the ") + to_string(Arm(why - kSideBase)) +
+           " arm's part beyond the centre plane";
+  if (why == kSymmetryWhy) return "right TCP left of the left TCP";
+  if (why >= kLineBase && why < kContactBase) {
+    static const char* const kFailure[kLineFailureCount] = {"no IK", "joint jump",
+                                                            "TCP off the line"};
+    const int c = why - kLineBase;
+    const int seg = c / kLineFailureCount / 2, arm = c / kLineFailureCount % 2;
+    return std::string(to_string(Arm(arm))) + " arm: " + kFailure[c % kLineFailureCount] +
+           " on the " + kLineNames[seg] + " line";
+  }
+  const int np = static_cast<int>(labels_.size());
+  int c = why - kContactBase;
+  if (c < kPoseCount * np * kObstacleKinds) {
+    const int obstacle = c % kObstacleKinds;
+    c /= kObstacleKinds;
+    const std::string& piece = labels_[static_cast<std::size_t>(c % np)];
+    const char* pose = kPoseNames[c / np];
+    if (obstacle == 0) return piece + " below the table top at " + pose;
+    return piece + (obstacle == 1 ? " touch its own part at " : " touch the other part at ") + pose;
+  }
+  c -= kPoseCount * np * kObstacleKinds;
+  const std::string& left = labels_[static_cast<std::size_t>(c % np)];
+  c /= np;
+  const std::string& right = labels_[static_cast<std::size_t>(c % np)];
+  return "right " + right + " touch left " + left + " at " + kPoseNames[c / np];
+}
+
+std::vector<FunnelStage::Reason> SearchCore::reasons(const Count& c) const {
+  std::vector<FunnelStage::Reason> out;
+  if (!opt_.reasons) return out;
+  for (const auto& [why, n] : c.why) out.emplace_back(reason_name(why), n);
+  // Names can repeat only if two codes print the same; merge, then order deterministically.
+  std::sort(out.begin(), out.end());
+  std::vector<FunnelStage::Reason> merged;
+  for (auto& r : out) {
+    if (!merged.empty() && merged.back().first == r.first)
+      merged.back().second += r.second;
+    else
+      merged.push_back(std::move(r));
+  }
+  std::stable_sort(merged.begin(), merged.end(),
+                   [](const auto& a, const auto& b) { return a.second > b.second; });
+  return merged;
+}
+
 void SearchCore::push_arm_stages(const Counters& sum, const ArmStage* first, const ArmStage* last,
-                                 std::vector<FunnelStage>& out) {
+                                 std::vector<FunnelStage>& out) const {
   for (int a = 0; a < 2; ++a)
-    for (const ArmStage* st = first; st != last; ++st)
-      out.push_back(
-          {kArmStageNames[*st], to_string(Arm(a)), sum.arm[a][*st].tested, sum.arm[a][*st].passed});
+    for (const ArmStage* st = first; st != last; ++st) {
+      const Count& c = sum.arm[a][*st];
+      out.push_back({kArmStageNames[*st], to_string(Arm(a)), c.tested, c.passed, reasons(c)});
+    }
 }
 
 void SearchCore::push_pair_stages(const Counters& sum, int from, int to,
                                   std::vector<FunnelStage>& out) const {
   for (int s = from; s < to; ++s) {
     if (s == kSymmetry && !opt_.symmetry_filter) continue;
-    out.push_back({kPairStageNames[s], "both", sum.pair[s].tested, sum.pair[s].passed});
+    if (s == kStraightLines && !opt_.lines.enabled) continue;
+    const Count& c = sum.pair[s];
+    out.push_back({kPairStageNames[s], "both", c.tested, c.passed, reasons(c)});
   }
 }
 
@@ -584,10 +814,11 @@ SearchResult SearchCore::collect(const std::vector<Worker>& w) {
     sols.resize(opt_.max_solutions);
   r.solutions = std::move(sols);
 
-  r.funnel.push_back({"candidates", "both", examined, examined});
-  if (opt_.side_constraint) r.funnel.push_back({"side", "both", sum.side.tested, sum.side.passed});
+  r.funnel.push_back({"candidates", "both", examined, examined, {}});
+  if (opt_.side_constraint)
+    r.funnel.push_back({"side", "both", sum.side.tested, sum.side.passed, reasons(sum.side)});
   strategy_.funnel(*this, sum, r.funnel);
-  r.funnel.push_back({"solutions", "both", sum.solutions, sum.solutions});
+  r.funnel.push_back({"solutions", "both", sum.solutions, sum.solutions, {}});
 
   for (const auto& wk : w) {
     r.time_hand += wk.t_hand;

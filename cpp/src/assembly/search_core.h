@@ -14,8 +14,11 @@
 #include <cstdint>
 #include <memory>
 #include <mutex>
+#include <string>
+#include <utility>
 #include <vector>
 
+#include "dualasm/assembly/assembly_collision.h"
 #include "dualasm/assembly/assembly_search.h"
 
 namespace dualasm::search_detail {
@@ -37,13 +40,57 @@ enum ArmStage {
   kArmStageCount
 };
 /// Stages of one (candidate, right grasp, left grasp).
-enum PairStage { kPairs, kSymmetry, kHandVsHand, kStateAssembly, kStateTable, kPairStageCount };
+enum PairStage {
+  kPairs,
+  kSymmetry,
+  kHandVsHand,
+  kStateAssembly,
+  kStateTable,
+  kStraightLines,
+  kPairStageCount
+};
+/// The straight segments StraightLineCheck follows, in the motion's order.
+enum LineSegment { kApproach, kLift, kInsert, kRetreat, kLineSegmentCount };
+/// How a straight segment failed (StraightLineResult::Failure without collisions).
+enum LineFailure { kLineIk, kLineJump, kLineOff, kLineFailureCount };
+
+/// Why a stage rejected, as a small code (0: passed, or no reason known). Codes below
+/// kContactBase are fixed (reach, IK, state checks, prefilters); above it they encode a hand
+/// contact (SearchCore::contact_why / pair_why), decoded by SearchCore::reason_name.
+using Why = std::uint16_t;
+/// The poses a per-grasp reason is about.
+enum Pose { kAtGrasp, kAtPregrasp, kAtAssembly, kAtPreassembly, kPoseCount };
+constexpr Why kPass = 0;
+constexpr Why kReachBase = 1;                             // + 2·pose + (wrist ? 1 : 0)
+constexpr Why kIkBase = kReachBase + 2 * kPoseCount;      // + pose
+constexpr Why kStateBase = kIkBase + kPoseCount;          // + pose: the full state collides
+constexpr Why kPartsTouchBase = kStateBase + kPoseCount;  // + pose (assembly, pre-assembly)
+constexpr Why kSideBase = kPartsTouchBase + kPoseCount;   // + arm whose part is beyond y = 0
+constexpr Why kSymmetryWhy = kSideBase + 2;
+constexpr Why kLineBase = kSymmetryWhy + 1;  // + (segment·2 + arm)·kLineFailureCount + failure
+constexpr Why kContactBase = kLineBase + kLineSegmentCount * 2 * kLineFailureCount;
 
 struct Count {
   std::int64_t tested = 0, passed = 0;
-  void add(bool ok) {
+  /// Rejections by reason (code, count), in first-seen order; made deterministic when summed.
+  std::vector<std::pair<Why, std::int64_t>> why;
+  void add(bool ok, Why reason = kPass) {
     ++tested;
     passed += ok ? 1 : 0;
+    if (!ok && reason != kPass) note(reason, 1);
+  }
+  void note(Why reason, std::int64_t n) {
+    for (auto& [r, c] : why)
+      if (r == reason) {
+        c += n;
+        return;
+      }
+    why.emplace_back(reason, n);
+  }
+  void operator+=(const Count& o) {
+    tested += o.tested;
+    passed += o.passed;
+    for (const auto& [r, c] : o.why) note(r, c);
   }
 };
 
@@ -60,10 +107,16 @@ struct Counters {
 struct TableEntry {
   std::once_flag hand_once, ik_once, other_once;
   bool hand_ok = false, ik_ok = false;
+  Why hand_why = kPass, ik_why = kPass, asm_other_why = kPass, preasm_other_why = kPass;
   /// The hand vs the other part at assembly / pre-assembly: both parts move rigidly with the
   /// candidate, so this is asked once, in A's frame.
   bool asm_other_ok = false, preasm_other_ok = false;
   Vector6 q_pregrasp = Vector6::Zero(), q_grasp = Vector6::Zero();
+  /// Approach and lift lines (StraightLineCheck) from q_pregrasp; line_state −1 not yet
+  /// known, 1 passed, 0 failed with line_why, 2 stopped by the termination.
+  std::mutex line_mu;
+  std::int8_t line_state = -1;
+  Why line_why = kPass;
 };
 
 /// Per-thread state: IK scratch and time accounting.
@@ -78,6 +131,8 @@ struct Worker {
 struct GraspEval {
   std::int8_t table_hand = -1, table_reach = -1, table_ik = -1;
   std::int8_t asm_reach = -1, asm_hand = -1, preasm_hand = -1, asm_ik = -1, preasm_ik = -1;
+  std::int8_t lines = -1;  ///< insert and retreat lines: as TableEntry::line_state
+  Why lines_why = kPass;
   Vector6 q_asm = Vector6::Zero(), q_preasm = Vector6::Zero();
 };
 
@@ -90,7 +145,8 @@ struct Cand {
   CandidatePoses poses;
   std::array<std::vector<GraspEval>, 2> eval;  ///< [arm][grasp]
   Counters* cnt = nullptr;
-  int ticks = 0;  ///< SearchCore::abandon calls, to poll the termination now and then
+  bool reasons = true;  ///< SearchOptions::reasons
+  int ticks = 0;        ///< SearchCore::abandon calls, to poll the termination now and then
 };
 
 class SearchCore;
@@ -150,7 +206,8 @@ class SearchCore {
   const TableEntry& table_hand_entry(Worker& w, int arm, int part, int g);
   const TableEntry& table_ik_entry(Worker& w, int arm, int part, int g);
   const TableEntry& other_part_entry(Worker& w, int arm, int part, int g);
-  bool table_reachable(int arm, int part, int g) const;
+  /// kPass, or why the grasp's table pose or its pre-grasp is out of reach.
+  Why table_unreachable(int arm, int part, int g) const;
 
   // ------------------------------------------------------------------ per-(candidate, grasp)
   // Each evaluated at most once per (candidate, arm, grasp) and counted then.
@@ -172,7 +229,7 @@ class SearchCore {
   /// the table). Fills `sol` when feasible.
   bool pair_ok(Worker& w, Cand& k, int gr, int gl, AssemblySolution* sol) {
     if (!pair_poses_ok(w, k, gr, gl) || !pair_assembly_ok(w, k, gr, gl) ||
-        !pair_table_ok(w, k, gr, gl))
+        !pair_table_ok(w, k, gr, gl) || !pair_lines_ok(w, k, gr, gl))
       return false;
     fill_solution(w, k, gr, gl, *sol);
     return true;
@@ -184,6 +241,9 @@ class SearchCore {
   bool pair_table_ok(Worker& w, Cand& k, int gr, int gl);
   /// The full states at pre-assembly and assembly (both arms' assembly IK passed).
   bool pair_assembly_ok(Worker& w, Cand& k, int gr, int gl);
+  /// The straight segments of both arms (SearchOptions::lines), the pair's last stage; false
+  /// also when the termination stopped a line (then stopping() is true).
+  bool pair_lines_ok(Worker& w, Cand& k, int gr, int gl);
   /// The solution of a pair that passed every check, with its score.
   void fill_solution(Worker& w, const Cand& k, int gr, int gl, AssemblySolution& sol) const;
 
@@ -192,8 +252,14 @@ class SearchCore {
 
   // ------------------------------------------------------------------ funnel helpers
   /// Appends the per-arm stages `order` for both arms (right, then left).
-  static void push_arm_stages(const Counters& sum, const ArmStage* first, const ArmStage* last,
-                              std::vector<FunnelStage>& out);
+  void push_arm_stages(const Counters& sum, const ArmStage* first, const ArmStage* last,
+                       std::vector<FunnelStage>& out) const;
+  /// The text of a reason code ("fingers below the table top at grasp", ...).
+  std::string reason_name(Why why) const;
+  /// The code of a hand contact at `pose` by `arm`, holding `part`; kPass when none.
+  Why contact_why(const HandHit& h, int part, Pose pose) const;
+  /// The code of a hands-vs-hands contact at `pose` (assembly / pre-assembly).
+  Why pair_why(const HandHit& h, Pose pose) const;
   /// Appends the pair stages [from, to) (symmetry only when the filter is on).
   void push_pair_stages(const Counters& sum, int from, int to, std::vector<FunnelStage>& out) const;
 
@@ -207,11 +273,20 @@ class SearchCore {
   Eigen::Isometry3d tcp_asm(const Cand& k, int arm, int g) const;
   Eigen::Isometry3d tcp_preasm(const Cand& k, int arm, int g) const;
   Eigen::Isometry3d tcp_on_table(int part, int g) const;
-  bool reachable(int arm, const Eigen::Isometry3d& T) const;
+  /// kPass, or why the TCP pose T at `pose` is certainly out of reach (the workspace test).
+  Why unreachable(int arm, const Eigen::Isometry3d& T, Pose pose) const;
   Vector6 home(int arm) const { return p_.q_home.segment<6>(6 * arm); }
   IkResult solve(Worker& w, int arm, const Eigen::Isometry3d& T, const Vector6& seed_q,
                  std::uint64_t seed) const;
-  bool hand_vs_table(Worker& w, int arm, const Eigen::Isometry3d& T, double width) const;
+  Why hand_vs_table(Worker& w, int arm, const Eigen::Isometry3d& T, double width, Pose pose) const;
+  /// One straight line of `arm` from q_start to T_goal: kPass, its reason, or −1 if stopped;
+  /// q_end gets where it ended.
+  int line_why(Worker& w, int arm, const Vector6& q_start, const Eigen::Isometry3d& T_goal,
+               LineSegment segment, Vector6& q_end);
+  int table_lines(Worker& w, int arm, int part, int g);
+  int candidate_lines(Worker& w, Cand& k, int arm, int g);
+  void mark_stopped(Status why);
+  std::vector<FunnelStage::Reason> reasons(const Count& c) const;
   std::array<ArmHolding, 2> holding(const Cand& k, int gr, int gl) const;
   const std::array<bool, 2>& parts_apart();
   int assignment(const Cand& k) const { return k.arm_for_A == p_.arm_for_A[0] ? 0 : 1; }
@@ -230,6 +305,11 @@ class SearchCore {
   std::array<std::array<std::unique_ptr<TableEntry[]>, 2>, 2> table_;       // [arm][part][grasp]
   std::array<std::unique_ptr<std::atomic<std::int8_t>[]>, 2> pair_table_;   // [assignment]
   std::array<std::unique_ptr<std::atomic<std::int8_t>[]>, 2> hands_table_;  // [assignment]
+  // Why a pair table slot failed, written before its slot (same index).
+  std::array<std::unique_ptr<Why[]>, 2> pair_why_, hands_why_;
+  std::array<Why, 2> apart_why_ = {kPass, kPass};
+  std::vector<int> piece_label_;     // hand piece → index into labels_
+  std::vector<std::string> labels_;  // piece labels, then "hand" (unknown piece)
   CandidatePoses rel_;  // the part poses in A's frame (the candidate T_world_A = identity)
   std::once_flag apart_once_;
   std::array<bool, 2> parts_apart_ = {false, false};

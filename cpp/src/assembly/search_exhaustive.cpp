@@ -35,7 +35,7 @@ class Exhaustive final : public SearchStrategy {
       const auto [arm, part, g] = item;
       if (!core.table_hand_entry(w, arm, part, g).hand_ok) continue;
       core.other_part_entry(w, arm, part, g);
-      if (core.table_reachable(arm, part, g)) core.table_ik_entry(w, arm, part, g);
+      if (core.table_unreachable(arm, part, g) == kPass) core.table_ik_entry(w, arm, part, g);
     }
   }
 
@@ -59,6 +59,10 @@ class Exhaustive final : public SearchStrategy {
         if (!asm_chain(core, w, k, 0, gr)) break;
         if (!asm_chain(core, w, k, 1, gl)) continue;
         if (!core.pair_assembly_ok(w, k, gr, gl)) continue;
+        if (!core.pair_lines_ok(w, k, gr, gl)) {
+          if (core.stopping()) return false;
+          continue;
+        }
         out.emplace_back();
         core.fill_solution(w, k, gr, gl, out.back());
       }
@@ -67,11 +71,12 @@ class Exhaustive final : public SearchStrategy {
 
   void funnel(const SearchCore& core, const Counters& sum,
               std::vector<FunnelStage>& out) const override {
-    SearchCore::push_arm_stages(sum, std::begin(kArmOrder), std::end(kArmOrder), out);
+    core.push_arm_stages(sum, std::begin(kArmOrder), std::end(kArmOrder), out);
     core.push_pair_stages(sum, kPairs, kStateAssembly, out);
-    core.push_pair_stages(sum, kStateTable, kPairStageCount, out);
-    SearchCore::push_arm_stages(sum, std::begin(kIkOrder), std::end(kIkOrder), out);
+    core.push_pair_stages(sum, kStateTable, kStraightLines, out);
+    core.push_arm_stages(sum, std::begin(kIkOrder), std::end(kIkOrder), out);
     core.push_pair_stages(sum, kStateAssembly, kStateTable, out);
+    core.push_pair_stages(sum, kStraightLines, kPairStageCount, out);
   }
 
  private:

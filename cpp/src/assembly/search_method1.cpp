@@ -31,6 +31,7 @@ class Method1 final : public SearchStrategy {
           out.push_back(std::move(s));
           return true;
         }
+        if (core.stopping()) return false;
       }
       return true;
     }
@@ -39,7 +40,7 @@ class Method1 final : public SearchStrategy {
 
   void funnel(const SearchCore& core, const Counters& sum,
               std::vector<FunnelStage>& out) const override {
-    SearchCore::push_arm_stages(sum, std::begin(kOrder), std::end(kOrder), out);
+    core.push_arm_stages(sum, std::begin(kOrder), std::end(kOrder), out);
     core.push_pair_stages(sum, 0, kPairStageCount, out);
   }
 

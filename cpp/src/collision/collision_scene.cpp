@@ -713,6 +713,17 @@ std::vector<std::uint8_t> CollisionScene::check_hand(
     Arm arm, double jaw_width, const std::vector<Eigen::Isometry3d>& T_world_tcp,
     const std::vector<std::string>& against, const std::optional<HeldPart>& held,
     int workers) const {
+  const std::vector<HandContact> hits =
+      hand_contacts(arm, jaw_width, T_world_tcp, against, held, workers);
+  std::vector<std::uint8_t> out(hits.size(), 0);
+  for (std::size_t i = 0; i < hits.size(); ++i) out[i] = hits[i].hit ? 1 : 0;
+  return out;
+}
+
+std::vector<HandContact> CollisionScene::hand_contacts(
+    Arm arm, double jaw_width, const std::vector<Eigen::Isometry3d>& T_world_tcp,
+    const std::vector<std::string>& against, const std::optional<HeldPart>& held,
+    int workers) const {
   const Impl& m = *impl_;
   if (!m.hand) throw InputError("this collision scene has no hand model");
   m.hand->check_width(jaw_width);
@@ -768,6 +779,7 @@ std::vector<std::uint8_t> CollisionScene::check_hand(
     Eigen::Isometry3d T;
     Eigen::Vector3d center;
     bool vs_hand, vs_held;
+    int body;
   };
   std::vector<Target> target_shapes;
   for (int t : targets) {
@@ -778,10 +790,10 @@ std::vector<std::uint8_t> CollisionScene::check_hand(
     for (int ts = tb.first_shape; ts < tb.first_shape + tb.num_shapes; ++ts) {
       const auto k = static_cast<std::size_t>(ts);
       target_shapes.push_back({&m.shapes[k], m.static_pose[k],
-                               m.static_pose[k] * m.shapes[k].center, vs_hand, vs_held});
+                               m.static_pose[k] * m.shapes[k].center, vs_hand, vs_held, t});
     }
   }
-  std::vector<std::uint8_t> out(T_world_tcp.size(), 0);
+  std::vector<HandContact> out(T_world_tcp.size());
   parallel_for(static_cast<int>(T_world_tcp.size()), workers, [&](int i) {
     thread_local std::vector<Eigen::Isometry3d> pose;
     thread_local std::vector<Eigen::Vector3d> center;
@@ -796,7 +808,10 @@ std::vector<std::uint8_t> CollisionScene::check_hand(
       for (std::size_t k = 0; k < moving.size(); ++k) {
         if (!(is_piece[k] ? t.vs_hand : t.vs_held)) continue;
         if (m.collide(*moving[k], pose[k], center[k], *t.shape, t.T, t.center)) {
-          out[static_cast<std::size_t>(i)] = 1;
+          HandContact& c = out[static_cast<std::size_t>(i)];
+          c.hit = true;
+          c.piece = k < np ? static_cast<int>(m.hand_order[k]) : -1;
+          c.body = m.bodies[static_cast<std::size_t>(t.body)].name;
           return;
         }
       }
@@ -805,6 +820,16 @@ std::vector<std::uint8_t> CollisionScene::check_hand(
 }
 
 std::vector<std::uint8_t> CollisionScene::check_hand_pairs(
+    double jaw_width_right, const std::vector<Eigen::Isometry3d>& T_right, double jaw_width_left,
+    const std::vector<Eigen::Isometry3d>& T_left, const HeldParts& held, int workers) const {
+  const std::vector<HandPairContact> hits =
+      hand_pair_contacts(jaw_width_right, T_right, jaw_width_left, T_left, held, workers);
+  std::vector<std::uint8_t> out(hits.size(), 0);
+  for (std::size_t i = 0; i < hits.size(); ++i) out[i] = hits[i].hit ? 1 : 0;
+  return out;
+}
+
+std::vector<HandPairContact> CollisionScene::hand_pair_contacts(
     double jaw_width_right, const std::vector<Eigen::Isometry3d>& T_right, double jaw_width_left,
     const std::vector<Eigen::Isometry3d>& T_left, const HeldParts& held, int workers) const {
   const Impl& m = *impl_;
@@ -829,14 +854,19 @@ std::vector<std::uint8_t> CollisionScene::check_hand_pairs(
                              part->T_tcp_obj * m.shapes[static_cast<std::size_t>(s)].T_body_shape);
     }
   }
-  std::vector<std::uint8_t> out(T_right.size(), 0);
+  const int np = static_cast<int>(m.hand->size());
+  std::vector<HandPairContact> out(T_right.size());
   parallel_for(static_cast<int>(T_right.size()), workers, [&](int i) {
     const auto& Tr = T_right[static_cast<std::size_t>(i)];
     const auto& Tl = T_left[static_cast<std::size_t>(i)];
-    for (const auto& r : side[0])
-      for (const auto& l : side[1])
-        if (m.collide(r.first, Tr * r.second, l.first, Tl * l.second)) {
-          out[static_cast<std::size_t>(i)] = 1;
+    for (std::size_t r = 0; r < side[0].size(); ++r)
+      for (std::size_t l = 0; l < side[1].size(); ++l)
+        if (m.collide(side[0][r].first, Tr * side[0][r].second, side[1][l].first,
+                      Tl * side[1][l].second)) {
+          HandPairContact& c = out[static_cast<std::size_t>(i)];
+          c.hit = true;
+          c.piece = {static_cast<int>(r) < np ? static_cast<int>(r) : -1,
+                     static_cast<int>(l) < np ? static_cast<int>(l) : -1};
           return;
         }
   });

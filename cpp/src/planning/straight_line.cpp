@@ -114,13 +114,18 @@ StraightLineResult plan_straight_line(const std::array<const IkSolver*, 2>& ik,
       if (!sol.ok && termination.should_stop()) return stopped(s);
       std::ostringstream where;
       where << to_string(arm) << " arm at " << 100.0 * s << " % of the line";
-      if (!sol.ok)
+      if (!sol.ok) {
+        r.failure = StraightLineResult::Failure::Ik;
+        r.failed_arm = a;
         return finish(Status::Infeasible, "no IK solution for the " + where.str() + " (" +
                                               std::to_string(sol.position_error) + " m off)");
+      }
       const Vector6 jump = (sol.q - seed).cwiseAbs();
       Eigen::Index j;
       if (jump.maxCoeff(&j) > o.max_joint_step) {
         std::ostringstream m;
+        r.failure = StraightLineResult::Failure::JointJump;
+        r.failed_arm = a;
         m << "joint jump of " << jump[j] << " rad at " << model.joint_names(arm)[j] << " on the "
           << where.str() << " (max_joint_step " << o.max_joint_step << " rad)";
         return finish(Status::Infeasible, m.str());
@@ -142,6 +147,7 @@ StraightLineResult plan_straight_line(const std::array<const IkSolver*, 2>& ik,
       ++r.validity_checks;
       if (!validator.is_valid(qi)) {
         r.colliding_pairs = validator.describe_collision(qi);
+        r.failure = StraightLineResult::Failure::Collision;
         std::ostringstream m;
         m << "collision at " << 100.0 * (k - 1 + t) / steps << " % of the straight line"
           << (r.colliding_pairs.empty() ? "" : ": " + pairs_text(r.colliding_pairs));
@@ -149,6 +155,7 @@ StraightLineResult plan_straight_line(const std::array<const IkSolver*, 2>& ik,
       }
     }
     if (r.max_line_error > o.line_tolerance) {
+      r.failure = StraightLineResult::Failure::OffLine;
       std::ostringstream m;
       m << "the TCP leaves the straight line by " << r.max_line_error << " m (line_tolerance "
         << o.line_tolerance << " m) at " << 100.0 * s << " % of the line";

@@ -101,14 +101,15 @@ def _segment_lines(ax, traj, *, label: bool) -> None:
 
 def funnel_figure(plan):
     """funnel.png: candidates surviving each stage as horizontal bars, first stage on top,
-    each with its count and the three most common rejection reasons. The bar length is
+    each with its count and its most common rejection reasons with their share of the
+    rejections ("89 % fingers below the table top at grasp"). The bar length is
     logarithmic when the counts span more than 50×. A :class:`dualasm._canvas.Page`."""
     from .._canvas import Page
 
     stages = plan.funnel
     counts = [max(int(s.count), 0) for s in stages]
     row, top, label_w, bar_w = 26, 62, 290, 470
-    page = Page(1100, top + row * max(len(stages), 1) + 56)
+    page = Page(1500, top + row * max(len(stages), 1) + 56)
     cx = page.image.width / 2
     page.text(cx, 14, f"Funnel: candidates left after each stage  [{plan.status.value}]", size=19)
     if not stages:
@@ -126,9 +127,11 @@ def funnel_figure(plan):
         page.rectangle(
             (x0, y - 8, x0 + w, y + 8), (0.84, 0.15, 0.16) if c == 0 else (0.12, 0.47, 0.71)
         )
-        reasons = sorted(((k, v) for k, v in stage.reasons.items() if v > 0),
-                         key=lambda kv: (-kv[1], kv[0]))[:3]  # fmt: skip
-        why = "; ".join(f"{k} {v}" if k == "rejected" else f"{k}: {v}" for k, v in reasons)
+        rejected = sum(int(v) for v in stage.reasons.values() if v > 0)
+        best = stage.top_reasons(2)
+        why = "; ".join(f"{p:.0f} % {k}" for k, _, p in best if k != "rejected")
+        if rejected:
+            why = f"{rejected:,} rejected" + (f": {why}" if why else "")
         page.text(x0 + w + 8, y, f"{c}" + (f"    {why}" if why else ""), size=12, anchor="lm",
                   color=(0.15, 0.15, 0.15))  # fmt: skip
     page.text(x0 + bar_w / 2, top + row * len(stages) + 28, caption, size=12)

@@ -19,6 +19,7 @@
 #include "dualasm/assembly/assembly_search.h"
 #include "dualasm/assembly/scene_assembly_collision.h"
 #include "dualasm/collision/hand_model.h"
+#include "dualasm/planning/straight_line.h"
 
 using namespace dualasm;
 
@@ -246,6 +247,7 @@ TEST(SearchMethods, AnswersDependOnTheSeedOnlyNotOnTheWorkers) {
       EXPECT_EQ(a.funnel[i].name, c.funnel[i].name);
       EXPECT_EQ(a.funnel[i].tested, c.funnel[i].tested) << a.funnel[i].name;
       EXPECT_EQ(a.funnel[i].passed, c.funnel[i].passed) << a.funnel[i].name;
+      EXPECT_EQ(a.funnel[i].reasons, c.funnel[i].reasons) << a.funnel[i].name;
     }
     ASSERT_EQ(a.solutions.size(), c.solutions.size());
     for (std::size_t i = 0; i < a.solutions.size(); ++i) {
@@ -292,4 +294,76 @@ TEST(SearchMethods, AStopMidwayReturnsTheCandidatesSoFarAsCancelled) {
   EXPECT_LT(part.candidates_examined, all.candidates_examined);
   const std::set<Triple> full = triples(all), some = triples(part);
   EXPECT_TRUE(std::includes(full.begin(), full.end(), some.begin(), some.end()));
+}
+
+TEST(SearchFunnel, EveryRejectionHasItsReasonAndTheTableStopsFingers) {
+  if (!have_data()) GTEST_SKIP() << "URDF or fixture missing";
+  for (SearchMethod m : kMethods) {
+    const SearchResult r = run(m, 2);
+    for (const FunnelStage& s : r.funnel) {
+      std::int64_t sum = 0;
+      for (const auto& [why, n] : s.reasons) sum += n;
+      EXPECT_EQ(sum, s.tested - s.passed) << to_string(m) << " " << s.name;
+      for (std::size_t i = 1; i < s.reasons.size(); ++i)
+        EXPECT_GE(s.reasons[i - 1].second, s.reasons[i].second) << s.name;  // most first
+      if (s.name == "table_hand") {
+        ASSERT_FALSE(s.reasons.empty());
+        EXPECT_EQ(s.reasons[0].first, "fingers below the table top at grasp") << s.arm;
+      }
+    }
+  }
+}
+
+TEST(SearchFunnel, ATinyJointStepMakesEveryStraightLineAJump) {
+  if (!have_data()) GTEST_SKIP() << "URDF or fixture missing";
+  SearchOptions o;
+  o.lines.max_joint_step = 1e-6;  // rad: any 1 mm step moves some joint more than that
+  const SearchResult r = world().search->search(o);
+  EXPECT_EQ(r.status, Status::Infeasible);
+  EXPECT_TRUE(r.solutions.empty());
+  const FunnelStage& lines = r.funnel.at(r.funnel.size() - 2);
+  ASSERT_EQ(lines.name, "straight_lines");
+  EXPECT_GT(lines.tested, 0);
+  EXPECT_EQ(lines.passed, 0);
+  // The right arm's approach is the first line checked.
+  ASSERT_EQ(lines.reasons.size(), 1u);
+  EXPECT_EQ(lines.reasons[0].first, "right arm: joint jump on the approach line");
+  EXPECT_EQ(lines.reasons[0].second, lines.tested);
+  o.lines.enabled = false;  // without the stage: the same pairs reach it, all solutions
+  const SearchResult all = world().search->search(o);
+  EXPECT_EQ(static_cast<std::int64_t>(all.solutions.size()), lines.tested);
+  for (const FunnelStage& s : all.funnel) EXPECT_NE(s.name, "straight_lines");
+}
+
+TEST(SearchFunnel, AcceptedSolutionsPassTheMotionsOwnStraightLines) {
+  if (!have_data()) GTEST_SKIP() << "URDF or fixture missing";
+  const World& w = world();
+  const SearchResult r = run(SearchMethod::Exhaustive, 2);
+  ASSERT_FALSE(r.solutions.empty());
+  const FunctionValidator any([](const Vector12&) { return true; });
+  const std::array<const IkSolver*, 2> ik = {w.ik_right.get(), w.ik_left.get()};
+  const auto q12 = [](const std::array<Vector6, 2>& q) {
+    Vector12 v;
+    v << q[0], q[1];
+    return v;
+  };
+  const auto tcp = [&](const std::array<Vector6, 2>& q) {
+    return std::array<Eigen::Isometry3d, 2>{w.model->fk(Arm::Right, q[0]),
+                                            w.model->fk(Arm::Left, q[1])};
+  };
+  const std::size_t step = std::max<std::size_t>(1, r.solutions.size() / 20);
+  for (std::size_t i = 0; i < r.solutions.size(); i += step) {
+    const AssemblySolution& s = r.solutions[i];
+    // The motion's defaults: 5 mm waypoints, 0.15 rad jumps.
+    const StraightLineResult approach =
+        plan_straight_line(ik, any, q12(s.q_pregrasp), tcp(s.q_grasp));
+    ASSERT_EQ(approach.status, Status::Success) << approach.message;
+    const std::array<Eigen::Vector3d, 2> up = {Eigen::Vector3d(0, 0, 0.05),
+                                               Eigen::Vector3d(0, 0, 0.05)};
+    const StraightLineResult lift = plan_straight_line(ik, any, approach.path.back(), up);
+    EXPECT_EQ(lift.status, Status::Success) << lift.message;
+    const StraightLineResult insert =
+        plan_straight_line(ik, any, q12(s.q_preassembly), tcp(s.q_assembly));
+    EXPECT_EQ(insert.status, Status::Success) << insert.message;
+  }
 }

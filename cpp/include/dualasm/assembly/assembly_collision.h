@@ -5,6 +5,9 @@
 // threads at once.
 #include <Eigen/Geometry>
 #include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
 
 #include "dualasm/assembly/assembly_problem.h"
 #include "dualasm/core/types.h"
@@ -16,6 +19,18 @@ struct HandObstacles {
   bool table = false;
   /// T_world_part of each part {A, B} to include, or null to leave it out.
   std::array<const Eigen::Isometry3d*, 2> parts = {nullptr, nullptr};
+};
+
+/// What a rejected hand-only query touched first, for the funnel's reasons.
+enum class HandObstacle : std::uint8_t { None, Table, PartA, PartB, OtherHand };
+
+struct HandHit {
+  HandObstacle against = HandObstacle::None;  ///< None: no collision
+  /// Index into AssemblyCollision::hand_piece_labels() of the piece that touched (for hands
+  /// vs hands: the right hand's); −1 when the implementation does not say.
+  int piece = -1;
+  int other_piece = -1;  ///< hands vs hands: the left hand's piece, as `piece`
+  bool hit() const { return against != HandObstacle::None; }
 };
 
 /// What each arm holds in a full-state query, indexed by arm_index: {right, left}.
@@ -38,6 +53,21 @@ class AssemblyCollision {
   /// left at T_world_left.
   virtual bool hands_collide(const Eigen::Isometry3d& T_world_right, double width_right,
                              const Eigen::Isometry3d& T_world_left, double width_left) const = 0;
+
+  /// hand_collides that says what was touched first (the table before the parts, A before B).
+  /// The default asks hand_collides obstacle by obstacle, and does not name the piece.
+  virtual HandHit hand_hit(Arm arm, const Eigen::Isometry3d& T_world_tcp, double width,
+                           const HandObstacles& obstacles) const;
+  /// hands_collide that says which pieces touched (default: it does not, piece = −1).
+  virtual HandHit hands_hit(const Eigen::Isometry3d& T_world_right, double width_right,
+                            const Eigen::Isometry3d& T_world_left, double width_left) const {
+    HandHit h;
+    if (hands_collide(T_world_right, width_right, T_world_left, width_left))
+      h.against = HandObstacle::OtherHand;
+    return h;
+  }
+  /// Names of the hand's pieces as the funnel reports them, by HandHit::piece (default none).
+  virtual std::vector<std::string> hand_piece_labels() const { return {}; }
 
   /// Whether the whole robot at q12 (rad) is collision free: links, hands and held parts vs
   /// each other, the body, the table and the parts. `holding` says what each hand holds; a
@@ -63,5 +93,23 @@ class AssemblyCollision {
     return state_valid(q12, holding, false);
   }
 };
+
+inline HandHit AssemblyCollision::hand_hit(Arm arm, const Eigen::Isometry3d& T_world_tcp,
+                                           double width, const HandObstacles& obstacles) const {
+  HandHit h;
+  if (obstacles.table) {
+    HandObstacles only;
+    only.table = true;
+    if (hand_collides(arm, T_world_tcp, width, only)) h.against = HandObstacle::Table;
+  }
+  for (int p = 0; p < 2 && !h.hit(); ++p) {
+    if (!obstacles.parts[p]) continue;
+    HandObstacles only;
+    only.parts[p] = obstacles.parts[p];
+    if (hand_collides(arm, T_world_tcp, width, only))
+      h.against = p == 0 ? HandObstacle::PartA : HandObstacle::PartB;
+  }
+  return h;
+}
 
 }  // namespace dualasm

@@ -24,6 +24,7 @@
 #include <array>
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "dualasm/assembly/assembly_collision.h"
@@ -45,6 +46,21 @@ struct ScoreWeights {
   double joint_margin = 1.0;    ///< smallest normalised distance to a joint limit, both arms
   double manipulability = 1.0;  ///< smallest inverse condition number of the arm Jacobians
   double separation = 0.5;      ///< distance between the TCPs at assembly / 0.2 m, capped at 1
+};
+
+/// The straight TCP segments of the motion a solution must allow (issue 15): each arm follows
+/// each line in one IK branch from its keyframe, IK seeded with the previous sample, no joint
+/// changing more than max_joint_step between samples `step` apart (plan_straight_line without
+/// collision checks: collisions stay the motion's job). The segments, as the motion plans them:
+/// approach (pre-grasp → grasp), lift (from the approach's end, straight up by lift_height),
+/// insert (pre-assembly → assembly, from the pre-assembly solution) and retreat (from the
+/// insert's end, back along each TCP's −z by retreat_distance).
+struct StraightLineCheck {
+  bool enabled = true;
+  double step = 0.001;            ///< m between IK samples
+  double max_joint_step = 0.1;    ///< rad, a larger change of a joint between samples is a jump
+  double lift_height = 0.05;      ///< m; 0 = no lift segment
+  double retreat_distance = 0.0;  ///< m; 0 = no retreat segment (the motion does not release)
 };
 
 struct SearchOptions {
@@ -70,6 +86,10 @@ struct SearchOptions {
   /// the wrist (the last arm joint's origin, fixed in the TCP frame) beyond the sum of the
   /// arm's link offsets from the first arm joint (exact bounds: no reachable pose is lost).
   bool workspace_test = true;
+  /// Record why each stage rejects (FunnelStage::reasons); off only saves the bookkeeping.
+  bool reasons = true;
+  /// The last stage, "straight_lines": the solution's straight segments (StraightLineCheck).
+  StraightLineCheck lines;
   ScoreWeights weights;
 };
 
@@ -93,10 +113,18 @@ struct AssemblySolution {
 /// orientation (stage "candidates", "side"), an (orientation, grasp) of one arm, or an
 /// (orientation, right grasp, left grasp) pair (arm "both").
 struct FunnelStage {
+  /// Why candidates were rejected, e.g. "fingers below the table top at grasp", and how many.
+  using Reason = std::pair<std::string, std::int64_t>;
   std::string name;
   std::string arm;  ///< "right", "left", or "both" for orientation and pair stages
   std::int64_t tested = 0;
   std::int64_t passed = 0;
+  /// The rejections by reason, most frequent first (ties by name); they sum to at most
+  /// tested − passed (all of it when every rejection of the stage knows its reason). Hand
+  /// checks name the hand piece that touched first (fingers, palm, ...: hand_piece_labels) and
+  /// what it touched (the table, its own part, the other part, the other hand) and where
+  /// (grasp, pre-grasp, assembly, pre-assembly); reach and IK stages the pose.
+  std::vector<Reason> reasons;
 };
 
 struct CandidateStat {

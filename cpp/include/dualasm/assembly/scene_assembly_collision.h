@@ -46,6 +46,13 @@ class SceneAssemblyCollision : public AssemblyCollision {
                      const HandObstacles& obstacles) const override;
   bool hands_collide(const Eigen::Isometry3d& T_world_right, double width_right,
                      const Eigen::Isometry3d& T_world_left, double width_left) const override;
+  /// Pieces are labelled by hand_piece_labels(): "fingers" for the pieces that move with the
+  /// jaw, their own names for the fixed ones (palm, coupling, ...).
+  HandHit hand_hit(Arm arm, const Eigen::Isometry3d& T_world_tcp, double width,
+                   const HandObstacles& obstacles) const override;
+  HandHit hands_hit(const Eigen::Isometry3d& T_world_right, double width_right,
+                    const Eigen::Isometry3d& T_world_left, double width_left) const override;
+  std::vector<std::string> hand_piece_labels() const override;
   bool state_valid(const Vector12& q12, const std::array<ArmHolding, 2>& holding,
                    bool held_on_table) const override;
   /// Asked in the hand-only scene: A (the copy at the origin) held by a hand 5 m away from
@@ -66,6 +73,7 @@ class SceneAssemblyCollision : public AssemblyCollision {
 
  private:
   CollisionScene hands_, air_, on_table_, apart_;
+  std::shared_ptr<const HandModel> hand_;
   bool has_table_ = false;
   double table_top_ = 0.0;
   /// Bounding spheres for early outs (exact: they contain every shape the scenes test):

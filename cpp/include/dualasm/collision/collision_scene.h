@@ -49,6 +49,20 @@ struct HeldParts {
                                      std::numeric_limits<double>::quiet_NaN()};
 };
 
+/// What a hand-only query hit first (CollisionScene::hand_contacts), for reporting why.
+struct HandContact {
+  bool hit = false;
+  int piece = -1;    ///< HandModel piece index that touched; −1: the part the hand holds
+  std::string body;  ///< the static body touched: "table" or an object name
+};
+
+/// What a hand-vs-hand query hit first (CollisionScene::hand_pair_contacts).
+struct HandPairContact {
+  bool hit = false;
+  /// Per hand {right, left}: the HandModel piece index that touched; −1: its held part.
+  std::array<int, 2> piece = {-1, -1};
+};
+
 /// The closest pair of a state and their distance (m); 0 when they collide.
 struct Clearance {
   double distance = std::numeric_limits<double>::infinity();
@@ -115,6 +129,14 @@ class CollisionScene {
                                        const std::vector<std::string>& against,
                                        const std::optional<HeldPart>& held = std::nullopt,
                                        int workers = 1) const;
+  /// check_hand that also says, per pose, what touched first: the piece (pieces in check
+  /// order: fingers first, then the held part; bodies in `against` order, the table first) and
+  /// the body. Same cost as check_hand.
+  std::vector<HandContact> hand_contacts(Arm arm, double jaw_width,
+                                         const std::vector<Eigen::Isometry3d>& T_world_tcp,
+                                         const std::vector<std::string>& against,
+                                         const std::optional<HeldPart>& held = std::nullopt,
+                                         int workers = 1) const;
   /// For each i, whether the right hand at T_right[i] collides with the left hand at T_left[i]
   /// (world frame, m), each at its jaw width and with the parts of `held`, if any.
   std::vector<std::uint8_t> check_hand_pairs(double jaw_width_right,
@@ -122,6 +144,13 @@ class CollisionScene {
                                              double jaw_width_left,
                                              const std::vector<Eigen::Isometry3d>& T_left,
                                              const HeldParts& held = {}, int workers = 1) const;
+  /// check_hand_pairs that also says, per pose pair, which piece of each hand touched first.
+  std::vector<HandPairContact> hand_pair_contacts(double jaw_width_right,
+                                                  const std::vector<Eigen::Isometry3d>& T_right,
+                                                  double jaw_width_left,
+                                                  const std::vector<Eigen::Isometry3d>& T_left,
+                                                  const HeldParts& held = {},
+                                                  int workers = 1) const;
 
   // ------------------------------------------------------------------ full-state queries
   /// Whether q12 = [RARM_JOINT0..5, LARM_JOINT0..5] (rad) is free of collisions with the hands

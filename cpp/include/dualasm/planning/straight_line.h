@@ -32,7 +32,12 @@ struct StraightLineResult {
   std::vector<CollisionPair> colliding_pairs;  ///< at the first invalid state, if any
   JointPath path;               ///< IK waypoints q12 (rad), from q_start to the last pose
   double max_line_error = 0.0;  ///< m, largest TCP deviation from the line at checked states
-  double time = 0.0;            ///< s
+  /// What stopped an Infeasible line, for callers that count reasons (the message says the
+  /// same in words): Ik (no IK solution), JointJump, Collision, OffLine (the TCP left the
+  /// line); None otherwise.
+  enum class Failure { None, Ik, JointJump, Collision, OffLine } failure = Failure::None;
+  int failed_arm = -1;  ///< arm_index of the arm whose IK or jump failed, −1 otherwise
+  double time = 0.0;    ///< s
   long validity_checks = 0;
 };
 

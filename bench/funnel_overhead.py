@@ -1,7 +1,9 @@
 """What the funnel's reasons and the straight-lines stage cost the assembly search: Method 3
 (exhaustive) over all 336 rotations of the bundled peg-and-hole on one worker, the
 configurations alternating run by run in this one process (after one warm-up run each), the
-median wall time of each and the ratios:
+median and the minimum of each one's CPU time (one worker: the process's CPU time is the
+search's work, and stays meaningful when other processes load the machine, which the wall time
+does not) and the ratios of the medians:
 
     python bench/funnel_overhead.py [--runs 9] [--method exhaustive] [--quick]
 
@@ -18,6 +20,7 @@ from __future__ import annotations
 import argparse
 import inspect
 import statistics
+import time
 
 from dualasm.assembly import AssemblyTask, search_assembly
 
@@ -44,11 +47,12 @@ def main() -> None:
         search_assembly(task, args.method, candidates=order, **kw)
     for _ in range(runs):
         for name, kw in configs.items():
+            t0 = time.process_time()
             r = search_assembly(task, args.method, candidates=order, **kw)
-            walls[name].append(r.timings["wall"])
+            walls[name].append(time.process_time() - t0)
     med = {name: statistics.median(w) for name, w in walls.items()}
     for name, w in walls.items():
-        print(f"{name:<24} median {med[name]:.4f} s over {runs} runs "
+        print(f"{name:<24} CPU median {med[name]:.4f} s over {runs} runs "
               f"(min {min(w):.4f}, max {max(w):.4f}), {len(r.solutions)} solutions")  # fmt: skip
     if "reasons" in params:
         a, b, c = med.values()

@@ -62,6 +62,40 @@ TEST(CollisionScene, HandVsTableAndContainment) {
   EXPECT_EQ(scene.check_hand(Arm::Right, 0.04, {at(2, 0, 0)}, {"crate"})[0], 0);
 }
 
+TEST(CollisionScene, HandContactsNameThePieceAndTheBody) {
+  CollisionScene scene(nullptr, toy_hand());
+  scene.set_table(0.0, {1.0, 1.0}, {0.0, 0.0});
+  scene.add_object("crate", box_mesh({0.5, 0.5, 0.5}), at(2, 0, 0));
+  // Approach along +x, 15 mm above the table: the fingers reach 10 mm below the TCP (half
+  // their 20 mm width), the palm 20 mm: only the palm touches the table.
+  Eigen::Isometry3d side = at(0, 0, 0.015);
+  side.linear() = Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  const std::vector<Eigen::Isometry3d> T = {at(0, 0, 0.2), at(0, 0, 0.005), side, at(2, 0, 0)};
+  const auto c = scene.hand_contacts(Arm::Right, 0.04, T, {"crate", "table"});
+  ASSERT_EQ(c.size(), T.size());
+  EXPECT_FALSE(c[0].hit);
+  EXPECT_TRUE(c[1].hit);  // fingers first: they reach furthest
+  EXPECT_EQ(c[1].piece, 1);
+  EXPECT_EQ(c[1].body, "table");
+  EXPECT_TRUE(c[2].hit);
+  EXPECT_EQ(c[2].piece, 0);
+  EXPECT_EQ(c[2].body, "table");
+  EXPECT_TRUE(c[3].hit);  // inside the crate (containment)
+  EXPECT_EQ(c[3].body, "crate");
+  const auto flags = scene.check_hand(Arm::Right, 0.04, T, {"crate", "table"});
+  for (std::size_t i = 0; i < T.size(); ++i) EXPECT_EQ(flags[i] != 0, c[i].hit);
+  // Hands vs hands, both approaching down (the toy's fingers end at the TCP, its palm 6 to
+  // 10 cm behind): the left one's palm spans z 0.06..0.10 m, the right one's fingers (TCP at
+  // 0.05) 0.05..0.11, its palm 0.11..0.15.
+  Eigen::Isometry3d left = at(0, 0, 0), right = at(0, 0, 0.05);
+  left.linear() = right.linear() =
+      Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  const auto p = scene.hand_pair_contacts(0.04, {right}, 0.04, {left});
+  ASSERT_TRUE(p[0].hit);
+  EXPECT_EQ(p[0].piece[0], 1);  // a right finger (the palm is clear)
+  EXPECT_EQ(p[0].piece[1], 0);  // the left palm, checked first
+}
+
 TEST(CollisionScene, HeldPartMovesWithTheHandAndPairsAreSymmetric) {
   CollisionScene scene(nullptr, toy_hand());
   scene.add_object("block", box_mesh({0.1, 0.1, 0.1}), at(0.5, 0, 0));

@@ -708,6 +708,13 @@ Why SearchCore::pair_why(const HandHit& h, Pose pose) const {
   return static_cast<Why>(base + (pose * np + label(h.piece)) * np + label(h.other_piece));
 }
 
+namespace {
+/// " touch" after a plural piece label ("fingers"), " touches" after a singular one.
+const char* touch(const std::string& label) {
+  return !label.empty() && label.back() == 's' ? " touch" : " touches";
+}
+}  // namespace
+
 std::string SearchCore::reason_name(Why why) const {
   static const char* const kStateAt[kPoseCount] = {
       "robot collides at grasp (parts on the table)", "robot collides at pre-grasp",
@@ -742,13 +749,14 @@ std::string SearchCore::reason_name(Why why) const {
     const std::string& piece = labels_[static_cast<std::size_t>(c % np)];
     const char* pose = kPoseNames[c / np];
     if (obstacle == 0) return piece + " below the table top at " + pose;
-    return piece + (obstacle == 1 ? " touch its own part at " : " touch the other part at ") + pose;
+    return piece + touch(piece) + (obstacle == 1 ? " its own part at " : " the other part at ") +
+           pose;
   }
   c -= kPoseCount * np * kObstacleKinds;
   const std::string& left = labels_[static_cast<std::size_t>(c % np)];
   c /= np;
   const std::string& right = labels_[static_cast<std::size_t>(c % np)];
-  return "right " + right + " touch left " + left + " at " + kPoseNames[c / np];
+  return "right " + right + touch(right) + " left " + left + " at " + kPoseNames[c / np];
 }
 
 std::vector<FunnelStage::Reason> SearchCore::reasons(const Count& c) const {

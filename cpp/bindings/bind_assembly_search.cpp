@@ -239,7 +239,8 @@ void bind_assembly_search(py::module_& m) {
              int max_solutions, const std::optional<Termination>& termination,
              const std::vector<int>& candidate_order, int ik_max_attempts, bool side_constraint,
              bool symmetry_filter, bool workspace_test, const std::array<double, 4>& weights,
-             bool reasons, bool straight_lines, double lift_height, double retreat_distance) {
+             bool reasons, bool straight_lines, double lift_height, double retreat_distance,
+             const std::string& retreat_arms) {
             SearchOptions o;
             o.method = search_method_from_string(method);
             o.seed = seed;
@@ -254,6 +255,10 @@ void bind_assembly_search(py::module_& m) {
             o.lines.enabled = straight_lines;
             o.lines.lift_height = lift_height;
             o.lines.retreat_distance = retreat_distance;
+            if (retreat_arms != "both" && retreat_arms != "insert")
+              throw InputError("retreat_arms must be \"both\" or \"insert\", got \"" +
+                               retreat_arms + "\"");
+            o.lines.retreat_inserting_only = retreat_arms == "insert";
             if (!(lift_height >= 0) || !std::isfinite(lift_height))
               throw InputError("lift_height must be ≥ 0 m, got " + std::to_string(lift_height));
             if (!(retreat_distance >= 0) || !std::isfinite(retreat_distance))
@@ -276,7 +281,7 @@ void bind_assembly_search(py::module_& m) {
           py::arg("workspace_test") = true,
           py::arg("weights") = std::array<double, 4>{1.0, 1.0, 1.0, 0.5}, py::arg("reasons") = true,
           py::arg("straight_lines") = true, py::arg("lift_height") = 0.05,
-          py::arg("retreat_distance") = 0.0,
+          py::arg("retreat_distance") = 0.0, py::arg("retreat_arms") = "both",
           "Run one search without the GIL (method 'method1' | 'method2' | 'exhaustive').\n"
           "Deterministic for a seed and the same for any number of workers. termination: a\n"
           "Termination (None = none) ending the search with Status.timeout / .cancelled and\n"
@@ -284,7 +289,8 @@ void bind_assembly_search(py::module_& m) {
           "candidate indices to try, in order (empty = all); reasons: record why each stage\n"
           "rejects (FunnelStage.reasons); straight_lines: the last stage checks that each arm\n"
           "follows the approach, the lift (lift_height m up), the insertion and the retreat\n"
-          "(retreat_distance m back; 0 = none) in one IK branch (1 mm samples, no joint\n"
+          "(retreat_distance m back, by both hands or retreat_arms 'insert': the one holding\n"
+          "B; 0 = none) in one IK branch (1 mm samples, no joint\n"
           "jump over 0.1 rad). Ctrl-C raises KeyboardInterrupt.")
       .def(
           "check_hand",

@@ -739,6 +739,7 @@ def search_assembly(
     straight_lines: bool = True,
     lift_height: float = 0.05,
     retreat_distance: float = 0.0,
+    retreat_arms: str = "both",
 ) -> SearchResult:
     """Search assembly poses for ``task``.
 
@@ -758,9 +759,10 @@ def search_assembly(
     joint jump over 0.1 rad; IK only, no collision checks), as the motion plans them: the
     approach (pre-grasp → grasp), the lift (``lift_height`` m straight up, 0 = none), the
     insertion (pre-assembly → assembly) and the retreat (``retreat_distance`` m back along the
-    TCP's −z, 0 = none). The result is the same for any ``workers`` and deterministic for a
-    ``seed``; an infeasible task returns ``Status.infeasible`` with the funnel, not an
-    exception.
+    TCP's −z, 0 = none; by both hands, or ``retreat_arms="insert"``: the hand holding B only,
+    as the cycle's retreat_insert). The result is the same for any ``workers`` and
+    deterministic for a ``seed``; an infeasible task returns ``Status.infeasible`` with the
+    funnel, not an exception.
     """
     if method not in METHODS:
         raise _core.InputError(f"method must be one of {METHODS}, got {method!r}")
@@ -799,6 +801,7 @@ def search_assembly(
         straight_lines=bool(straight_lines),
         lift_height=float(lift_height),
         retreat_distance=float(retreat_distance),
+        retreat_arms=str(retreat_arms),
     )
     return SearchResult(
         status=raw.status,

@@ -146,3 +146,17 @@ def test_accepted_lines_pass_the_motions_check_and_rejected_ones_fail_it(small_t
         assert _failed_lines(robot, s, lift, retreat) == []
     for s in rng.choice(rejected, size=min(8, len(rejected)), replace=False):
         assert _failed_lines(robot, s, lift, retreat, step=0.001, max_joint_step=0.1) != []
+
+
+def test_the_inserting_hand_alone_retreats_when_asked(small_task):
+    # arms="right": the right hand holds A, the left one inserts B.
+    both = search_assembly(small_task, "exhaustive", retreat_distance=0.2).stage("straight_lines")
+    insert = search_assembly(
+        small_task, "exhaustive", retreat_distance=0.2, retreat_arms="insert"
+    ).stage("straight_lines")
+    assert insert.tested == both.tested
+    assert both.passed <= insert.passed < insert.tested
+    assert insert.reasons and all(k.startswith("left arm:") for k in insert.reasons)
+    assert any(k.startswith("right arm:") and "retreat" in k for k in both.reasons)
+    with pytest.raises(dualasm.InputError, match="retreat_arms"):
+        search_assembly(small_task, "exhaustive", retreat_arms="right")

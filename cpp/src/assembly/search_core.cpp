@@ -607,7 +607,8 @@ int SearchCore::candidate_lines(Worker& w, Cand& k, int arm, int g) {
   int why = kPass;
   if (k.part[arm] != part_index(Part::A))
     why = line_why(w, arm, e.q_preasm, tcp_asm(k, arm, g), kInsert, q_in);
-  if (why == kPass && opt_.lines.retreat_distance > 0) {
+  const bool retreats = !opt_.lines.retreat_inserting_only || k.part[arm] != part_index(Part::A);
+  if (why == kPass && opt_.lines.retreat_distance > 0 && retreats) {
     Eigen::Isometry3d T = model_.fk(Arm(arm), q_in);
     T.translation() -= opt_.lines.retreat_distance * T.linear().col(2);
     why = line_why(w, arm, q_in, T, kRetreat, q_out);

@@ -61,6 +61,9 @@ struct StraightLineCheck {
   double max_joint_step = 0.1;    ///< rad, a larger change of a joint between samples is a jump
   double lift_height = 0.05;      ///< m; 0 = no lift segment
   double retreat_distance = 0.0;  ///< m; 0 = no retreat segment (the motion does not release)
+  /// Only the hand that inserted (holding B) retreats, as the cycle's retreat_insert does;
+  /// false: both hands, as the motion's release option does.
+  bool retreat_inserting_only = false;
 };
 
 struct SearchOptions {

@@ -82,6 +82,10 @@ EXPECTED = {
         rf"^  place_down\s+line\s+success\s+{NUM} ms",
         rf"^dualasm\.plan, full cycle, warm: {NUM} s median .*success, trajectory {NUM} s",
     ],
+    "funnel_overhead.py": [
+        rf"^reasons on / off: {NUM}x",
+        rf"^straight lines on / off: {NUM}x",
+    ],
     "e2e.py": [
         rf"^python -c pass \(baseline\)\s+{NUM}",
         rf"^import dualasm\s+{NUM}",

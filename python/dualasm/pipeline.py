@@ -324,7 +324,7 @@ def _plan_placed(
         raise TaskError(f"{task.path or '<task>'}: cycle.place_xy: the assembled product at "
                         f"[{product.xy[0]:g}, {product.xy[1]:g}] m reaches over the table's "
                         "edge in every resting pose")  # fmt: skip
-    for solution in search.solutions[:max_motion_attempts]:
+    for solution in _placeable_first(task, world, search.solutions, product, max_motion_attempts):
         tried += 1
         motion = _motion(task, world, solution, termination, product)
         if motion.status in (Status.timeout, Status.cancelled) and termination.should_stop():
@@ -627,6 +627,54 @@ def _on_table(table, points: np.ndarray) -> bool:
         np.abs(points[:, 1] - cy) <= sy / 2))  # fmt: skip
 
 
+def _arms_of(task: Task, solution) -> tuple[str, str]:
+    """(inserting arm, placing arm) of a search solution: the inserting hand holds the other
+    part."""
+    names = {"A": task.assembly.base, "B": task.assembly.other}
+    insert_arm = next(arm for arm in ARMS if names[solution.part[arm]] == task.assembly.other)
+    return insert_arm, ARMS[1 - ARMS.index(insert_arm)]
+
+
+def _placeable_first(task: Task, world: World, solutions, product, limit: int) -> list:
+    """The first ``limit`` search solutions to plan the motion of, those whose placing hand
+    reaches a place pose (IK at a place candidate and above it) first, each group in search
+    order. Without it a task whose best assembly poses grasp the product where no resting
+    pose can be reached plans a whole motion per solution before failing each at
+    to_preplace. Solutions are scanned up to 10 x ``limit``; the check is cached per grasp.
+    When none reaches one, only the first is planned: the motion's own check (the same IK)
+    then says why, and the other solutions would fail where it does."""
+    if product is None or not task.cycle.release:
+        return list(solutions[:limit])
+    from .assembly_motion import AssemblyCycle
+
+    rise = AssemblyCycle.preplace_height
+    good, bad, known = [], [], {}
+    for solution in solutions[: 10 * limit]:
+        arm = _arms_of(task, solution)[1]
+        T_tcp_product = np.asarray(solution.T_tcp_part[arm], float)
+        key = (arm, T_tcp_product.round(9).tobytes())
+        if key not in known:
+            known[key] = _reaches_a_place_pose(world.robot, arm, T_tcp_product, product, rise)
+        (good if known[key] else bad).append(solution)
+        if len(good) >= limit:
+            break
+    return (good + bad)[:limit] if good else bad[:1]
+
+
+def _reaches_a_place_pose(robot, arm, T_tcp_product, product, rise: float) -> bool:
+    T_product_tcp = np.linalg.inv(T_tcp_product)
+    for T_world_product in product.candidates:
+        T_place = T_world_product @ T_product_tcp
+        q = robot.ik(arm, T_place)
+        if q is None:
+            continue
+        T_pre = T_place.copy()
+        T_pre[2, 3] += rise
+        if robot.ik(arm, T_pre, q_seed=q) is not None:
+            return True
+    return False
+
+
 def _cycle(task: Task, world: World, solution, product: Product | None):
     """The motion's :class:`AssemblyCycle` for a solution (None: the task ends at insert)."""
     from .motion import AssemblyCycle
@@ -634,9 +682,7 @@ def _cycle(task: Task, world: World, solution, product: Product | None):
     c = task.cycle
     if not c.release:
         return None
-    names = {"A": task.assembly.base, "B": task.assembly.other}
-    insert_arm = next(arm for arm in ARMS if names[solution.part[arm]] == task.assembly.other)
-    place_arm = ARMS[1 - ARMS.index(insert_arm)]
+    insert_arm, place_arm = _arms_of(task, solution)
     prod = product or Product.of(task, world)
     return AssemblyCycle(
         insert_arm=insert_arm,

@@ -180,3 +180,31 @@ def test_a_place_position_no_pose_reaches_is_an_infeasible_result_with_the_reaso
     assert plan.status == dualasm.Status.infeasible
     assert "to_preplace" in plan.message and "place candidates" in plan.message, plan.message
     assert not plan.ok
+
+
+def test_solutions_whose_placing_hand_reaches_a_place_pose_are_planned_first():
+    """_placeable_first: placeable solutions first in search order; none placeable: only
+    the first is planned (the motion then says why), not every one of them."""
+    from types import SimpleNamespace
+
+    from dualasm import pipeline
+
+    task = SimpleNamespace(
+        assembly=SimpleNamespace(base="block", other="peg"),
+        cycle=SimpleNamespace(release=True),
+    )
+
+    def sol(k: int, reach: bool):
+        T = np.eye(4)
+        T[0, 3] = 0.0 if reach else 1.0  # the placing (right) hand's grasp of the product
+        return SimpleNamespace(k=k, part={"right": "A", "left": "B"}, T_tcp_part={"right": T})
+
+    robot = SimpleNamespace(ik=lambda arm, T, q_seed=None: np.zeros(6) if T[0, 3] > -0.5 else None)
+    world = SimpleNamespace(robot=robot)
+    product = SimpleNamespace(candidates=[np.eye(4)])
+    sols = [sol(0, False), sol(1, True), sol(2, False), sol(3, True), sol(4, True)]
+    got = pipeline._placeable_first(task, world, sols, product, limit=4)
+    assert [s.k for s in got] == [1, 3, 4, 0]
+    none = [sol(k, False) for k in range(6)]
+    assert [s.k for s in pipeline._placeable_first(task, world, none, product, 4)] == [0]
+    assert [s.k for s in pipeline._placeable_first(task, world, sols, None, 2)] == [0, 1]

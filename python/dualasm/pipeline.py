@@ -522,6 +522,9 @@ def _search(task: Task, world: World, grasp_sets: dict, termination=None):
         robot=world.robot,
         hand=world.hand,
     )
+    from .assembly_motion import AssemblyMotionTask
+
+    motion_defaults = AssemblyMotionTask(robot=None, scene=None)
     result = search_assembly(
         search_task,
         task.search.method,
@@ -529,6 +532,11 @@ def _search(task: Task, world: World, grasp_sets: dict, termination=None):
         workers=task.search.workers,
         max_solutions=task.search.max_solutions,
         termination=_within(termination, task.search.time_budget),
+        # The straight lines the motion will take, checked in the search: the lift, and with
+        # the cycle the inserting hand's retreat after it lets go.
+        lift_height=motion_defaults.lift_height,
+        retreat_distance=motion_defaults.retreat_distance if task.cycle.release else 0.0,
+        retreat_arms="insert",
     )
     return search_task, result
 

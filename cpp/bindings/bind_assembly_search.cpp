@@ -240,7 +240,7 @@ void bind_assembly_search(py::module_& m) {
              const std::vector<int>& candidate_order, int ik_max_attempts, bool side_constraint,
              bool symmetry_filter, bool workspace_test, const std::array<double, 4>& weights,
              bool reasons, bool straight_lines, double lift_height, double retreat_distance,
-             const std::string& retreat_arms) {
+             const std::string& retreat_arms, double release_opening) {
             SearchOptions o;
             o.method = search_method_from_string(method);
             o.seed = seed;
@@ -264,6 +264,10 @@ void bind_assembly_search(py::module_& m) {
             if (!(retreat_distance >= 0) || !std::isfinite(retreat_distance))
               throw InputError("retreat_distance must be ≥ 0 m, got " +
                                std::to_string(retreat_distance));
+            if (!(release_opening >= 0) || !(release_opening <= 0.5))
+              throw InputError("release_opening must be in 0..0.5 m, got " +
+                               std::to_string(release_opening));
+            o.release_opening = release_opening;
             o.weights = {weights[0], weights[1], weights[2], weights[3]};
             SignalTermination guard(termination);  // the caller's, joined with Ctrl-C
             SearchResult r;
@@ -282,6 +286,7 @@ void bind_assembly_search(py::module_& m) {
           py::arg("weights") = std::array<double, 4>{1.0, 1.0, 1.0, 0.5}, py::arg("reasons") = true,
           py::arg("straight_lines") = true, py::arg("lift_height") = 0.05,
           py::arg("retreat_distance") = 0.0, py::arg("retreat_arms") = "both",
+          py::arg("release_opening") = 0.0,
           "Run one search without the GIL (method 'method1' | 'method2' | 'exhaustive').\n"
           "Deterministic for a seed and the same for any number of workers. termination: a\n"
           "Termination (None = none) ending the search with Status.timeout / .cancelled and\n"
@@ -291,7 +296,9 @@ void bind_assembly_search(py::module_& m) {
           "follows the approach, the lift (lift_height m up), the insertion and the retreat\n"
           "(retreat_distance m back, by both hands or retreat_arms 'insert': the one holding\n"
           "B; 0 = none) in one IK branch (1 mm samples, no joint\n"
-          "jump over 0.1 rad). Ctrl-C raises KeyboardInterrupt.")
+          "jump over 0.1 rad). release_opening (m): the hands are checked at assembly with the\n"
+          "hand holding B that much wider than its grasp (it must open to let go). Ctrl-C\n"
+          "raises KeyboardInterrupt.")
       .def(
           "check_hand",
           [](const PyAssemblySearch& s, const std::string& arm, const py::handle& T, double width,

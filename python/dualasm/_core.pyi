@@ -1336,7 +1336,7 @@ class AssemblySearch:
         The search's own part-vs-part query: whether A and B touch with B at T_A_B (4,4)
         in A's frame (asked once per search for assembly and pre-assembly).
         """
-    def search(self, method: str, *, seed: typing.SupportsInt | typing.SupportsIndex = 0, workers: typing.SupportsInt | typing.SupportsIndex = 1, max_solutions: typing.SupportsInt | typing.SupportsIndex = 0, termination: Termination | None = None, candidate_order: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex] = [], ik_max_attempts: typing.SupportsInt | typing.SupportsIndex = 7, side_constraint: bool = True, symmetry_filter: bool = True, workspace_test: bool = True, weights: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(4)"] = [1.0, 1.0, 1.0, 0.5], reasons: bool = True, straight_lines: bool = True, lift_height: typing.SupportsFloat | typing.SupportsIndex = 0.05, retreat_distance: typing.SupportsFloat | typing.SupportsIndex = 0.0, retreat_arms: str = 'both') -> SearchResult:
+    def search(self, method: str, *, seed: typing.SupportsInt | typing.SupportsIndex = 0, workers: typing.SupportsInt | typing.SupportsIndex = 1, max_solutions: typing.SupportsInt | typing.SupportsIndex = 0, termination: Termination | None = None, candidate_order: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex] = [], ik_max_attempts: typing.SupportsInt | typing.SupportsIndex = 7, side_constraint: bool = True, symmetry_filter: bool = True, workspace_test: bool = True, weights: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(4)"] = [1.0, 1.0, 1.0, 0.5], reasons: bool = True, straight_lines: bool = True, lift_height: typing.SupportsFloat | typing.SupportsIndex = 0.05, retreat_distance: typing.SupportsFloat | typing.SupportsIndex = 0.0, retreat_arms: str = 'both', release_opening: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> SearchResult:
         """
         Run one search without the GIL (method 'method1' | 'method2' | 'exhaustive').
         Deterministic for a seed and the same for any number of workers. termination: a
@@ -1347,7 +1347,9 @@ class AssemblySearch:
         follows the approach, the lift (lift_height m up), the insertion and the retreat
         (retreat_distance m back, by both hands or retreat_arms 'insert': the one holding
         B; 0 = none) in one IK branch (1 mm samples, no joint
-        jump over 0.1 rad). Ctrl-C raises KeyboardInterrupt.
+        jump over 0.1 rad). release_opening (m): the hands are checked at assembly with the
+        hand holding B that much wider than its grasp (it must open to let go). Ctrl-C
+        raises KeyboardInterrupt.
         """
     def state_valid(self, q12: typing.Any, held: typing.Any, *, held_on_table: bool = False) -> bool:
         """

@@ -740,6 +740,7 @@ def search_assembly(
     lift_height: float = 0.05,
     retreat_distance: float = 0.0,
     retreat_arms: str = "both",
+    release_opening: float = 0.0,
 ) -> SearchResult:
     """Search assembly poses for ``task``.
 
@@ -760,7 +761,9 @@ def search_assembly(
     approach (pre-grasp → grasp), the lift (``lift_height`` m straight up, 0 = none), the
     insertion (pre-assembly → assembly) and the retreat (``retreat_distance`` m back along the
     TCP's −z, 0 = none; by both hands, or ``retreat_arms="insert"``: the hand holding B only,
-    as the cycle's retreat_insert). The result is the same for any ``workers`` and
+    as the cycle's retreat_insert). ``release_opening`` (m): the hands are checked against each
+    other at assembly with the hand holding B that much wider than its grasp width, as it
+    must open to let B go (0: at the grasp width). The result is the same for any ``workers`` and
     deterministic for a ``seed``; an infeasible task returns ``Status.infeasible`` with the
     funnel, not an exception.
     """
@@ -807,6 +810,7 @@ def search_assembly(
         lift_height=float(lift_height),
         retreat_distance=float(retreat_distance),
         retreat_arms=str(retreat_arms),
+        release_opening=float(release_opening),
     )
     return SearchResult(
         status=raw.status,

@@ -368,11 +368,16 @@ def _cycle_args(cycle: AssemblyCycle, validators: dict, g_open, g_closed, q_asse
     }
 
 
+#: m, the least the inserting hand opens past its grasp width to let go: release_insert tries
+#: widths from its pre-grasp width down to this, and the search checks the hands with it.
+RELEASE_OPENING = 0.002
+
+
 def _release_width(cycle, held, ia, g_open, g_closed, q_assembly) -> float:
     """The cycle's release width (see :class:`AssemblyCycle`), checked at ``q_assembly``."""
     if cycle.release_width is not None:
         return float(cycle.release_width)
-    lo = min(float(g_closed[ia]) + 0.002, float(g_open[ia]))
+    lo = min(float(g_closed[ia]) + RELEASE_OPENING, float(g_open[ia]))
     for w in np.linspace(float(g_open[ia]), lo, 8):
         widths = np.array(g_closed, float)
         widths[ia] = w

@@ -522,7 +522,7 @@ def _search(task: Task, world: World, grasp_sets: dict, termination=None):
         robot=world.robot,
         hand=world.hand,
     )
-    from .assembly_motion import AssemblyMotionTask
+    from .assembly_motion import RELEASE_OPENING, AssemblyMotionTask
 
     motion_defaults = AssemblyMotionTask(robot=None, scene=None)
     result = search_assembly(
@@ -537,6 +537,8 @@ def _search(task: Task, world: World, grasp_sets: dict, termination=None):
         lift_height=motion_defaults.lift_height,
         retreat_distance=motion_defaults.retreat_distance if task.cycle.release else 0.0,
         retreat_arms="insert",
+        # The inserting hand opens at least this much to let go (AssemblyCycle's release).
+        release_opening=RELEASE_OPENING if task.cycle.release else 0.0,
     )
     return search_task, result
 
@@ -1030,11 +1032,17 @@ def _angle(R: np.ndarray) -> float:
     return float(np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1)))
 
 
+#: Gripper segments in which a hand lets go of its part: its pads leave the part (from up to
+#: the grasp's penetration tolerance inside it) as the jaw opens.
+_RELEASING = (SegmentName.RELEASE_INSERT, SegmentName.PLACE_RELEASE)
+
+
 def _hand_holds(p: Plan, a: str, b: str, traj, i: int) -> bool:
-    """A hand touching the part it holds is intended."""
+    """A hand touching the part it holds, or is letting go of, is intended."""
+    releasing = traj.segment_at(i).name in _RELEASING
     for k, arm in enumerate(ARMS):
         g = p.grasps.get(arm)
-        if g is None or not traj.attached[i, k]:
+        if g is None or not (traj.attached[i, k] or releasing):
             continue
         if {a, b} == {f"{arm}_hand", g.part}:
             return True

@@ -160,3 +160,24 @@ def test_the_inserting_hand_alone_retreats_when_asked(small_task):
     assert any(k.startswith("right arm:") and "retreat" in k for k in both.reasons)
     with pytest.raises(dualasm.InputError, match="retreat_arms"):
         search_assembly(small_task, "exhaustive", retreat_arms="right")
+
+
+def test_a_release_opening_checks_the_inserting_hand_opened_at_assembly(small_task):
+    """The cycle's release: the hand holding B must open past its grasp width at the
+    assembly pose; a wider opening can only reject more hand pairs, and those it rejects
+    are rejected at assembly, the hands touching."""
+
+    def hands(opening: float):
+        r = search_assembly(small_task, "exhaustive", release_opening=opening)
+        stage = next(s for s in r.funnel if s.name == "hand_vs_hand")
+        return r, stage
+
+    r0, h0 = hands(0.0)
+    r1, h1 = hands(0.04)
+    assert h1.passed < h0.passed and h1.passed / h1.tested < h0.passed / h0.tested
+    assert len(r1.solutions) <= len(r0.solutions)
+    extra = dict(h1.reasons)
+    assert sum(extra.values()) == h1.tested - h1.passed
+    assert any("at assembly" in reason for reason in extra)
+    with pytest.raises(dualasm.InputError, match="release_opening"):
+        search_assembly(small_task, "exhaustive", release_opening=-0.001)

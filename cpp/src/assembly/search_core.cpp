@@ -447,8 +447,13 @@ bool SearchCore::pair_poses_ok(Worker& w, Cand& k, int gr, int gl) {
       Rp[a] = rel_.T_world_preassembly[k.part[a]] * grasp(k, a, g[a]).T_part_tcp;
     }
     const double wr = grasp(k, 0, gr).width, wl = grasp(k, 1, gl).width;
+    // At assembly the hand holding B must also open to let it go (the cycle's release).
+    std::array<double, 2> released = {wr, wl};
+    for (int a = 0; a < 2; ++a)
+      if (k.part[a] == part_index(Part::B)) released[a] += opt_.release_opening;
     const Why why = timed(w.t_hand, [&] {
-      const Why at_asm = pair_why(col_.hands_hit(Ra[0], wr, Ra[1], wl), kAtAssembly);
+      const Why at_asm =
+          pair_why(col_.hands_hit(Ra[0], released[0], Ra[1], released[1]), kAtAssembly);
       return at_asm != kPass ? at_asm
                              : pair_why(col_.hands_hit(Rp[0], wr, Rp[1], wl), kAtPreassembly);
     });

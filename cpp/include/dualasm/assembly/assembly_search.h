@@ -93,6 +93,9 @@ struct SearchOptions {
   bool reasons = true;
   /// The last stage, "straight_lines": the solution's straight segments (StraightLineCheck).
   StraightLineCheck lines;
+  /// m: at assembly, the hands are checked against each other with the hand holding B
+  /// opened by this much past its grasp width (the cycle's release; 0: at the grasp width).
+  double release_opening = 0.0;
   ScoreWeights weights;
 };
 

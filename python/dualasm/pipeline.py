@@ -524,7 +524,6 @@ def _search(task: Task, world: World, grasp_sets: dict, termination=None):
     )
     from .assembly_motion import RELEASE_OPENING, AssemblyMotionTask
 
-    motion_defaults = AssemblyMotionTask(robot=None, scene=None)
     result = search_assembly(
         search_task,
         task.search.method,
@@ -534,8 +533,8 @@ def _search(task: Task, world: World, grasp_sets: dict, termination=None):
         termination=_within(termination, task.search.time_budget),
         # The straight lines the motion will take, checked in the search: the lift, and with
         # the cycle the inserting hand's retreat after it lets go.
-        lift_height=motion_defaults.lift_height,
-        retreat_distance=motion_defaults.retreat_distance if task.cycle.release else 0.0,
+        lift_height=AssemblyMotionTask.lift_height,
+        retreat_distance=AssemblyMotionTask.retreat_distance if task.cycle.release else 0.0,
         retreat_arms="insert",
         # The inserting hand opens at least this much to let go (AssemblyCycle's release).
         release_opening=RELEASE_OPENING if task.cycle.release else 0.0,
@@ -903,7 +902,7 @@ def verify(
         allowed = allowed_in.get(seg, set())
         pairs = [
             (a, b) for a, b in pairs if (a, b) not in allowed and (b, a) not in allowed
-            and not _hand_holds(p, a, b, traj, i)
+            and not _hand_holds(p, a, b, traj, i, seg)
         ]  # fmt: skip
         if pairs:
             bad += 1
@@ -1037,9 +1036,10 @@ def _angle(R: np.ndarray) -> float:
 _RELEASING = (SegmentName.RELEASE_INSERT, SegmentName.PLACE_RELEASE)
 
 
-def _hand_holds(p: Plan, a: str, b: str, traj, i: int) -> bool:
-    """A hand touching the part it holds, or is letting go of, is intended."""
-    releasing = traj.segment_at(i).name in _RELEASING
+def _hand_holds(p: Plan, a: str, b: str, traj, i: int, seg: SegmentName) -> bool:
+    """A hand touching the part it holds at sample ``i`` (of segment ``seg``), or is letting
+    go of, is intended."""
+    releasing = seg in _RELEASING
     for k, arm in enumerate(ARMS):
         g = p.grasps.get(arm)
         if g is None or not (traj.attached[i, k] or releasing):

@@ -202,7 +202,7 @@ def _mutations(data: bytes, seed: int, flips: int, cuts: int) -> list[tuple[str,
     return out
 
 
-def _special_paths(folder: Path, suffix: str) -> dict[str, Any]:
+def _special_paths(suffix: str) -> dict[str, Any]:
     """Paths that are not readable files: made in the child's folder when the variant runs."""
     return {
         "a folder": lambda f: (f / f"dir{suffix}").mkdir() or f / f"dir{suffix}",
@@ -265,29 +265,10 @@ def collada(nodes: int, geometry: bool = True, children: int = 0) -> str:
     return "".join(parts)
 
 
-_CUBE_V = np.array([[x, y, z] for x in (0, 0.03) for y in (0, 0.03) for z in (0, 0.03)], float)
-_CUBE_F = np.array(
-    [
-        [0, 1, 3],
-        [0, 3, 2],
-        [4, 6, 7],
-        [4, 7, 5],
-        [0, 4, 5],
-        [0, 5, 1],
-        [2, 3, 7],
-        [2, 7, 6],
-        [0, 2, 6],
-        [0, 6, 4],
-        [1, 5, 7],
-        [1, 7, 3],
-    ]  # fmt: skip
-)
-
-
 def _cube_files() -> dict[str, bytes]:
     import trimesh
 
-    tm = trimesh.Trimesh(_CUBE_V, _CUBE_F, process=False)
+    tm = trimesh.creation.box((0.03, 0.03, 0.03))  # a valid 30 mm cube to mutate
     files = {
         ".stl": trimesh.exchange.stl.export_stl(tm),
         ".stl-ascii": trimesh.exchange.stl.export_stl_ascii(tm).encode(),
@@ -387,7 +368,7 @@ def mesh_variants() -> list[Variant]:
             check=_mesh_ok,
         )  # fmt: skip
     )
-    for name, make in _special_paths(Path(), ".stl").items():
+    for name, make in _special_paths(".stl").items():
         out.append(Variant(cls, f"path: {name}", _load(make)))
     for via, call in {
         "plan_grasps": lambda p: dualasm.plan_grasps(p),
@@ -587,7 +568,7 @@ def urdf_variants() -> list[Variant]:
                 check=_robot_ok,
             )  # fmt: skip
         )
-    for name, make in _special_paths(Path(), ".urdf").items():
+    for name, make in _special_paths(".urdf").items():
         out.append(Variant(cls, f"path: {name}", lambda f, m=make: dualasm.Robot.from_urdf(m(f))))
     return out
 
@@ -760,7 +741,7 @@ def task_variants() -> list[Variant]:
     }
     for name, text in handmade.items():
         out.append(Variant(cls, name, _task_variant(text)))
-    for name, make in _special_paths(Path(), ".toml").items():
+    for name, make in _special_paths(".toml").items():
         out.append(Variant(cls, f"path: {name}", lambda f, m=make: dualasm.load_task(m(f))))
     return out
 
@@ -841,7 +822,7 @@ def grasp_db_variants(fixture: tuple[bytes, np.ndarray]) -> list[Variant]:
         out.append(Variant(cls, name, db_at(data, then=sql)))
     out.append(Variant(cls, "not a database", db_at(b"hello, this is text\n" * 50)))
     out.append(Variant(cls, "another application's SQLite", lambda f: _db_read(_foreign_db(f))))
-    for name, make in _special_paths(Path(), ".sqlite").items():
+    for name, make in _special_paths(".sqlite").items():
         if name in ("missing", "None"):
             continue  # where a new DB is made, and the default DB: not bad input
         valid = name == "a non-UTF-8 name"  # a new DB of that name
@@ -1098,7 +1079,6 @@ def plan_variants(data: bytes) -> list[Variant]:
 
     for name, bad in _mutations(data, seed=17, flips=40, cuts=15):
         out.append(Variant(cls, name, at(bad), expect="either", check=plan_ok))
-    d = json.loads(data)
     edits = {
         "no status": lambda d: d.pop("status"),
         "an unknown status": lambda d: d.update(status="bogus"),
@@ -1125,9 +1105,8 @@ def plan_variants(data: bytes) -> list[Variant]:
         out.append(Variant(cls, name, at(text)))
     out.append(Variant(cls, "nested 100,000 deep", at(b"[" * 100000 + b"]" * 100000)))
     out.append(Variant(cls, "non-UTF-8", at(b'{"status": "\xff\xfe"}')))
-    for name, make in _special_paths(Path(), ".json").items():
+    for name, make in _special_paths(".json").items():
         out.append(Variant(cls, f"path: {name}", lambda f, m=make: dualasm.Plan.load(m(f))))
-    del d
     return out
 
 
@@ -1204,7 +1183,7 @@ def hand_variants() -> list[Variant]:
     data = (HAND / "hand.json").read_bytes()
     for name, bad in _mutations(data, seed=19, flips=25, cuts=10):
         out.append(Variant(cls, name, _hand_variant(bad), expect="either", check=_hand_ok))
-    for name, make in _special_paths(Path(), ".json").items():
+    for name, make in _special_paths(".json").items():
         out.append(Variant(cls, f"path: {name}", lambda f, m=make: dualasm.Hand.from_json(m(f))))
     return out
 

@@ -709,15 +709,21 @@ std::vector<std::pair<std::string, std::string>> CollisionScene::mesh_warnings()
   return out;
 }
 
+namespace {
+/// 1 per contact record that hit, else 0 (the boolean queries over the contact ones).
+template <typename Contact>
+std::vector<std::uint8_t> hit_flags(const std::vector<Contact>& hits) {
+  std::vector<std::uint8_t> out(hits.size(), 0);
+  for (std::size_t i = 0; i < hits.size(); ++i) out[i] = hits[i].hit ? 1 : 0;
+  return out;
+}
+}  // namespace
+
 std::vector<std::uint8_t> CollisionScene::check_hand(
     Arm arm, double jaw_width, const std::vector<Eigen::Isometry3d>& T_world_tcp,
     const std::vector<std::string>& against, const std::optional<HeldPart>& held,
     int workers) const {
-  const std::vector<HandContact> hits =
-      hand_contacts(arm, jaw_width, T_world_tcp, against, held, workers);
-  std::vector<std::uint8_t> out(hits.size(), 0);
-  for (std::size_t i = 0; i < hits.size(); ++i) out[i] = hits[i].hit ? 1 : 0;
-  return out;
+  return hit_flags(hand_contacts(arm, jaw_width, T_world_tcp, against, held, workers));
 }
 
 std::vector<HandContact> CollisionScene::hand_contacts(
@@ -822,11 +828,8 @@ std::vector<HandContact> CollisionScene::hand_contacts(
 std::vector<std::uint8_t> CollisionScene::check_hand_pairs(
     double jaw_width_right, const std::vector<Eigen::Isometry3d>& T_right, double jaw_width_left,
     const std::vector<Eigen::Isometry3d>& T_left, const HeldParts& held, int workers) const {
-  const std::vector<HandPairContact> hits =
-      hand_pair_contacts(jaw_width_right, T_right, jaw_width_left, T_left, held, workers);
-  std::vector<std::uint8_t> out(hits.size(), 0);
-  for (std::size_t i = 0; i < hits.size(); ++i) out[i] = hits[i].hit ? 1 : 0;
-  return out;
+  return hit_flags(
+      hand_pair_contacts(jaw_width_right, T_right, jaw_width_left, T_left, held, workers));
 }
 
 std::vector<HandPairContact> CollisionScene::hand_pair_contacts(

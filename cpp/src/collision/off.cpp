@@ -15,6 +15,11 @@ namespace dualasm::off {
 
 namespace {
 
+bool all_digits(const std::string& word) {
+  return !word.empty() && std::all_of(word.begin(), word.end(),
+                                      [](unsigned char c) { return std::isdigit(c) != 0; });
+}
+
 /// The lines of an OFF file with comments and blank lines dropped, counted for messages.
 class Lines {
  public:
@@ -49,10 +54,7 @@ class Lines {
 
   /// A header count: a whole number (as a double: exact below 2^53, huge ones stay huge).
   double count(const std::string& word, const char* what) const {
-    const bool digits = !word.empty() && std::all_of(word.begin(), word.end(), [](unsigned char c) {
-      return std::isdigit(c) != 0;
-    });
-    if (!digits)
+    if (!all_digits(word))
       fail(std::string("OFF header: the ") + what + " count \"" + word.substr(0, 40) +
            "\" is not a whole number");
     return word.size() > 15 ? 1e300 : std::strtod(word.c_str(), nullptr);
@@ -61,9 +63,7 @@ class Lines {
   /// A whole number in [0, limit).
   unsigned long long index(const std::string& word, unsigned long long limit,
                            const std::string& what) const {
-    const bool digits = !word.empty() && std::all_of(word.begin(), word.end(), [](unsigned char c) {
-      return std::isdigit(c) != 0;
-    });
+    const bool digits = all_digits(word);
     const unsigned long long v = digits && word.size() < 19 ? std::stoull(word) : ~0ULL;
     if (!digits || v >= limit)
       fail(what + " " + word.substr(0, 40) + " is not a whole number below " +

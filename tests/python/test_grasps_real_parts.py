@@ -179,10 +179,11 @@ def test_block_25mm_on_the_table_gets_grasps_clear_of_the_table(planned, hand):
     tip = contact_depth_from_tip(hand, gs)
     from_above = clear & (tip <= 0.005 + 1e-9) & (gs.poses[:, 2, 2] < -0.99)
     assert from_above.sum() >= 4, (from_above.sum(), clear.sum())
-    # The paper's grasp (contacts at the pad centre) cannot clear the table here.
+    # The paper's grasp (contacts at the pad centre) cannot clear the table here: a contact
+    # 2 mm (border_margin) below the top is 23 mm up, the fingertips 23.75 mm beyond it.
     centre = plan_grasps(mesh, hand=hand, settings=GraspPlannerSettings(depth_steps=1))
     low = [hand_vertices(hand, T, w)[:, 2].min() for T, w in zip(centre.poses, centre.widths)]
-    assert min(low) < -1e-3 and max(low) < -1e-3
+    assert min(low) < -1e-3 and max(low) < -0.5e-3
     check_grasps_independently(mesh, gs.subset(np.flatnonzero(clear)), hand)
 
 
@@ -192,12 +193,15 @@ def test_contacts_sit_at_three_or_more_pad_depths_one_at_the_fingertip(planned, 
     depths = np.unique(tip)
     assert len(depths) >= 3, depths
     assert depths.min() <= 0.005 + 1e-9
-    # ... all of them on the pad (its centre is the TCP, it is pad_length long).
-    z_c = fingertip_z(hand) - tip
-    assert (np.abs(z_c) <= hand.pad_length / 2 + 1e-9).all()
-    np.testing.assert_allclose(
-        planner_mod.pad_depths(gs.settings, hand), [0, hand.pad_length / 4, hand.pad_length / 2]
-    )
+    # ... all of them on the fingers' flat inner faces (for the 2F-85 they run from the pad
+    # to the fingertip), the deepest tip_margin (1.5 mm) short of the tip.
+    assert tip.min() >= gs.settings.tip_margin - 1e-9
+    deepest = fingertip_z(hand) - gs.settings.tip_margin
+    np.testing.assert_allclose(planner_mod.pad_depths(gs.settings, hand), [0, deepest / 2, deepest])
+    for p in (p for p in hand.pieces if p.moves != 0):
+        v = p.vertices_at(0.0)
+        face = v[np.abs(v[:, 1]) < 1e-9]  # the inner face, on the closing plane at width 0
+        assert face[:, 2].max() >= deepest and face[:, 2].min() <= 0.0
 
 
 def test_key_plate_is_pinched_by_the_fingertips_at_its_end(planned, hand):
@@ -340,3 +344,73 @@ def test_same_seed_same_grasps(hand):
 def test_part_loads_once(hand):
     part = load_part(pin(96), name="pin")
     assert plan_grasps(part, hand=hand).part_name == "pin"
+
+
+# ------------------------------------------------------------------------ grasp-suite targets
+def test_grasp_count_does_not_depend_on_the_tessellation(hand):
+    """A 16-sided and a 256-sided Ø12 pin: the same number of grasps within 10 % (mean of
+    three seeds: one seed's count varies by about 5 %), and every grasp of the coarse one
+    passes the independent checks."""
+    counts = {}
+    for n in (16, 256):
+        sets = [
+            plan_grasps(pin(n), hand=hand, settings=GraspPlannerSettings(seed=k))
+            for k in range(3)
+        ]  # fmt: skip
+        counts[n] = float(np.mean([len(gs) for gs in sets]))
+        # Both sources' grasps are thinned in pose space: no two kept grasps are near.
+        T = sets[0].poses
+        assert len(planner_mod.thin_poses(T, 0.010, sets[0].settings.pose_angle, hand)) == len(T)
+    assert abs(counts[16] - counts[256]) <= 0.10 * max(counts.values()), counts
+    assert min(counts.values()) >= 20, counts
+    coarse = plan_grasps(pin(16), hand=hand)
+    check_grasps_independently(pin(16), coarse, hand)
+    # Without thinning the count follows the sampling, not the part.
+    loose = GraspPlannerSettings(spacing=0.005, pose_angle=0.2)
+    assert len(plan_grasps(pin(16), hand=hand, settings=loose)) > 1.5 * len(coarse)
+
+
+def test_a_5mm_cube_on_the_table_is_pinched_by_the_fingertips_clear_of_it(hand):
+    """A 5 mm cube lying on the table (z = 0 its bottom): some grasp keeps every vertex of
+    every hand piece at or above the table top, checked with trimesh on the piece meshes,
+    and those grasps pass the independent checks."""
+    cube = trimesh.creation.box((0.005, 0.005, 0.005))
+    cube.apply_translation((0, 0, 0.0025))
+    gs = plan_grasps(cube, hand=hand, name="cube5")
+    assert gs.status is GraspStatus.FOUND, gs.message
+    clear = []
+    for i, (T, w) in enumerate(zip(gs.poses, gs.widths)):
+        lowest = min(
+            trimesh.Trimesh(p.vertices_at(w), p.faces, process=False)
+            .apply_transform(T)
+            .vertices[:, 2]
+            .min()
+            for p in hand.pieces
+        )
+        if lowest >= 0.0:
+            clear.append(i)
+    assert len(clear) >= 1
+    sub = gs.subset(np.array(clear))
+    # Fingertip pinches from above: contacts tip_margin (1.5 mm) from the tips.
+    np.testing.assert_allclose(contact_depth_from_tip(hand, sub), gs.settings.tip_margin, atol=1e-6)
+    assert (sub.poses[:, 2, 2] < -0.99).all()
+    check_grasps_independently(cube, sub, hand)
+    # At the old deepest contact (the pad's tip end, 5 mm from the fingertips) none clears.
+    old = plan_grasps(cube, hand=hand, settings=GraspPlannerSettings(tip_margin=0.005))
+    assert all(hand_vertices(hand, T, w)[:, 2].min() < 0.0 for T, w in zip(old.poses, old.widths))
+
+
+def test_cone_pinches_are_at_the_friction_cone_border_and_not_accepted(hand):
+    """A cone Ø40 x 40 mm (64 sections): its side faces' normals are 26.54 deg off the
+    horizontal, so a pinch across its axis needs mu >= 0.4994, 0.03 deg inside the cone of
+    mu 0.5 -- no margin; base against side needs more (116.6 deg apart). The planner finds
+    none at mu 0.5 and says why (the friction cone), rather than a marginal grasp."""
+    cone = trimesh.creation.cone(0.02, 0.04, sections=64)
+    side = cone.face_normals[cone.face_normals[:, 2] > -0.99]
+    assert np.allclose(np.degrees(np.arcsin(side[:, 2])), 26.5374, atol=1e-3)
+    gs = plan_grasps(cone, hand=hand, name="cone")
+    assert len(gs) == 0 and "outside the friction cone (mu 0.5)" in gs.message, gs.message
+    # With a friction that leaves margin the same sampler does find pinches of it.
+    grippy = plan_grasps(cone, hand=hand, settings=GraspPlannerSettings(friction=1.5))
+    assert len(grippy) > 0
+    check_grasps_independently(cone, grippy, hand)

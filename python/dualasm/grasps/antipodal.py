@@ -8,13 +8,14 @@ here, the classic antipodal sampler:
 1. points ``p`` sampled on the given faces, area-weighted, in the order of a seeded
    generator (:data:`DENSITY` per ``(spacing / 2)^2`` of their area, at most ``n_samples``);
    points within ``edge_margin`` of a sharp edge (dihedral angle beyond the facet
-   threshold) or of an open border are dropped, the rest thinned to ``spacing / 2``;
-2. a ray from each ``p`` into the part along ``-n_p`` (``n_p`` the outward face normal):
-   its first exit ``q`` is the other contact; the closing line is ``y = n_p``, so ``p``'s
-   normal lies on it;
+   threshold) or of an open border are dropped, the rest thinned to ``PRE_THIN * spacing``;
+2. a closing line ``y``: the outward face normal ``n_p`` tilted by up to ``TILT`` of the
+   friction cone's half-angle in a random direction; a ray from ``p`` into the part along
+   ``-y``: its first exit ``q`` is the other contact;
 3. the pair is kept when ``q``'s normal lies in the friction cone of the closing line
    (``n_q . y <= -1 / sqrt(1 + friction^2)``), the distance fits the jaw and ``q`` keeps off
-   sharp edges too; the kept pairs are thinned to ``spacing`` (by ``p``).
+   sharp edges too. There is no thinning here: the planner thins the grasps of both
+   contact sources in pose space (:func:`dualasm.grasps.planner.thin_poses`).
 
 No BVH is needed: rays are tested against all exit-facing triangles in array blocks,
 pruned by each triangle's bounding sphere before the exact (Moller-Trumbore) test.
@@ -28,6 +29,20 @@ from .facets import segment_distance, thin_points
 
 #: Points sampled per ``(spacing / 2)^2`` of the sampled faces' area (before thinning).
 DENSITY = 4.0
+
+#: The closing line of a sampled point is its normal tilted by up to this fraction of the
+#: friction cone's half-angle, in a random direction: every pinch direction a surface
+#: allows is sampled, whatever its tessellation (a 16-sided pin's faces give closing lines
+#: at every azimuth, like a round pin's), and the sampled side keeps half the cone as margin.
+TILT = 0.5
+
+#: Sampled points are thinned to this fraction of ``spacing`` before their rays are cast:
+#: dense enough that the planner's pose-space thinning (at ``spacing``), not the sampling,
+#: sets how many grasps a surface gets.
+PRE_THIN = 0.25
+
+#: Closing lines per sampled point (stratified over the tilt disc, see :func:`tilted`).
+LINES = 3
 
 #: Keys of the contact dict (see :func:`antipodal_contacts`); vectors are (C, 3).
 KEYS = ("p", "q", "y", "width", "n_p", "n_q", "face_p", "face_q")
@@ -51,6 +66,31 @@ def sharp_edges(mesh, cos_threshold: float) -> np.ndarray:
     border = uniq[cnt == 1]
     segs = np.concatenate([sharp, border]) if len(border) else sharp
     return verts[segs].reshape(-1, 2, 3)
+
+
+def tilted(n: np.ndarray, max_angle: float, rng: np.random.Generator, lines: int = 1):
+    """Unit vectors (M, 3): each of ``n`` (M, 3, unit; M a multiple of ``lines``, each
+    normal repeated ``lines`` times in a row) turned by up to ``max_angle`` rad towards a
+    perpendicular direction, stratified per group of ``lines``: the k-th of a group by an
+    angle in the k-th of ``lines`` equal slices of the disc's area, towards azimuth
+    ``phase + 2 pi k / lines`` (a random phase per group, jittered within its slice)."""
+    m = len(n)
+    if m == 0 or max_angle <= 0:
+        return np.array(n, dtype=np.float64)
+    if m % lines:
+        raise ValueError(f"tilted: {m} normals are not groups of lines = {lines}")
+    e = np.zeros((m, 3))
+    e[np.arange(m), np.argmin(np.abs(n), axis=1)] = 1.0
+    u = np.cross(n, e)
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    v = np.cross(n, u)
+    k = np.tile(np.arange(lines), m // lines)
+    phase = np.repeat(rng.uniform(0.0, 2 * np.pi, m // lines), lines)
+    phi = phase + 2 * np.pi * (k + rng.uniform(-0.25, 0.25, m)) / lines
+    th = max_angle * (k + rng.random(m)) / lines
+    side = np.cos(phi)[:, None] * u + np.sin(phi)[:, None] * v
+    out = np.cos(th)[:, None] * n + np.sin(th)[:, None] * side
+    return out / np.linalg.norm(out, axis=1, keepdims=True)
 
 
 def sample_surface(mesh, faces: np.ndarray, n: int, rng: np.random.Generator):
@@ -155,41 +195,44 @@ def antipodal_contacts(
     faces = np.asarray(faces, dtype=np.int64)
     area = float(np.asarray(mesh.area_faces, dtype=np.float64)[faces].sum())
     if spacing > 0:
-        n_samples = min(n_samples, int(np.ceil(DENSITY * area / (spacing / 2) ** 2)))
+        n_samples = min(n_samples, int(np.ceil(DENSITY * area / (PRE_THIN * spacing) ** 2)))
     pts, fp = sample_surface(mesh, faces, n_samples, rng)
     stats["antipodal_samples"] = len(pts)
     far = segment_distance(pts, edges) >= edge_margin if len(edges) else np.ones(len(pts), bool)
     stats["antipodal_near_edge"] = int((~far).sum())
     pts, fp = pts[far], fp[far]
-    keep = thin_points(pts, spacing / 2)
+    keep = thin_points(pts, spacing * PRE_THIN)
     pts, fp = pts[keep], fp[keep]
     stats["antipodal_thinned"] = len(pts)
 
+    pts, fp = np.repeat(pts, LINES, axis=0), np.repeat(fp, LINES)
+    stats["antipodal_lines"] = len(pts)
     n_p = fn[fp]
-    fq, t = first_exit(mesh, pts, -n_p)
+    y = tilted(n_p, TILT * np.arctan(friction), rng, LINES)
+    fq, t = first_exit(mesh, pts, -y)
     exit_ = fq >= 0
     stats["antipodal_no_exit"] = int((~exit_).sum())
-    pts, fp, n_p, fq, t = pts[exit_], fp[exit_], n_p[exit_], fq[exit_], t[exit_]
+    pts, fp, n_p, fq, t, y = pts[exit_], fp[exit_], n_p[exit_], fq[exit_], t[exit_], y[exit_]
     n_q = fn[fq]
-    in_cone = np.einsum("ij,ij->i", n_q, n_p) <= -cone_cos(friction)
+    in_cone = np.einsum("ij,ij->i", n_q, y) <= -cone_cos(friction)
     stats["antipodal_friction"] = int((~in_cone).sum())
-    pts, fp, n_p, fq, t, n_q = (a[in_cone] for a in (pts, fp, n_p, fq, t, n_q))
+    pts, fp, n_p, fq, t, n_q, y = (a[in_cone] for a in (pts, fp, n_p, fq, t, n_q, y))
     stats["antipodal_narrowest"] = float(t.min()) if len(t) else float("inf")
     wide, narrow = t > max_width, t < min_width
     stats["antipodal_too_wide"] = int(wide.sum())
     stats["antipodal_too_narrow"] = int(narrow.sum())
     fit = ~(wide | narrow)
-    pts, fp, n_p, fq, t, n_q = (a[fit] for a in (pts, fp, n_p, fq, t, n_q))
-    q = pts - t[:, None] * n_p
+    pts, fp, n_p, fq, t, n_q, y = (a[fit] for a in (pts, fp, n_p, fq, t, n_q, y))
+    q = pts - t[:, None] * y
     if len(edges):
         off = segment_distance(q, edges) >= edge_margin
         stats["antipodal_near_edge"] += int((~off).sum())
-        pts, fp, n_p, fq, t, n_q, q = (a[off] for a in (pts, fp, n_p, fq, t, n_q, q))
-    keep = thin_points(pts, spacing)
+        pts, fp, n_p, fq, t, n_q, q, y = (a[off] for a in (pts, fp, n_p, fq, t, n_q, q, y))
+    keep = np.arange(len(pts))
     out = {
         "p": pts[keep],
         "q": q[keep],
-        "y": n_p[keep],
+        "y": y[keep],
         "width": t[keep],
         "n_p": n_p[keep],
         "n_q": n_q[keep],

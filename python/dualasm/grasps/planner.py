@@ -13,16 +13,18 @@ Pipeline (every stage array-vectorised, seeded, deterministic):
      pair axis must hit the paired facet, also away from its border, at a distance the jaw
      can span;
    - *surface* (:mod:`.antipodal`, for curved and finely tessellated surfaces): on the faces
-     of every facet that got no facet contact, ``antipodal_samples`` points (0: off), each
-     paired with the exit of its inward normal ray when that exit's normal lies in the
-     friction cone (``friction``) of the closing line, both ``border_margin`` off sharp
-     edges, thinned to ``spacing``.
+     of every facet that got no facet contact and of every facet of a curved surface,
+     ``antipodal_samples`` points (0: off), each with three closing lines within half the
+     friction cone of its normal, paired with the exits of those lines when the exit's
+     normal lies in the friction cone (``friction``) of the closing line, both
+     ``border_margin`` off sharp edges.
 
 4. **poses** -- at each contact pair the closing axis y runs from the -y contact to the +y
    contact, the approach z is turned about y in ``rotation_steps`` equal steps, and the
-   contacts sit on the pads at ``depth_steps`` depths along z: from the pad centre (the
-   paper's grasp, TCP at the contacts' midpoint) to the pad's tip end (for the 2F-85 5 mm
-   from the fingertip, so small parts and thin plates are pinched by the fingertips). The
+   contacts sit on the fingers at ``depth_steps`` depths along z: from the pad centre (the
+   paper's grasp, TCP at the contacts' midpoint) to ``tip_margin`` (1.5 mm) short of the
+   end of the fingers' inner faces (for the 2F-85 the fingertip, so small parts and thin
+   plates are pinched by the fingertips, clear of the table they lie on). The
    2F-85 is symmetric under 180 deg about z (turning it swaps the fingers and nothing
    else), so a grasp with the fingers swapped is the same pose and is not emitted; for an
    asymmetric hand both finger orders are.
@@ -32,7 +34,13 @@ Pipeline (every stage array-vectorised, seeded, deterministic):
    clear it: the pads touch the part by design, a finger that sinks deeper or touches it
    elsewhere does not. The funnel in ``stats`` says which piece hit (``hit_open_<piece>``,
    ``hit_grasp_<piece>``).
-6. **score** -- see :class:`GraspPlannerSettings`; grasps are sorted best first.
+   Contact pairs within half the thinning scale of one another (step 6) are checked once.
+6. **thinning** -- of the collision-free poses, best centre-of-mass and jaw-margin terms
+   first, one within ``spacing`` (TCP position) and ``pose_angle`` (closing and approach
+   axes) of a kept one is dropped (:func:`thin_poses`): the same rule for both contact
+   sources, so the count measures the part, not its tessellation. Checked lazily: only
+   the poses the thinning would keep are checked for collisions.
+7. **score** -- see :class:`GraspPlannerSettings`; grasps are sorted best first.
 """
 
 from __future__ import annotations
@@ -65,7 +73,10 @@ from .part import Part, load_part
 #: the per-piece funnel (2 was an unreleased development state of the same).
 #: 4: surface contacts keep off edges sharper than ``sharp_cos`` (not ``facet_cos``), so a
 #: 16-sided pin is sampled like a round one.
-PLANNER_VERSION = 4
+#: 5: the deepest contact sits ``tip_margin`` from the fingertip (was the pad's tip end);
+#: surface contacts with closing lines tilted within the friction cone, on curved facets
+#: too; grasps of both sources thinned in pose space (``pose_angle``); facet centres sampled.
+PLANNER_VERSION = 5
 
 STAGES = ("load", "facets", "pairs", "contacts", "poses", "collision", "score")
 
@@ -82,25 +93,29 @@ class GraspPlannerSettings:
 
     Contacts: ``n = clip(samples_per_vertex * vertices, min_samples, max_samples)`` points
     per part on the paired facets (the paper's ``min(1000, 5 V)``, with a floor so that an
-    8-vertex box gets more than 40 points), none within ``border_margin`` of a facet border,
-    no two closer than ``spacing``.
+    8-vertex box gets more than 40 points), each paired facet's centre first, none within
+    ``border_margin`` of a facet border, no two closer than ``spacing``.
 
     Surface contacts (curved and finely tessellated surfaces, see :mod:`.antipodal`) keep
     ``border_margin`` off the edges whose faces' normals differ by more than
     ``acos(sharp_cos)`` (0.75: about 41 deg; a 16-sided pin's 22.5 deg edges are
-    tessellation, a box's 90 deg edges are real). At
-    most ``antipodal_samples`` points (0 turns the source off; 4 per ``(spacing / 2)^2`` of
-    area) on the faces of the facets the facet method left without contacts, paired with the
-    exit of their inward normal ray. Every contact pair, of either source, is kept only when
-    both face normals lie in the friction cone of the closing line, half-angle
-    ``atan(friction)`` (0.5: 26.6 deg).
+    tessellation, a box's 90 deg edges are real). At most ``antipodal_samples`` points (0
+    turns the source off; 4 per ``(spacing / 4)^2`` of area) on the faces of the facets the
+    facet method left without contacts and of the facets of curved surfaces (facets that
+    meet a neighbour at an edge that is not sharp), each with three closing lines within
+    half the friction cone of its normal, paired with the exits of those lines. Every
+    contact pair, of either source, is kept only when both face normals lie in the friction
+    cone of the closing line, half-angle ``atan(friction)`` (0.5: 26.6 deg).
 
     Poses and jaw: ``rotation_steps`` approach directions about the closing axis
     (8: every 45 deg), each at ``depth_steps`` contact depths along the pad: the contacts sit
-    at ``z = pad_length / 2 * k / (depth_steps - 1)``, k = 0 .. depth_steps - 1, in the TCP
-    frame (3: the pad centre, halfway, the pad's tip end; 1: the centre only, the paper's
-    grasp). A contact pair fits when ``hand.min_width <= width <= max_width -
-    min_open_slack`` (the fingers must open wider than the part to slide over it). The whole
+    at ``z = deepest * k / (depth_steps - 1)``, k = 0 .. depth_steps - 1, in the TCP frame,
+    ``deepest`` ``tip_margin`` short of the end of the fingers' inner faces (at least the
+    pad's tip end, see :func:`pad_depths`; 3: the pad centre, halfway, 1.5 mm from the
+    fingertip, so a 5 mm part lying on the table is pinched with the fingertips clear of
+    it; 1: the centre only, the paper's grasp). A contact pair fits when ``hand.min_width
+    <= width <= max_width - min_open_slack`` (the fingers must open wider than the part to
+    slide over it). The whole
     hand is checked open at ``min(width + open_clearance, max_width)``; the fingers at the
     grasp are checked backed off by ``penetration_tol`` each (jaw ``width + 2 *
     penetration_tol``): the pads touch the part by design, a grasp whose fingers sink more
@@ -118,6 +133,12 @@ class GraspPlannerSettings:
       of mass (a grasp far from the centre of mass twists out of the fingers under gravity);
     - ``margin``: ``(max_width - width) / (max_width - min_width)``, the margin to the jaw
       limit.
+
+    Thinning (:func:`thin_poses`, one rule for the grasps of both sources, so that their
+    number measures the part, not its tessellation or the sampling): of the collision-free
+    grasps, best ``(com, margin)`` first, one is dropped when a kept one lies within
+    ``spacing`` of its TCP position and ``pose_angle`` rad (22.5 deg, half the 45 deg
+    rotation step) of its closing and approach axes (one ellipsoid in pose space).
 
     ``max_grasps`` keeps the best N after scoring (0 = all). ``seed`` seeds every random
     choice (facet seeds, sample points, thinning order).
@@ -137,8 +158,10 @@ class GraspPlannerSettings:
     min_open_slack: float = 0.002
     penetration_tol: float = 0.001
     depth_steps: int = 3
+    tip_margin: float = 0.0015
     friction: float = 0.5
     antipodal_samples: int = 1000
+    pose_angle: float = 0.3927
     pad_grid: int = 5
     w_area: float = 0.4
     w_com: float = 0.4
@@ -165,7 +188,7 @@ class GraspPlannerSettings:
         need(self.samples_per_vertex > 0, "samples_per_vertex", "> 0")
         need(self.min_samples >= 1, "min_samples", ">= 1")
         need(self.max_samples >= self.min_samples, "max_samples", ">= min_samples")
-        lengths = ("border_margin", "spacing", "open_clearance", "min_open_slack")
+        lengths = ("border_margin", "spacing", "open_clearance", "min_open_slack", "tip_margin")
         for name in (*lengths, "penetration_tol"):
             need(getattr(self, name) >= 0, name, ">= 0 m")
         need(self.rotation_steps >= 1, "rotation_steps", ">= 1")
@@ -173,6 +196,7 @@ class GraspPlannerSettings:
         need(self.friction > 0, "friction", "> 0 (a friction coefficient)")
         need(self.antipodal_samples >= 0, "antipodal_samples", ">= 0")
         need(self.pad_grid >= 1, "pad_grid", ">= 1")
+        need(0 <= self.pose_angle <= np.pi, "pose_angle", "in [0, pi] rad")
         need(self.max_grasps >= 0, "max_grasps", ">= 0 (0 = all)")
         for name in ("w_area", "w_com", "w_margin"):
             need(getattr(self, name) >= 0, name, ">= 0")
@@ -500,9 +524,13 @@ def _plan(part: Part, hand: Hand, s: GraspPlannerSettings, workers: int, done, t
     stats["contacts_over_stroke"] = int(stats["contact_hits"] - stats["contacts_in_jaw"])
     stats["contacts_facet"] = int(len(c["p"]))
 
-    # Surface (antipodal) contacts on the facets the facet method left without contacts.
+    # Surface (antipodal) contacts on the facets the facet method left without contacts and
+    # on the facets of curved surfaces (see :func:`curved_facets`), paired or not: a
+    # 16-sided pin's faces are pinched at every azimuth like a round pin's, not only along
+    # its face pairs (the pose-space thinning merges what both sources found).
     covered = np.unique(np.concatenate([c["fa"], c["fb"]]).astype(np.int64))
-    source = np.flatnonzero(~np.isin(facets.labels, covered))
+    plain = np.setdiff1d(covered, curved_facets(mesh, facets, s.sharp_cos))
+    source = np.flatnonzero(~np.isin(facets.labels, plain))
     a_stats: dict = {}
     if s.antipodal_samples > 0 and len(source):
         a = antipodal_contacts(
@@ -535,19 +563,56 @@ def _plan(part: Part, hand: Hand, s: GraspPlannerSettings, workers: int, done, t
         }.get(status)
         return result(status, f"{part.name}: no grasps: {why}" + (f": {what}" if what else ""))
 
+    # Near-duplicate contact pairs (midpoint and closing line within half the final
+    # thinning scale, :func:`thin_poses`) give near-duplicate poses: no need to check them.
+    n_all = len(c["p"])
+    F = np.zeros((n_all, 4, 4))
+    F[:, :3, 1], F[:, :3, 3] = c["y"], (c["p"] + c["q"]) / 2
+    pre = np.sort(thin_poses(F, s.spacing / 2, s.pose_angle / 2, hand))
+    c = {k: v[pre] for k, v in c.items()}
     g = _at_depths(_poses(c, s, hand), s, hand)
-    stats["poses"] = len(g["widths"])
+    n_near = (n_all - len(pre)) * (len(g["widths"]) // max(len(pre), 1))
     done("poses")
 
-    keep, n_open, n_closed = _filter_collisions(
-        part, hand, g["poses"], g["widths"], s, workers, stats, depths=pad_depths(s, hand)
-    )
+    # Thinning in pose space (:func:`thin_poses`, the one rule for both contact sources),
+    # greedy over the collision-free poses, best of the cheap score terms (centre of mass,
+    # jaw margin) first; checked lazily: only the poses the greedy pass would keep are
+    # checked, a colliding one is dropped and the pass repeated, until all it keeps are
+    # clear (the same set as thinning all collision-free poses, fewer checks).
+    cheap = _com_margin_terms(part, g, hand) @ np.array([s.w_com, s.w_margin])
+    order = np.lexsort((np.arange(len(cheap)), -cheap))
+    g = {k: v[order] for k, v in g.items()}
+    ptr, nb = _pose_neighbours(g["poses"], s.spacing, s.pose_angle, hand)
+    alive = np.ones(len(order), dtype=bool)
+    checked = np.zeros(len(order), dtype=bool)
+    scenes = _Scenes(part, hand)
+    n_open = n_closed = 0
+    hits: dict[str, int] = {}
+    while True:
+        kept = _greedy(ptr, nb, alive)
+        todo = np.flatnonzero(kept & ~checked)
+        if todo.size == 0:
+            break
+        st: dict[str, int] = {}
+        clear, o, cl = _filter_collisions(
+            part, hand, g["poses"][todo], g["widths"][todo], s, workers, st, scenes=scenes
+        )
+        n_open, n_closed = n_open + o, n_closed + cl
+        for k, v in st.items():
+            hits[k] = hits.get(k, 0) + v
+        checked[todo] = True
+        alive[todo[~clear]] = False
+    stats.update(hits)
+    # A pose checked clear but dropped by a later pass is a near-duplicate of a kept one.
+    late = int((checked & alive & ~kept).sum())
+    stats["poses"] = int(checked.sum()) - late
+    stats["poses_near_duplicate"] = int(n_near + len(order) - stats["poses"])
     stats["collide_open"] = n_open
     stats["collide_grasp"] = n_closed
-    g = {k: v[keep] for k, v in g.items()}
-    stats["grasps"] = int(keep.sum())
+    g = {k: v[kept] for k, v in g.items()}
+    stats["grasps"] = int(kept.sum())
     done("collision")
-    if not keep.any():
+    if not kept.any():
         done("score")
         return result(
             GraspStatus.ALL_COLLIDE,
@@ -576,6 +641,69 @@ def _plan(part: Part, hand: Hand, s: GraspPlannerSettings, workers: int, done, t
     )
 
 
+def curved_facets(mesh, facets: Facets, sharp_cos: float) -> np.ndarray:
+    """Indices of the facets that are pieces of a curved surface: they meet a neighbour
+    facet along an edge that is not sharp (the faces' normals within ``acos(sharp_cos)``).
+    A box's or a hex prism's faces meet only at sharp edges: plain facets."""
+    adj = np.asarray(mesh.face_adjacency, dtype=np.int64).reshape(-1, 2)
+    if len(adj) == 0:
+        return np.zeros(0, dtype=np.int64)
+    angles = np.asarray(mesh.face_adjacency_angles, dtype=np.float64)
+    la, lb = facets.labels[adj[:, 0]], facets.labels[adj[:, 1]]
+    smooth = (la != lb) & (angles <= np.arccos(np.clip(sharp_cos, -1.0, 1.0)) + 1e-9)
+    return np.unique(np.concatenate([la[smooth], lb[smooth]])).astype(np.int64)
+
+
+def thin_poses(poses: np.ndarray, spacing: float, angle: float, hand: Hand) -> np.ndarray:
+    """Indices (n,) of a subset of ``poses`` (N, 4, 4) ``T_part_tcp`` in which no two are
+    near: greedy in the given order (best first), a pose is dropped when a kept one lies
+    within the ellipsoid ``|do|^2 / spacing^2 + (|dy|^2 + |dz|^2) / c^2 < 1``, ``o`` the TCP
+    position (m), ``y`` / ``z`` the closing and approach axes, ``c = 2 sin(angle / 2)`` the
+    chord of ``angle`` rad (so two poses ``angle`` apart about one axis, or ``spacing``
+    apart, are both kept). For a hand symmetric under 180 deg about z, ``y`` and ``-y`` are
+    the same pose. The one rule for grasps of both contact sources: the count then measures
+    the part's graspable surface, not its tessellation or how densely it was sampled."""
+    ptr, nb = _pose_neighbours(poses, spacing, angle, hand)
+    return np.flatnonzero(_greedy(ptr, nb, np.ones(len(poses), dtype=bool)))
+
+
+def _pose_neighbours(poses, spacing: float, angle: float, hand: Hand):
+    """CSR lists ``(ptr (N + 1,), nb)``: for each pose the later poses near it (the
+    :func:`thin_poses` ellipsoid); ``nb[ptr[i]:ptr[i + 1]]`` are those of pose i."""
+    n = len(poses)
+    if n == 0 or (spacing <= 0 and angle <= 0):
+        return np.zeros(n + 1, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    from scipy.spatial import cKDTree
+
+    o, y, z = poses[:, :3, 3], poses[:, :3, 1].copy(), poses[:, :3, 2]
+    if hand.is_symmetric_z180():
+        # One sign per axis line: the first clearly non-zero component positive.
+        lead = np.argmax(np.abs(y) > 1e-6, axis=1)
+        y *= np.where(y[np.arange(n), lead] < 0, -1.0, 1.0)[:, None]
+    chord = 2 * np.sin(angle / 2)
+    emb = np.hstack([o / max(spacing, 1e-12), y / max(chord, 1e-12), z / max(chord, 1e-12)])
+    pairs = cKDTree(emb).query_pairs(1.0 - 1e-9, output_type="ndarray").reshape(-1, 2)
+    a, b = pairs.min(axis=1), pairs.max(axis=1)
+    srt = np.lexsort((b, a))
+    a, b = a[srt], b[srt]
+    return np.searchsorted(a, np.arange(n + 1)), b
+
+
+def _greedy(ptr: np.ndarray, nb: np.ndarray, alive: np.ndarray) -> np.ndarray:
+    """Keep mask (N,): in index order, an ``alive`` pose not near an earlier kept one is
+    kept (and makes its later neighbours near one)."""
+    n = len(alive)
+    # Plain lists: this loop is the one per-pose Python loop, list indexing is the fast one.
+    al, pl, nbl = alive.tolist(), ptr.tolist(), nb.tolist()
+    dom, kp = [False] * n, [False] * n
+    for i in range(n):
+        if al[i] and not dom[i]:
+            kp[i] = True
+            for j in nbl[pl[i] : pl[i + 1]]:
+                dom[j] = True
+    return np.asarray(kp, dtype=bool)
+
+
 def _empty_contacts() -> dict:
     v = np.zeros((0, 3))
     i = np.zeros(0, dtype=np.int64)
@@ -584,10 +712,11 @@ def _empty_contacts() -> dict:
 
 def _antipodal_summary(st: dict, s: GraspPlannerSettings) -> str:
     return (
-        f"{st.get('antipodal_thinned', 0)} sampled, {st.get('antipodal_no_exit', 0)} with no "
+        f"{st.get('antipodal_thinned', 0)} sampled ({st.get('antipodal_lines', 0)} closing "
+        f"lines: {st.get('antipodal_no_exit', 0)} with no "
         f"opposite side, {st.get('antipodal_friction', 0)} outside the friction cone (mu "
         f"{s.friction:g}), {st.get('antipodal_too_wide', 0)} wider than the jaw, "
-        f"{st.get('antipodal_near_edge', 0)} within {s.border_margin * 1000:g} mm of an edge"
+        f"{st.get('antipodal_near_edge', 0)} within {s.border_margin * 1000:g} mm of an edge)"
     )
 
 
@@ -708,8 +837,12 @@ def find_contacts(part, facets, pa, pb, axis, s, hand, max_fit, rng, stats) -> d
     sq = np.sqrt(r1)
     bary = np.column_stack([1 - sq, sq * (1 - r2), sq * r2])
     pts = np.einsum("ni,nij->nj", bary, tris[pick])
+    # Each facet's centre goes first: a facet too small for the random samples to land
+    # inside its border margin (a 5 mm pin's end) is not paired by luck.
+    c_pts, c_pick = facet_centres(tris, facets, src)
+    pts, pick = np.concatenate([c_pts, pts]), np.concatenate([c_pick, pick])
     lab = facets.labels[pick]
-    stats["samples"] = n_samples
+    stats["samples"] = int(len(pts))
 
     # Border margin and thinning, per facet (points kept in sample order).
     kept_idx = []
@@ -770,6 +903,36 @@ def find_contacts(part, facets, pa, pb, axis, s, hand, max_fit, rng, stats) -> d
     return res
 
 
+def facet_centres(tris: np.ndarray, facets: Facets, ks) -> tuple[np.ndarray, np.ndarray]:
+    """A point (K, 3) on each facet of ``ks`` (K,) and its face (K,): the facet's centroid
+    when it lies on one of the facet's faces (within 1e-9 of its plane), else the centroid
+    of the facet's face nearest to it."""
+    pts, faces = [], []
+    for k in ks:
+        fk = facets.faces_of(int(k))
+        t = tris[fk]
+        c = facets.centroids[int(k)]
+        e1, e2, w = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0], c - t[:, 0]
+        n = np.cross(e1, e2)
+        nn = np.einsum("ij,ij->i", n, n)
+        ok = nn > 0
+        nn = np.where(ok, nn, 1.0)
+        u = np.einsum("ij,ij->i", np.cross(w, e2), n) / nn
+        v = np.einsum("ij,ij->i", np.cross(e1, w), n) / nn
+        off = np.abs(np.einsum("ij,ij->i", w, n)) / np.sqrt(nn)
+        inside = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (off <= 1e-9)
+        if inside.any():
+            j = int(np.argmax(inside))
+            pts.append(c)
+        else:
+            j = int(np.argmin(np.linalg.norm(t.mean(axis=1) - c, axis=1)))
+            pts.append(t[j].mean(axis=0))
+        faces.append(fk[j])
+    if not pts:
+        return np.zeros((0, 3)), np.zeros(0, dtype=np.int64)
+    return np.array(pts), np.array(faces, dtype=np.int64)
+
+
 def _poses(c: dict, s: GraspPlannerSettings, hand: Hand) -> dict:
     """Hand poses (N = C * rotation_steps [* 2 for an asymmetric hand]) from contacts."""
     y = c["y"]
@@ -810,9 +973,27 @@ def _poses(c: dict, s: GraspPlannerSettings, hand: Hand) -> dict:
 
 def pad_depths(s: GraspPlannerSettings, hand: Hand) -> np.ndarray:
     """The contact positions (D,) m along the pad (TCP z): ``depth_steps`` from the pad
-    centre (0) to its tip end (``pad_length / 2``)."""
+    centre (0) to ``tip_margin`` short of where the fingers' inner faces end
+    (:func:`finger_face_end`; at least the pad's tip end ``pad_length / 2``)."""
     D = s.depth_steps
-    return hand.pad_length / 2 * (np.arange(D) / (D - 1) if D > 1 else np.zeros(1))
+    deepest = max(hand.pad_length / 2, finger_face_end(hand) - s.tip_margin)
+    return deepest * (np.arange(D) / (D - 1) if D > 1 else np.zeros(1))
+
+
+def finger_face_end(hand: Hand) -> float:
+    """How far (m, along TCP z) the fingers' inner (closing) faces reach: per moving piece
+    the largest z of its vertices on its innermost plane across the jaw, the smallest over
+    the pieces (``pad_length / 2`` for a hand without moving pieces). A contact short of it
+    lies on the finger's face: for the 2F-85 the flat inner face runs 5 mm past the nominal
+    pad, to the fingertip, which is what lets it pinch a 5 mm part lying on the table."""
+    ends = []
+    for p in hand.pieces:
+        if p.moves == 0:
+            continue
+        v = p.vertices_at(0.0)
+        inner = np.abs(v[:, 1]) <= np.abs(v[:, 1]).min() + 1e-6
+        ends.append(float(v[inner, 2].max()))
+    return min(ends) if ends else hand.pad_length / 2
 
 
 def _at_depths(g: dict, s: GraspPlannerSettings, hand: Hand) -> dict:
@@ -827,7 +1008,7 @@ def _at_depths(g: dict, s: GraspPlannerSettings, hand: Hand) -> dict:
 
 
 def _filter_collisions(
-    part, hand, poses, widths, s, workers, stats: dict | None = None, depths=None
+    part, hand, poses, widths, s, workers, stats: dict | None = None, depths=None, scenes=None
 ) -> tuple[np.ndarray, int, int]:
     """Keep mask (N,) of the poses whose whole hand clears the part open and whose fingers
     clear it at the grasp, backed off ``penetration_tol`` each, and the counts rejected
@@ -840,7 +1021,7 @@ def _filter_collisions(
     are first checked in one go, swept along z over the depths (convex hull); only where
     the sweep hits are the D checked one by one. The answer is the same."""
     stats = {} if stats is None else stats
-    scenes = _Scenes(part, hand)
+    scenes = _Scenes(part, hand) if scenes is None else scenes
     open_w = np.minimum(widths + s.open_clearance, hand.max_width)
     hit_open = hand_collides(part, hand, open_w, poses, workers=workers, scene=scenes.all)
     idx = np.flatnonzero(hit_open)
@@ -1036,10 +1217,16 @@ def _score_terms(part: Part, facets: Facets, g: dict, s: GraspPlannerSettings, h
         both = both.reshape(len(b), len(gx), len(levels))
         per = both[b_of.ravel()[:, None, None], np.arange(len(gx))[None, :, None], lev_of[:, None]]
         area[idx] = per.reshape(len(idx), -1).mean(axis=1)
+    return np.column_stack([area, _com_margin_terms(part, g, hand)])
+
+
+def _com_margin_terms(part: Part, g: dict, hand: Hand) -> np.ndarray:
+    """(N, 2) ``(com, margin)`` score terms, each in [0, 1]."""
+    y = g["poses"][:, :3, 1]
     # Distance of the grasp axis (through the contacts, along y) from the centre of mass.
     rel = part.center_mass - g["contacts"].mean(axis=1)
     d = np.linalg.norm(rel - np.einsum("ij,ij->i", rel, y)[:, None] * y, axis=1)
     R = max(float(np.linalg.norm(part.mesh.vertices - part.center_mass, axis=1).max()), 1e-12)
     com = np.clip(1.0 - d / R, 0.0, 1.0)
     margin = np.clip((hand.max_width - g["widths"]) / (hand.max_width - hand.min_width), 0, 1)
-    return np.column_stack([area, com, margin])
+    return np.column_stack([com, margin])

@@ -246,7 +246,22 @@ void bind_scene(py::module_& m) {
             return s.min_distance(q, h);
           },
           py::arg("q12"), py::arg("held") = py::none(),
-          "Clearance: the smallest distance (m) over the checked pairs of q12, and the pair.");
+          "Clearance: the smallest distance (m) over the checked pairs of q12, and the pair.")
+      .def(
+          "hands_clear",
+          [](const CollisionScene& s, const py::handle& q12, const std::optional<HeldParts>& held,
+             double clearance) {
+            const Vector12 q = to_q12(q12, *s.robot());
+            const HeldParts h = held_or_empty(held);
+            if (!(clearance >= 0) || !std::isfinite(clearance))
+              throw InputError("clearance must be a finite distance >= 0 m, got " +
+                               std::to_string(clearance));
+            py::gil_scoped_release release;
+            return s.hands_clear(q, h, clearance);
+          },
+          py::arg("q12"), py::arg("held") = py::none(), py::kw_only(), py::arg("clearance"),
+          "Whether every hand and held part keeps at least clearance m from every object it does\n"
+          "not hold (pairs the matrix allows excepted).");
 }
 
 }  // namespace dualasm::bindings

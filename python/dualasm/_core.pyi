@@ -641,6 +641,11 @@ class CollisionScene:
         colliding_pairs for each row of Q (N, 12) rad, held[i] (HeldParts) its hands' state
         (N entries, or one for all rows): [[(a, b)]] per row. GIL released.
         """
+    def hands_clear(self, q12: typing.Any, held: HeldParts | None = None, *, clearance: typing.SupportsFloat | typing.SupportsIndex) -> bool:
+        """
+        Whether every hand and held part keeps at least clearance m from every object it does
+        not hold (pairs the matrix allows excepted).
+        """
     def is_valid(self, q12: typing.Any, held: HeldParts | None = None) -> bool:
         """
         Is q12 (12,) rad collision-free, with the hands and parts of `held` (HeldParts)?
@@ -1536,7 +1541,7 @@ def path_length(path: typing.Any) -> float:
     """
     Sum of the 12-D segment lengths (rad) of a path (N, 12).
     """
-def plan_assembly_motion(model: RobotModel, ik_right: IkSolver | None, ik_left: IkSolver | None, validators: collections.abc.Mapping[str, StateValidator], *, q_home: typing.Any, q_pregrasp: typing.Any, q_grasp: typing.Any, q_preassembly: typing.Any, q_assembly: typing.Any, parts: tuple[str | None, str | None], gripper_open: typing.Any, gripper_closed: typing.Any, q_lift: typing.Any = None, termination: Termination | None = None, planner: str = 'rrt', seed: typing.SupportsInt | typing.SupportsIndex = 0, range: typing.SupportsFloat | typing.SupportsIndex = 0.0, goal_bias: typing.SupportsFloat | typing.SupportsIndex = 0.3, shortcut_attempts: typing.SupportsInt | typing.SupportsIndex = 500, segment_time_budget: typing.SupportsFloat | typing.SupportsIndex = 5.0, resolution: typing.SupportsFloat | typing.SupportsIndex = 0.02, velocity_scale: typing.SupportsFloat | typing.SupportsIndex = 1.0, acceleration_limits: typing.Any = ..., dt: typing.SupportsFloat | typing.SupportsIndex = 0.01, gripper_time: typing.SupportsFloat | typing.SupportsIndex = 0.5, line_step: typing.SupportsFloat | typing.SupportsIndex = 0.005, lift_height: typing.SupportsFloat | typing.SupportsIndex = 0.05, release: bool = False, retreat_distance: typing.SupportsFloat | typing.SupportsIndex = 0.05, cycle_release: bool = False, cycle_place: bool = False, cycle_home: bool = False, insert_arm: str = 'left', T_tcp_product: typing.Any = None, place_candidates: collections.abc.Sequence[tuple[typing.Any, StateValidator]] = [], preplace_height: typing.SupportsFloat | typing.SupportsIndex = 0.05, release_width: typing.SupportsFloat | typing.SupportsIndex | None = None) -> AssemblyMotionResult:
+def plan_assembly_motion(model: RobotModel, ik_right: IkSolver | None, ik_left: IkSolver | None, validators: collections.abc.Mapping[str, StateValidator], *, q_home: typing.Any, q_pregrasp: typing.Any, q_grasp: typing.Any, q_preassembly: typing.Any, q_assembly: typing.Any, parts: tuple[str | None, str | None], gripper_open: typing.Any, gripper_closed: typing.Any, q_lift: typing.Any = None, termination: Termination | None = None, planner: str = 'rrt', seed: typing.SupportsInt | typing.SupportsIndex = 0, range: typing.SupportsFloat | typing.SupportsIndex = 0.0, goal_bias: typing.SupportsFloat | typing.SupportsIndex = 0.3, shortcut_attempts: typing.SupportsInt | typing.SupportsIndex = 500, segment_time_budget: typing.SupportsFloat | typing.SupportsIndex = 5.0, resolution: typing.SupportsFloat | typing.SupportsIndex = 0.02, velocity_scale: typing.SupportsFloat | typing.SupportsIndex = 1.0, acceleration_limits: typing.Any = ..., dt: typing.SupportsFloat | typing.SupportsIndex = 0.01, gripper_time: typing.SupportsFloat | typing.SupportsIndex = 0.5, line_step: typing.SupportsFloat | typing.SupportsIndex = 0.005, lift_height: typing.SupportsFloat | typing.SupportsIndex = 0.05, release: bool = False, retreat_distance: typing.SupportsFloat | typing.SupportsIndex = 0.05, cycle_release: bool = False, cycle_place: bool = False, cycle_home: bool = False, insert_arm: str = 'left', T_tcp_product: typing.Any = None, place_candidates: collections.abc.Sequence[tuple[typing.Any, StateValidator]] = [], preplace_height: typing.SupportsFloat | typing.SupportsIndex = 0.05, release_width: typing.SupportsFloat | typing.SupportsIndex | None = None, clearance: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> AssemblyMotionResult:
     """
     The assembly motion of a search solution, GIL released: to_pregrasp (12-D plan),
     approach (lines), close, lift (lines), transfer (12-D plan), insert (lines), and with
@@ -1554,7 +1559,8 @@ def plan_assembly_motion(model: RobotModel, ik_right: IkSolver | None, ik_left: 
     T_tcp_product (4, 4) in the placing TCP's frame, preplace_height m above; release_width
     m: how far the inserting hand opens (None: gripper_open); cycle_home:
     to_home. Validators: retreat_insert, to_preplace, place_down (or to_home without
-    place) in `validators`.
+    place) in `validators`. clearance m: the 12-D segments keep the hands and held parts
+    that far off the parts they do not hold where start and goal allow (0: none).
     """
 def read_hand_json(path: str) -> HandDescription:
     """

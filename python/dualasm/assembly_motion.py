@@ -45,6 +45,10 @@ class AssemblyMotionTask:
     shortcut_attempts: int = 500
     segment_time_budget: float = 5.0  # s, per 12-D segment (a child of the call's termination)
     resolution: float = 0.02  # rad
+    #: m, the 12-D segments keep the hands and held parts this far off the parts they do not
+    #: hold where start and goal allow (0: none): a collision thinner than the checks' spacing
+    #: then cannot hide between checked states.
+    clearance: float = 0.0
     acceleration_limit: float = 2.0  # rad/s²
     velocity_scale: float = 1.0
     dt: float = 0.01  # s, trajectory sampling
@@ -295,6 +299,7 @@ def plan_assembly_motion(
         lift_height=float(task.lift_height),
         release=bool(task.release),
         retreat_distance=float(task.retreat_distance),
+        clearance=float(task.clearance),
         **cycle_args,
     )
     placed = None

@@ -721,6 +721,9 @@ def _motion(task: Task, world: World, solution, termination=None, product=None):
         # 0.005 rad per joint between checked states moves the hand at most ~3 mm at full
         # reach: the 2 cm default can step over a finger grazing a part.
         resolution=0.005,
+        # A 12-D segment whose timed samples graze a part between the checked states (a
+        # collision thinner than 0.005 rad) is planned again 1.5 mm off the free parts.
+        clearance=0.0015,
         cycle=_cycle(task, world, solution, product),
     )
     return plan_assembly_motion(mtask, keyframes(task, solution), termination=termination)

@@ -223,6 +223,13 @@ class Scene:
         c = self._scene.min_distance(q12, self._held(held, jaw_width))
         return c.distance, (c.a, c.b)
 
+    def hands_clear(self, q12, held=None, *, clearance: float, jaw_width=None) -> bool:
+        """Whether at q12 (12,) rad every hand and held part keeps at least ``clearance`` m
+        from every object it does not hold (the margin the motion planner keeps, see
+        ``AssemblyMotionTask.clearance``). Not a validity check: :meth:`is_valid` is."""
+        self._require_robot()
+        return self._scene.hands_clear(q12, self._held(held, jaw_width), clearance=clearance)
+
     # ----------------------------------------------------------------- helpers
     def _require_robot(self) -> None:
         if self.robot is None:

@@ -104,6 +104,8 @@ class GraspsSpec:
     border_margin: float = 0.002  # m, contacts keep this far inside facets / off sharp edges
     spacing: float = 0.010  # m, no two contacts closer
     penetration_tol: float = 0.001  # m, how far the fingers may sink into the part
+    tip_margin: float = 0.0015  # m, the deepest contact this far short of the fingertips
+    pose_angle: float = 0.3927  # rad, grasps closer than this (and spacing) are one grasp
     max_grasps: int = 0  # keep the best N per part (0 = all)
     time_budget: float = 60.0  # s per part, when it is planned (not read from the DB)
 
@@ -236,6 +238,8 @@ _SCHEMA: dict[str, dict[str, str]] = {
         "border_margin": "length",
         "spacing": "length",
         "penetration_tol": "length",
+        "tip_margin": "length",
+        "pose_angle": "float",
         "max_grasps": "int",
         "time_budget": "float",
     },

@@ -367,3 +367,43 @@ def test_state_errors(planner_scene):
         planner_scene.allow("RARM_JOINT9_Link", "WAIST")
     with pytest.raises(InputError, match='"part" is already used'):
         planner_scene.add_object("part", part_mesh(), np.eye(4))
+
+
+# ------------------------------------------------------------------ hands_clear
+def fcl_hand_distance(hand, width, T_world_tcp, target, T_world_target) -> float:
+    """python-fcl's distance (m) from any piece of the hand to the target mesh."""
+    geoms = [fcl_bvh(p.vertices, p.faces) for p in hand.pieces]
+    obj = fcl.CollisionObject(fcl_bvh(target.vertices, target.faces), fcl_tf(T_world_target))
+    best = np.inf
+    for g, Tp in zip(geoms, hand.piece_poses(width)):
+        piece = fcl.CollisionObject(g, fcl_tf(T_world_tcp @ Tp))
+        r = fcl.DistanceResult()
+        best = min(best, fcl.distance(piece, obj, fcl.DistanceRequest(), r))
+    return best
+
+
+def test_hands_clear_agrees_with_python_fcl_distances(robot, hand):
+    """The clearance the motion planner keeps (Scene.hands_clear) against python-fcl's
+    hand-to-part distance: a part placed at known gaps from the right hand's fingers."""
+    q12 = robot.initial_pose.copy()
+    T_tcp = robot.fk("right", q12[:6])
+    box = trimesh.creation.box((0.02, 0.02, 0.02))
+    checked = 0
+    for gap in (0.0005, 0.001, 0.002, 0.004, 0.008):
+        s = Scene(robot, hand)
+        # The box ahead of the fingertips along the approach axis, its near face `gap` past
+        # the fingers' farthest point.
+        tips = max(float((hand.piece_poses(0.085)[i][:3, :3] @ p.vertices.T
+                          + hand.piece_poses(0.085)[i][:3, 3:4])[2].max())
+                   for i, p in enumerate(hand.pieces))  # fmt: skip
+        T_box = T_tcp @ pose((0, 0, tips + gap + 0.01))
+        s.add_object("box", box, T_box)
+        d = fcl_hand_distance(hand, 0.085, T_tcp, box, T_box)
+        if not s.is_valid(q12, jaw_width=0.085) or d < 1e-4:
+            continue
+        checked += 1
+        assert s.hands_clear(q12, clearance=0.8 * d, jaw_width=0.085), (gap, d)
+        assert not s.hands_clear(q12, clearance=1.25 * d, jaw_width=0.085), (gap, d)
+    assert checked >= 3
+    with pytest.raises(InputError, match="clearance"):
+        Scene(robot, hand).hands_clear(q12, clearance=-1.0)

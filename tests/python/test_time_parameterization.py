@@ -164,3 +164,36 @@ def test_motion_imports_neither_toppra_nor_scipy():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["False", "False"], out.stdout + out.stderr
+
+
+def rest_to_rest_seconds(a, b, vmax, amax) -> float:
+    """The analytic duration (s) of a → b from rest to rest on the straight line: a trapezoid
+    (or triangle) profile of the path parameter, limited by the slowest joint."""
+    d = np.abs(np.asarray(b) - np.asarray(a))
+    moving = d > 0
+    if not moving.any():
+        return 0.0
+    sv, sa = np.min(vmax[moving] / d[moving]), np.min(amax[moving] / d[moving])
+    if sv * sv / sa >= 1.0:  # never at full speed
+        return 2.0 * np.sqrt(1.0 / sa)
+    return sv / sa + 1.0 / sv
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_spline_timing_never_stalls(seed):
+    """A spline timing over twice as slow as stopping at every waypoint is a numerical
+    failure, not a motion (a gear-onto-shaft motion once came out at 1.85e6 s), and the
+    motion's timing is never slower than stopping at every waypoint: random paths with
+    near-cusps (a waypoint nudged towards its neighbour, as the shortcutter leaves them)."""
+    rng = np.random.default_rng(seed)
+    path = random_path(seed, 12)
+    for k in rng.choice(np.arange(2, 11), 3, replace=False):  # near-cusps
+        path[k] = path[k - 1] + rng.uniform(1e-7, 1e-4) * (path[k + 1] - path[k - 1])
+    vmax, amax = limits(seed)
+    at_rest = sum(rest_to_rest_seconds(a, b, vmax, amax) for a, b in zip(path, path[1:]))
+    spline = _core.time_optimal_trajectory(path, vmax, amax)
+    assert spline.status != _core.Status.success or spline.duration <= 2 * at_rest + 1.0
+    # The motion's timing takes the faster of the spline and the waypoints timed at rest.
+    r = _core.time_parameterize(path, vmax, amax)
+    assert r.status == _core.Status.success
+    assert r.duration <= at_rest + 1e-9

@@ -471,6 +471,18 @@ struct CollisionScene::Impl {
     return outer.mesh->contains(inverse_apply(T_outer, T_inner * inner.probe));
   }
 
+  /// Whether shapes a and b (world centres ca, cb) come closer than d > 0 m: spheres, then
+  /// a's box grown by d (it holds every point within d of a) against b's, then FCL's distance.
+  bool within(const Shape& a, const Eigen::Isometry3d& Ta, const Eigen::Vector3d& ca,
+              const Shape& b, const Eigen::Isometry3d& Tb, const Eigen::Vector3d& cb,
+              double d) const {
+    const double reach = a.radius + b.radius + d;
+    if ((ca - cb).squaredNorm() > reach * reach) return false;
+    if (!obb_overlap(Ta.linear(), ca, a.bb_half.array() + d, Tb.linear(), cb, b.bb_half))
+      return false;
+    return distance(a, Ta, b, Tb, d) < d;
+  }
+
   double distance(const Shape& a, const Eigen::Isometry3d& Ta, const Shape& b,
                   const Eigen::Isometry3d& Tb, double best) const {
     const double lower = (Ta * a.center - Tb * b.center).norm() - a.radius - b.radius;
@@ -478,6 +490,9 @@ struct CollisionScene::Impl {
     if (collide(a, Ta, b, Tb)) return 0.0;
     fcl::DistanceRequestd request;
     fcl::DistanceResultd result;
+    // FCL keeps a result's distance as the best so far: seeded with `best`, its traversal
+    // prunes every volume pair at least that far apart, so it answers "closer than best?".
+    if (std::isfinite(best)) result.min_distance = best;
     fcl::distance(a.geom.get(), Ta, b.geom.get(), Tb, request, result);
     return std::min(best, std::max(0.0, result.min_distance));
   }
@@ -951,6 +966,29 @@ Clearance CollisionScene::min_distance(const Vector12& q12, const HeldParts& hel
     return true;
   });
   return best;
+}
+
+bool CollisionScene::hands_clear(const Vector12& q12, const HeldParts& held,
+                                 double clearance) const {
+  if (!(clearance > 0)) return true;
+  thread_local Impl::Scratch scratch;
+  const Impl::Posed posed = impl_->pose_state(q12, held, scratch);
+  const auto is_held = [&](int body) {
+    return body == posed.held_body[0] || body == posed.held_body[1];
+  };
+  const auto guarded = [&](int body) {
+    return impl_->bodies[static_cast<std::size_t>(body)].kind == BodyKind::Hand || is_held(body);
+  };
+  const auto free_object = [&](int body) {
+    return impl_->bodies[static_cast<std::size_t>(body)].kind == BodyKind::Object && !is_held(body);
+  };
+  return impl_->for_each_state_pair(posed, scratch, false, [&](int sa, int sb) {
+    const auto ia = static_cast<std::size_t>(sa), ib = static_cast<std::size_t>(sb);
+    const int a = impl_->shapes[ia].body, b = impl_->shapes[ib].body;
+    if (!((guarded(a) && free_object(b)) || (guarded(b) && free_object(a)))) return true;
+    return !impl_->within(impl_->shapes[ia], scratch.pose[ia], scratch.center[ia],
+                          impl_->shapes[ib], scratch.pose[ib], scratch.center[ib], clearance);
+  });
 }
 
 }  // namespace dualasm

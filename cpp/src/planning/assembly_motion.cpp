@@ -3,10 +3,12 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <string>
 
 #include "dualasm/core/errors.h"
 #include "dualasm/kinematics/robot_model.h"
+#include "dualasm/planning/scene_validator.h"
 
 namespace dualasm {
 namespace {
@@ -113,6 +115,9 @@ void check_inputs(const AssemblyMotionProblem& p, const AssemblyMotionOptions& o
   if (!(o.retreat_distance >= 0) || !std::isfinite(o.retreat_distance))
     throw InputError("retreat_distance must be ≥ 0 m, got " + std::to_string(o.retreat_distance));
   check_resolution(o.resolution, "resolution");
+  if (!(o.clearance >= 0) || !std::isfinite(o.clearance))
+    throw InputError("clearance must be a finite distance >= 0 m, got " +
+                     std::to_string(o.clearance));
 }
 
 /// Builds the segments in order; every step returns false once a segment failed.
@@ -136,18 +141,24 @@ class Sequence {
   /// A 12-D plan from a to b; the k-th such segment plans with seed + k.
   bool plan(SegmentName name, const Vector12& a, const Vector12& b, const Eigen::Vector2d& width,
             const std::array<std::string, 2>& held, const StateValidator* own = nullptr) {
-    const StateValidator& v = own ? *own : validator(name);
+    const StateValidator& plain = own ? *own : validator(name);
     MotionPlannerOptions po = planner_;
     po.seed = planner_.seed + plans_++;
-    const MotionPlanResult r =
-        MotionPlanner(model_, v).plan(a, b, po, termination_.within(o_.segment_time_budget));
-    MotionSegment s = segment(name, SegmentKind::Plan, r.status, r.message, width, held);
-    s.colliding_pairs = r.colliding_pairs;
-    s.path = r.path;
-    s.raw_length = r.raw_length;
-    s.length = r.length;
-    s.planning_time = r.total_time;
-    return add(std::move(s), &v);
+    MotionSegment s = planned(name, a, b, width, held, plain, po);
+    if (s.status != Status::Success || samples_valid(s, plain)) return add(std::move(s), &plain);
+    // The timed samples graze a part between the planner's checked states (a collision
+    // thinner than their spacing): planned again `clearance` off the parts, where the start
+    // and goal allow it. Only then: the distance queries cost several times the checks.
+    const auto* scene_v = dynamic_cast<const SceneValidator*>(&plain);
+    std::optional<ClearanceValidator> clear;
+    if (o_.clearance > 0 && scene_v) clear.emplace(*scene_v, o_.clearance);
+    if (!clear || !clear->is_valid(a) || !clear->is_valid(b) || termination_.should_stop())
+      return grazed(std::move(s), plain);
+    const double first_time = s.planning_time;
+    s = planned(name, a, b, width, held, *clear, po);
+    s.planning_time += first_time;
+    if (s.status != Status::Success) return add(std::move(s), &plain);
+    return samples_valid(s, plain) ? add(std::move(s), &plain) : grazed(std::move(s), plain);
   }
 
   /// Straight TCP lines from a to the goal poses.
@@ -232,14 +243,57 @@ class Sequence {
     return s;
   }
 
+  /// A 12-D segment planned from a to b with validator v (not yet timed).
+  MotionSegment planned(SegmentName name, const Vector12& a, const Vector12& b,
+                        const Eigen::Vector2d& width, const std::array<std::string, 2>& held,
+                        const StateValidator& v, const MotionPlannerOptions& po) const {
+    const MotionPlanResult r =
+        MotionPlanner(model_, v).plan(a, b, po, termination_.within(o_.segment_time_budget));
+    MotionSegment s = segment(name, SegmentKind::Plan, r.status, r.message, width, held);
+    s.colliding_pairs = r.colliding_pairs;
+    s.path = r.path;
+    s.raw_length = r.raw_length;
+    s.length = r.length;
+    s.planning_time = r.total_time;
+    return s;
+  }
+
+  /// Times the segment (its spline checked against v) and re-checks what a dense re-check of
+  /// the trajectory visits: every timed sample, and the motion between them at half the
+  /// resolution. Invalid: the first state found that fails.
+  PathCheck time_and_check(MotionSegment& s, const StateValidator& v) const {
+    SplineCheck check;
+    check.validator = &v;
+    check.resolution = o_.resolution;
+    s.timing = time_parameterize(to_rows(s.path), timing_, check);
+    JointPath samples(static_cast<std::size_t>(s.timing.q.rows()));
+    for (Eigen::Index k = 0; k < s.timing.q.rows(); ++k) samples[k] = s.timing.q.row(k).transpose();
+    return check_path(v, samples, o_.resolution / 2);
+  }
+  bool samples_valid(MotionSegment& s, const StateValidator& v) const {
+    last_check_ = time_and_check(s, v);
+    return last_check_.valid;
+  }
+
+  /// A planned segment whose timed samples collide: a failed segment naming the bodies.
+  bool grazed(MotionSegment s, const StateValidator& v) {
+    s.status = Status::Infeasible;
+    s.message = "the timed motion collides between the planner's checked states";
+    s.colliding_pairs = v.describe_collision(last_check_.q);
+    s.timing = TimedPath{};
+    return add(std::move(s), &v);
+  }
+
   /// Times a solved segment (its spline checked against the segment's validator).
   bool add(MotionSegment s, const StateValidator* v) {
     const bool ok = s.status == Status::Success;
     if (ok) {
-      SplineCheck check;
-      check.validator = v;
-      check.resolution = o_.resolution;
-      s.timing = time_parameterize(to_rows(s.path), timing_, check);
+      if (s.timing.t.size() == 0) {  // not yet timed (plan() times its segments itself)
+        SplineCheck check;
+        check.validator = v;
+        check.resolution = o_.resolution;
+        s.timing = time_parameterize(to_rows(s.path), timing_, check);
+      }
       s.gripper = s.width.transpose().replicate(s.timing.t.size(), 1);
     } else {
       s.gripper.resize(0, 2);
@@ -285,6 +339,7 @@ class Sequence {
   MotionPlannerOptions planner_;
   StraightLineOptions line_;
   std::uint64_t plans_ = 0;
+  mutable PathCheck last_check_;  ///< samples_valid's last answer (grazed names its state)
   std::vector<MotionSegment> segments_;
 };
 

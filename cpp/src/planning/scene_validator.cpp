@@ -1,6 +1,8 @@
 #include "dualasm/planning/scene_validator.h"
 
 #include <algorithm>
+#include <cmath>
+#include <string>
 
 #include "dualasm/core/errors.h"
 
@@ -38,6 +40,21 @@ std::vector<CollisionPair> SceneValidator::describe_collision(const Vector12& q)
   for (auto& p : scene_.colliding_pairs(q, held_))
     if (!is_allowed(p)) out.push_back(std::move(p));
   return out;
+}
+
+ClearanceValidator::ClearanceValidator(const SceneValidator& inner, double clearance)
+    : inner_(inner), clearance_(clearance) {
+  if (!(clearance >= 0) || !std::isfinite(clearance))
+    throw InputError("clearance must be a finite distance >= 0 m, got " +
+                     std::to_string(clearance));
+}
+
+bool ClearanceValidator::is_valid(const Vector12& q) const {
+  return inner_.is_valid(q) && inner_.scene().hands_clear(q, inner_.held(), clearance_);
+}
+
+std::vector<CollisionPair> ClearanceValidator::describe_collision(const Vector12& q) const {
+  return inner_.describe_collision(q);
 }
 
 }  // namespace dualasm

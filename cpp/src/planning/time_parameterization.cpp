@@ -386,6 +386,49 @@ TimedPath at_rest(const Eigen::MatrixXd& waypoints) {
 
 }  // namespace
 
+namespace {
+
+/// The rest-to-rest profile of the straight line a → b: path speed and acceleration limits
+/// sv (1/s), sa (1/s²) of s in [0, 1], acceleration time and total time (s); sv infinite
+/// when a == b.
+struct LineProfile {
+  double sv = std::numeric_limits<double>::infinity(), sa = sv, t_acc = 0.0, t_total = 0.0;
+};
+
+LineProfile line_profile(const Eigen::VectorXd& d, const TimeParameterizationOptions& o) {
+  LineProfile p;
+  for (Eigen::Index j = 0; j < d.size(); ++j) {
+    if (std::abs(d[j]) == 0) continue;
+    p.sv = std::min(p.sv, o.velocity_limits[j] / std::abs(d[j]));
+    p.sa = std::min(p.sa, o.acceleration_limits[j] / std::abs(d[j]));
+  }
+  if (!std::isfinite(p.sv)) return p;
+  p.t_acc = p.sv / p.sa;
+  if (p.sa * p.t_acc * p.t_acc >= 1.0) {  // triangular: full speed is never reached
+    p.t_acc = std::sqrt(1.0 / p.sa);
+    p.sv = p.sa * p.t_acc;
+    p.t_total = 2 * p.t_acc;
+  } else {
+    p.t_total = 2 * p.t_acc + (1.0 - p.sa * p.t_acc * p.t_acc) / p.sv;
+  }
+  return p;
+}
+
+std::string stall_message(double seconds) {
+  return "the spline's timing stalls (" + std::to_string(seconds) +
+         " s, over twice the waypoints' timed at rest: a near-cusp)";
+}
+
+/// s: the duration of the waypoints timed exactly, at rest at every waypoint.
+double polyline_duration(const Eigen::MatrixXd& w, const TimeParameterizationOptions& o) {
+  double t = 0.0;
+  for (Eigen::Index i = 0; i + 1 < w.rows(); ++i)
+    t += line_profile((w.row(i + 1) - w.row(i)).transpose(), o).t_total;
+  return t;
+}
+
+}  // namespace
+
 TimedPath time_optimal_trajectory(const Eigen::MatrixXd& waypoints,
                                   const TimeParameterizationOptions& options) {
   check_inputs(waypoints, options);
@@ -406,6 +449,14 @@ TimedPath time_optimal_trajectory(const Eigen::MatrixXd& waypoints,
     out.message = "the path speed vanishes between grid points (numerical failure)";
     return out;
   }
+  // Stopping at every waypoint bounds a sound timing: one far slower has nearly stopped
+  // between grid points or been slowed down whole (a near-cusp of the spline): a numerical
+  // failure, not a motion.
+  const double stall = 2.0 * polyline_duration(waypoints, options) + 1.0;
+  if (timing.t[p.stages] > stall) {
+    out.message = stall_message(timing.t[p.stages]);
+    return out;
+  }
   sample(spline, p, timing, options.dt, out);
   // Exact end points at rest, as the spline's ends are (up to round-off).
   out.q.row(0) = waypoints.row(0);
@@ -413,6 +464,10 @@ TimedPath time_optimal_trajectory(const Eigen::MatrixXd& waypoints,
   out.qd.row(0).setZero();
   out.qd.row(out.qd.rows() - 1).setZero();
   enforce_limits(options, out);
+  if (out.duration() > stall) {
+    out.message = stall_message(out.duration());
+    return out;
+  }
   out.status = Status::Success;
   return out;
 }
@@ -426,22 +481,10 @@ TimedPath rest_to_rest(const Eigen::VectorXd& a, const Eigen::VectorXd& b,
     throw InputError("rest_to_rest: b must be finite with as many joints as a (" +
                      std::to_string(a.size()) + ")");
   const Eigen::VectorXd d = b - a;
-  // Limits of the path parameter s in [0, 1]: speed sv (1/s), acceleration sa (1/s²).
-  double sv = std::numeric_limits<double>::infinity(), sa = sv;
-  for (Eigen::Index j = 0; j < d.size(); ++j) {
-    if (std::abs(d[j]) == 0) continue;
-    sv = std::min(sv, o.velocity_limits[j] / std::abs(d[j]));
-    sa = std::min(sa, o.acceleration_limits[j] / std::abs(d[j]));
-  }
-  if (!std::isfinite(sv)) return at_rest(a.transpose());
-  double t_acc = sv / sa, t_total;
-  if (sa * t_acc * t_acc >= 1.0) {  // triangular: full speed is never reached
-    t_acc = std::sqrt(1.0 / sa);
-    sv = sa * t_acc;
-    t_total = 2 * t_acc;
-  } else {
-    t_total = 2 * t_acc + (1.0 - sa * t_acc * t_acc) / sv;
-  }
+  const LineProfile profile = line_profile(d, o);
+  if (!std::isfinite(profile.sv)) return at_rest(a.transpose());
+  const double sv = profile.sv, sa = profile.sa, t_acc = profile.t_acc;
+  const double t_total = profile.t_total;
   const double steps = std::ceil(t_total / o.dt);
   if (!(steps < 1e7))
     throw InputError("dt = " + std::to_string(o.dt) + " s gives over 1e7 samples over " +
@@ -560,16 +603,19 @@ TimedPath time_parameterize(const Eigen::MatrixXd& waypoints,
   if (w.rows() == 1) return at_rest(w);
   if (w.rows() == 2) return rest_to_rest(w.row(0).transpose(), w.row(1).transpose(), options);
   TimedPath spline = time_optimal_trajectory(w, options);
-  if (spline.status == Status::Success && spline_passes(spline, w, check)) return spline;
+  // Stopping at every waypoint is the fallback, so a spline that is slower still is no gain.
+  const bool faster = spline.duration() <= polyline_duration(w, options);
+  if (spline.status == Status::Success && faster && spline_passes(spline, w, check)) return spline;
   // The spline left the checked path (or TOPP-RA failed): time the polyline exactly.
   std::vector<TimedPath> parts;
   for (Eigen::Index i = 0; i + 1 < w.rows(); ++i)
     parts.push_back(rest_to_rest(w.row(i).transpose(), w.row(i + 1).transpose(), options));
   TimedPath out = concatenate(parts);
   out.grid_points = spline.grid_points;
-  out.message = spline.status == Status::Success
-                    ? "the spline leaves the checked path: timed exactly"
-                    : "TOPP-RA found no timing (" + spline.message + "): timed exactly";
+  out.message = spline.status != Status::Success
+                    ? "TOPP-RA found no timing (" + spline.message + "): timed exactly"
+                : !faster ? "the spline is slower than the waypoints timed at rest: timed exactly"
+                          : "the spline leaves the checked path: timed exactly";
   return out;
 }
 

@@ -170,6 +170,10 @@ class CollisionScene {
       int workers = 1) const;
   /// The smallest distance (m) between any checked pair, and which pair.
   Clearance min_distance(const Vector12& q12, const HeldParts& held = {}) const;
+  /// Whether every hand and held part keeps at least `clearance` m from every object that is
+  /// not held (a pair the matrix allows excepted). Not a validity check (is_valid is): it
+  /// costs a distance query only where bounding spheres come within `clearance`.
+  bool hands_clear(const Vector12& q12, const HeldParts& held, double clearance) const;
 
   struct Impl;
 

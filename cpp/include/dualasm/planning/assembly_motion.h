@@ -116,7 +116,11 @@ struct AssemblyMotionOptions {
   /// The straight lines' settings (step, ...); their resolution is replaced by `resolution`.
   StraightLineOptions line;
   double segment_time_budget = kDefaultMotionBudget;  ///< s per 12-D segment (a child budget)
-  double resolution = 0.02;     ///< rad, collision checks of every segment and timed spline
+  double resolution = 0.02;  ///< rad, collision checks of every segment and timed spline
+  /// m the 12-D segments keep the hands and held parts off the parts they do not hold, where
+  /// start and goal allow (ClearanceValidator; a segment that fails so is planned without).
+  /// 0 = none.
+  double clearance = 0.0;
   double velocity_scale = 1.0;  ///< times the URDF velocity limits, (0, 1]
   Vector12 acceleration_limits = Vector12::Constant(2.0);  ///< rad/s², > 0
   double dt = 0.01;                                        ///< s, sampling period

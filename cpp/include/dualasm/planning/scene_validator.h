@@ -23,6 +23,7 @@ class SceneValidator : public StateValidator {
   /// CollisionScene::colliding_pairs(q, held) without the allowed pairs.
   std::vector<CollisionPair> describe_collision(const Vector12& q) const override;
 
+  const CollisionScene& scene() const { return scene_; }
   const HeldParts& held() const { return held_; }
   const std::vector<CollisionPair>& allowed() const { return allowed_; }
 
@@ -31,6 +32,26 @@ class SceneValidator : public StateValidator {
   const CollisionScene& scene_;
   HeldParts held_;
   std::vector<CollisionPair> allowed_;
+};
+
+/// A SceneValidator that also keeps the hands and held parts `clearance` m from the objects
+/// they do not hold (CollisionScene::hands_clear). Discrete checks step over a collision
+/// thinner than their spacing; a free-space plan kept that far off the parts lets its checked
+/// states stand for the motion between them.
+class ClearanceValidator : public StateValidator {
+ public:
+  /// Keeps a reference: `inner` must outlive this validator. Throws InputError unless
+  /// clearance ≥ 0 m and finite.
+  ClearanceValidator(const SceneValidator& inner, double clearance);
+
+  bool is_valid(const Vector12& q) const override;
+  /// The inner validator's colliding pairs; a state that only comes too close names none.
+  std::vector<CollisionPair> describe_collision(const Vector12& q) const override;
+  double clearance() const { return clearance_; }
+
+ private:
+  const SceneValidator& inner_;
+  double clearance_;
 };
 
 }  // namespace dualasm

@@ -39,9 +39,15 @@ def test_defaults_are_the_grasp_planners_defaults(tmp_path):
 
 
 def test_settings_and_seed_reach_the_grasp_planner(tmp_path):
-    task = task_with(tmp_path, "friction = 0.3\ndepth_steps = 2\nspacing = 0.008", seed=7)
+    task = task_with(
+        tmp_path,
+        "friction = 0.3\ndepth_steps = 2\nspacing = 0.008\ntip_margin = 0.003\npose_angle = 0.2",
+        seed=7,
+    )
     s = task.grasps.settings(task.seed)
     assert (s.friction, s.depth_steps, s.spacing, s.seed) == (0.3, 2, 0.008, 7)
+    assert (s.tip_margin, s.pose_angle) == (0.003, 0.2)
+    assert s.sha256 != task_with(tmp_path).grasps.settings(7).sha256
 
 
 @pytest.mark.parametrize(
@@ -51,6 +57,8 @@ def test_settings_and_seed_reach_the_grasp_planner(tmp_path):
         ("friction = nan", "grasps.friction", "finite"),
         ("spacing = -0.01", "grasps.spacing", ">= 0"),
         ("penetration_tol = -1e-3", "grasps.penetration_tol", ">= 0"),
+        ("tip_margin = -1e-3", "grasps.tip_margin", ">= 0"),
+        ("pose_angle = 4", "grasps.pose_angle", "in \\[0, pi\\] rad"),
         ("depth_steps = 0", "grasps.depth_steps", "1..100"),
         ("depth_steps = 2.5", "grasps.depth_steps", "integer"),
         ("max_grasps = -1", "grasps.max_grasps", "0.."),

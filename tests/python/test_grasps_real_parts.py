@@ -414,3 +414,30 @@ def test_cone_pinches_are_at_the_friction_cone_border_and_not_accepted(hand):
     grippy = plan_grasps(cone, hand=hand, settings=GraspPlannerSettings(friction=1.5))
     assert len(grippy) > 0
     check_grasps_independently(cone, grippy, hand)
+
+
+def test_overlapping_shells_are_grasped_like_their_union(hand):
+    """A cross of two boxes exported as two overlapping closed shells (as convex
+    decompositions like pybullet's VHACD meshes are): the faces inside the other box are
+    inside the part, so no contact is sampled there and no ray exits there. Every contact
+    lies on the outside (0.5 mm out along its face normal the point is inside neither box:
+    an analytic test), and the shells get as many grasps as their boolean union, within 10 %."""
+    a = trimesh.creation.box((0.060, 0.020, 0.020)).subdivide().subdivide()
+    b = trimesh.creation.box((0.020, 0.060, 0.020)).subdivide().subdivide()
+    cross = trimesh.util.concatenate([a, b])  # two shells, the centre cube in both
+    assert len(cross.split(only_watertight=False)) == 2
+    gs = plan_grasps(cross, hand=hand, name="cross")
+    pts = gs.contacts.reshape(-1, 3)
+    _, _, tri = trimesh.proximity.closest_point(cross, pts)
+    probe = pts + 5e-4 * cross.face_normals[tri]
+
+    def inside(half):
+        return (np.abs(probe) < np.asarray(half) - 1e-9).all(axis=1)
+
+    assert not (inside((0.030, 0.010, 0.010)) | inside((0.010, 0.030, 0.010))).any()
+    assert gs.stats["faces_interior"] > 0
+    check_grasps_independently(cross, gs, hand)
+    union = trimesh.boolean.union([a, b], engine="manifold")
+    assert len(union.split(only_watertight=False)) == 1
+    one = plan_grasps(union, hand=hand, name="cross-union")
+    assert len(gs) >= 0.9 * len(one) > 0, (len(gs), len(one))

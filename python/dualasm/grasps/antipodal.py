@@ -106,12 +106,63 @@ def sample_surface(mesh, faces: np.ndarray, n: int, rng: np.random.Generator):
     return np.einsum("ni,nij->nj", bary, tris[pick]), pick
 
 
-def first_exit(mesh, origins: np.ndarray, directions: np.ndarray):
+#: m: a surface point is on the part's outside when the point this far out along its normal
+#: lies in no other shell of the mesh (see :func:`interior_faces`).
+OUTSIDE_PROBE = 1e-4
+
+
+def shells(mesh) -> list[np.ndarray]:
+    """The face indices of each connected shell of ``mesh`` (one array for a single body)."""
+    import trimesh
+
+    n = len(mesh.faces)
+    if n == 0:
+        return []
+    parts = trimesh.graph.connected_components(mesh.face_adjacency, nodes=np.arange(n))
+    return [np.sort(np.asarray(p, dtype=np.int64)) for p in parts]
+
+
+def inside_other_shell(mesh, points: np.ndarray, faces: np.ndarray, normals: np.ndarray):
+    """Mask (M,): points (M, 3) on ``faces`` (M,) of ``mesh`` whose probe, OUTSIDE_PROBE out
+    along ``normals`` (M, 3), lies inside a closed shell other than their own: a point on a
+    face inside the solid, where shells overlap (convex decompositions such as pybullet's
+    VHACD meshes, parts exported as touching bodies). All False for a single shell."""
+    groups = shells(mesh)
+    out = np.zeros(len(points), dtype=bool)
+    if len(groups) < 2 or len(points) == 0:
+        return out
+    owner = np.empty(len(mesh.faces), dtype=np.int64)
+    for k, g in enumerate(groups):
+        owner[g] = k
+    probe = points + OUTSIDE_PROBE * normals
+    for k, g in enumerate(groups):
+        body = mesh.submesh([g], append=True)
+        if not body.is_watertight:
+            continue
+        other = owner[faces] != k
+        if other.any():
+            out[other] |= np.asarray(body.contains(probe[other]), dtype=bool)
+    return out
+
+
+def interior_faces(mesh) -> np.ndarray:
+    """Mask (F,): the faces of ``mesh`` whose centre lies inside another shell (see
+    :func:`inside_other_shell`): contacts there would sit inside the part."""
+    fn = np.asarray(mesh.face_normals, dtype=np.float64)
+    centres = np.asarray(mesh.triangles_center, dtype=np.float64)
+    return inside_other_shell(mesh, centres, np.arange(len(mesh.faces)), fn)
+
+
+def first_exit(mesh, origins: np.ndarray, directions: np.ndarray, skip=None):
     """For rays ``origins`` (M, 3) + t ``directions`` (M, 3, unit) starting on the surface
     of ``mesh``: the nearest triangle (M,) (-1 for none) with t > 0 whose normal faces along
-    the ray (where the ray leaves the solid), and that t (M,) m (NaN for none)."""
+    the ray (where the ray leaves the solid), and that t (M,) m (NaN for none). ``skip``
+    (F,) bool: faces never taken (those inside the solid, :func:`interior_faces`)."""
     tris = np.asarray(mesh.triangles, dtype=np.float64)
     fn = np.asarray(mesh.face_normals, dtype=np.float64)
+    if skip is not None and np.any(skip):
+        fn = fn.copy()
+        fn[np.asarray(skip, dtype=bool)] = 0.0  # no face "faces along the ray"
     m = len(origins)
     out_f = np.full(m, -1, dtype=np.int64)
     out_t = np.full(m, np.nan)
@@ -177,12 +228,14 @@ def antipodal_contacts(
     min_width: float,
     max_width: float,
     stats: dict,
+    interior: np.ndarray | None = None,
 ) -> dict:
     """Antipodal contact pairs with ``p`` sampled on ``faces`` (see the module doc): at
     most ``n_samples`` points, :data:`DENSITY` per ``(spacing / 2)^2`` of their area.
 
     ``edges`` (S, 2, 3): the segments (:func:`sharp_edges`) both contacts keep
-    ``edge_margin`` m from. Returns a dict of arrays (C, ...): ``p`` on the sampled side
+    ``edge_margin`` m from. ``interior`` (F,) bool (:func:`interior_faces`): faces inside
+    the solid, where no contact is sampled and no ray exits. Returns a dict of arrays (C, ...): ``p`` on the sampled side
     (the +y finger), ``q`` the ray's exit, ``y`` = ``n_p`` the closing line (from q to p),
     ``width`` = |p - q|, ``n_p`` / ``n_q`` the outward face normals, ``face_p`` / ``face_q``
     the faces. ``stats`` gets the counts ``antipodal_samples``, ``antipodal_near_edge``,
@@ -193,6 +246,8 @@ def antipodal_contacts(
     """
     fn = np.asarray(mesh.face_normals, dtype=np.float64)
     faces = np.asarray(faces, dtype=np.int64)
+    if interior is not None:
+        faces = faces[~np.asarray(interior, dtype=bool)[faces]]
     area = float(np.asarray(mesh.area_faces, dtype=np.float64)[faces].sum())
     if spacing > 0:
         n_samples = min(n_samples, int(np.ceil(DENSITY * area / (PRE_THIN * spacing) ** 2)))
@@ -209,7 +264,7 @@ def antipodal_contacts(
     stats["antipodal_lines"] = len(pts)
     n_p = fn[fp]
     y = tilted(n_p, TILT * np.arctan(friction), rng, LINES)
-    fq, t = first_exit(mesh, pts, -y)
+    fq, t = first_exit(mesh, pts, -y, skip=interior)
     exit_ = fq >= 0
     stats["antipodal_no_exit"] = int((~exit_).sum())
     pts, fp, n_p, fq, t, y = pts[exit_], fp[exit_], n_p[exit_], fq[exit_], t[exit_], y[exit_]

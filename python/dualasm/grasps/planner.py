@@ -57,7 +57,14 @@ import numpy as np
 
 from .._core import InputError, Termination
 from ..hand import Hand, HandPiece, as_hand
-from .antipodal import antipodal_contacts, cone_cos, sharp_edges
+from .antipodal import (
+    antipodal_contacts,
+    cone_cos,
+    inside_other_shell,
+    interior_faces,
+    sharp_edges,
+    shells,
+)
 from .facets import (
     Facets,
     cast_along,
@@ -100,7 +107,9 @@ class GraspPlannerSettings:
     ``border_margin`` off the edges whose faces' normals differ by more than
     ``acos(sharp_cos)`` (0.75: about 41 deg; a 16-sided pin's 22.5 deg edges are
     tessellation, a box's 90 deg edges are real). At most ``antipodal_samples`` points (0
-    turns the source off; 4 per ``(spacing / 4)^2`` of area) on the faces of the facets the
+    turns the source off; 4 per ``(spacing / 4)^2`` of area; on a fine mesh fewer, down to
+    1000, so that rays x triangles stay within RAY_BUDGET; none on faces inside another
+    shell of a mesh whose shells overlap) on the faces of the facets the
     facet method left without contacts and of the facets of curved surfaces (facets that
     meet a neighbour at an edge that is not sharp), each with three closing lines within
     half the friction cone of its normal, paired with the exits of those lines. Every
@@ -160,7 +169,7 @@ class GraspPlannerSettings:
     depth_steps: int = 3
     tip_margin: float = 0.0015
     friction: float = 0.5
-    antipodal_samples: int = 1000
+    antipodal_samples: int = 2000
     pose_angle: float = 0.3927
     pad_grid: int = 5
     w_area: float = 0.4
@@ -532,11 +541,19 @@ def _plan(part: Part, hand: Hand, s: GraspPlannerSettings, workers: int, done, t
     plain = np.setdiff1d(covered, curved_facets(mesh, facets, s.sharp_cos))
     source = np.flatnonzero(~np.isin(facets.labels, plain))
     a_stats: dict = {}
+    interior = interior_faces(mesh)  # overlapping shells: faces inside the solid
+    stats["faces_interior"] = int(interior.sum())
+    if len(c["p"]) and len(shells(mesh)) > 1:
+        inside = _contacts_inside(mesh, c)
+        stats["contacts_inside"] = int(inside.sum())
+        c = {k: v[~inside] for k, v in c.items()}
+        stats["contacts_facet"] = int(len(c["p"]))
     if s.antipodal_samples > 0 and len(source):
         a = antipodal_contacts(
-            mesh, source, s.antipodal_samples, rng, friction=s.friction, spacing=s.spacing,
+            mesh, source, _antipodal_budget(s, len(mesh.faces)), rng, friction=s.friction,
+            spacing=s.spacing,
             edge_margin=s.border_margin, edges=sharp_edges(mesh, s.sharp_cos),
-            min_width=hand.min_width, max_width=max_fit, stats=a_stats,
+            min_width=hand.min_width, max_width=max_fit, stats=a_stats, interior=interior,
         )  # fmt: skip
         a["fa"] = facets.labels[a.pop("face_p")]
         a["fb"] = facets.labels[a.pop("face_q")]
@@ -639,6 +656,30 @@ def _plan(part: Part, hand: Hand, s: GraspPlannerSettings, workers: int, done, t
         f"{n_open + n_closed} hit the part)",
         g,
     )
+
+
+#: Rays cast x triangles tested: the antipodal sampler's cost. Fine meshes get fewer samples
+#: (never under RAY_FLOOR), so a 20k-triangle part plans in about the time of a coarse one.
+RAY_BUDGET = 4_000_000
+RAY_FLOOR = 1000
+
+
+def _antipodal_budget(s: GraspPlannerSettings, n_faces: int) -> int:
+    """The antipodal sample count: ``antipodal_samples``, capped by RAY_BUDGET."""
+    cap = max(RAY_FLOOR, RAY_BUDGET // max(n_faces, 1))
+    return min(s.antipodal_samples, cap)
+
+
+def _contacts_inside(mesh, c: dict) -> np.ndarray:
+    """Mask of the facet contact pairs with a contact inside another shell of the mesh."""
+    import trimesh
+
+    def faces_of(points):
+        return trimesh.proximity.closest_point(mesh, points)[2]
+
+    p_in = inside_other_shell(mesh, c["p"], faces_of(c["p"]), c["n_p"])
+    q_in = inside_other_shell(mesh, c["q"], faces_of(c["q"]), c["n_q"])
+    return p_in | q_in
 
 
 def curved_facets(mesh, facets: Facets, sharp_cos: float) -> np.ndarray:

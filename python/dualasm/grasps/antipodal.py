@@ -236,7 +236,8 @@ def antipodal_contacts(
     ``edges`` (S, 2, 3): the segments (:func:`sharp_edges`) both contacts keep
     ``edge_margin`` m from. ``interior`` (F,) bool (:func:`interior_faces`): faces inside
     the solid, where no contact is sampled and no ray exits. Returns a dict of arrays
-    (C, ...): ``p`` on the sampled side (the +y finger), ``q`` the ray's exit, ``y`` = ``n_p`` the closing line (from q to p),
+    (C, ...): ``p`` on the sampled side (the +y finger), ``q`` the ray's exit, ``y`` =
+    ``n_p`` the closing line (from q to p),
     ``width`` = |p - q|, ``n_p`` / ``n_q`` the outward face normals, ``face_p`` / ``face_q``
     the faces. ``stats`` gets the counts ``antipodal_samples``, ``antipodal_near_edge``,
     ``antipodal_thinned``, ``antipodal_no_exit``, ``antipodal_friction`` (exit normal

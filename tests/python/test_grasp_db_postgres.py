@@ -193,3 +193,24 @@ def test_env_var_selects_the_server(pg_url, monkeypatch, hand):
     dbmod.check_location(None)  # connects and checks: no error
     monkeypatch.setenv(dbmod.ENV_VAR, str(Path("/nonexistent-dir/g.sqlite")))
     assert dbmod.default_location() == Path("/nonexistent-dir/g.sqlite")
+
+
+def test_an_opener_that_lists_tables_as_another_commits_the_schema_opens_it(postgres):
+    """Openers of a new database race for its schema: one creates it in one transaction,
+    the others see all of it or none. An opener whose first table listing came just before
+    that commit, and a second listing just after, saw the schema's tables without its meta
+    table and refused the database as another application's (bench/batch.py, 8 processes
+    on a fresh database). Here the first listing is made to come before the commit."""
+    url = postgres.create_database("race")
+    PostgresGraspDB(url).close()  # the other opener, committed
+
+    class ListedTooEarly(PostgresGraspDB):
+        listings = 0
+
+        def _tables(self):
+            type(self).listings += 1
+            return [] if type(self).listings == 1 else super()._tables()
+
+    with ListedTooEarly(url) as db:
+        assert db.list() == []
+    assert ListedTooEarly.listings >= 2

@@ -178,8 +178,12 @@ class PostgresGraspDB(GraspDB):
         return dict(self._conn.execute("SELECT key, value FROM dualasm_meta").fetchall())
 
     def _check_foreign(self) -> None:
-        meta = self._meta()
-        tables = [t for t in self._tables() if not t.startswith("dualasm_")]  # ours: results
+        # One listing of the tables, then the meta table if it is in it: another opener
+        # creating the schema commits it whole, so a listing shows all of it or none (two
+        # listings could straddle its commit and show its tables without its meta).
+        listed = self._tables()
+        meta = self._meta() if "dualasm_meta" in listed else {}
+        tables = [t for t in listed if not t.startswith("dualasm_")]  # ours: results
         app_id = meta.get("application_id")
         if app_id == str(APPLICATION_ID):
             return

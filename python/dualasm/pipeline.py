@@ -248,7 +248,21 @@ def plan(
         failed.append(f"{_placement_name(placed, choice)}: {result_plan.message}")
     if choices != [{}]:
         _record_placements(result_plan, failed, len(choices))
+    if _regrasp_wanted(task, result_plan):
+        from .regrasp import plan_place_regrasp
+
+        # Only now, so that a direct plan costs nothing more: the last world tried (with
+        # automatic placements, its placement) is the one the part is moved in.
+        result_plan = plan_place_regrasp(task, result_plan.world, grasp_sets, result_plan,
+                                         progress, max_motion_attempts, termination)  # fmt: skip
     return result_plan
+
+
+def _regrasp_wanted(task: Task, result_plan: Plan) -> bool:
+    """Place-and-regrasp is tried when the task allows it and the direct plan is
+    infeasible (not stopped by a timeout or cancel)."""
+    spec = task.regrasp
+    return spec.enabled and "place" in spec.allow and result_plan.status is Status.infeasible
 
 
 def _check_place_xy(task: Task, world: World) -> None:
@@ -859,6 +873,11 @@ def verify(
       (the base part's pose) at its planned place pose and its lowest point at the table top,
       within ``tol_pos`` / ``tol_rot``. The parts stay mated after the insertion (their
       contact allowed) and may touch the table once the product is put down.
+    - with regrasps (``p.regrasps``): the regrasped part rides on the regrasping hand with
+      the regrasp's grasp (the contacts of picking it up and putting it down with the table
+      allowed), is taken where it lay, ends its regrasp at the planned put-down pose with
+      the hand open and its lowest point at the table top, and the direct motion picks it
+      up from there without a jump (tol_pos / tol_rot).
     """
     traj = p.trajectory
     problems = []
@@ -870,6 +889,7 @@ def verify(
     scene = _verify_scene(p, robot, hand, world)
     base, other = p.assembly.base, p.assembly.other
     all_poses = p.part_poses(robot)
+    problems += _regrasp_problems(p, world, all_poses, tol_pos, tol_rot)
     rel = [np.linalg.inv(A) @ B for A, B in zip(all_poses[base], all_poses[other])]
     on_table, mated = {(base, "table"), (other, "table")}, {(base, other)}
     allowed_in = {
@@ -885,6 +905,9 @@ def verify(
         SegmentName.PLACE_RETREAT: mated | on_table,
         SegmentName.TO_HOME: mated | on_table,
     }
+    for r in p.regrasps:  # the regrasped part leaves and reaches the table
+        for seg in _REGRASP_ON_TABLE:
+            allowed_in[seg] = allowed_in.get(seg, set()) | {(r["part"], "table")}
     bad = 0
     # From the cycle's release on the parts stay mated (allowed below): a scene that skips
     # the pair saves enumerating their contact at every sample.
@@ -985,7 +1008,7 @@ def _colliding_pairs_along(
     for i in range(first, n):
         h = _core.HeldParts()
         held_names = set()
-        for k, arm, g in holds:
+        for k, arm, g in _holds_at(p, i, holds):
             if traj.attached[i, k]:
                 h.hold(arm, g.part, np.linalg.inv(g.T_part_tcp))
                 held_names.add(g.part)
@@ -1033,17 +1056,94 @@ def _angle(R: np.ndarray) -> float:
 
 #: Gripper segments in which a hand lets go of its part: its pads leave the part (from up to
 #: the grasp's penetration tolerance inside it) as the jaw opens.
-_RELEASING = (SegmentName.RELEASE_INSERT, SegmentName.PLACE_RELEASE)
+_RELEASING = (SegmentName.RELEASE_INSERT, SegmentName.PLACE_RELEASE, SegmentName.REGRASP_RELEASE)
 
 
 def _hand_holds(p: Plan, a: str, b: str, traj, i: int, seg: SegmentName) -> bool:
     """A hand touching the part it holds at sample ``i`` (of segment ``seg``), or is letting
     go of, is intended."""
     releasing = seg in _RELEASING
-    for k, arm in enumerate(ARMS):
-        g = p.grasps.get(arm)
-        if g is None or not (traj.attached[i, k] or releasing):
+    holds = [(k, arm, p.grasps[arm]) for k, arm in enumerate(ARMS) if arm in p.grasps]
+    for k, arm, g in _holds_at(p, i, holds):
+        if not (traj.attached[i, k] or releasing):
             continue
         if {a, b} == {f"{arm}_hand", g.part}:
             return True
     return False
+
+
+#: The regrasp segments in which the regrasped part may touch the table.
+_REGRASP_ON_TABLE = (SegmentName.REGRASP_CLOSE, SegmentName.REGRASP_LIFT,
+                     SegmentName.REGRASP_PLACE_DOWN, SegmentName.REGRASP_RELEASE)  # fmt: skip
+
+
+def _holds_at(p: Plan, i: int, holds: list) -> list:
+    """(arm index, arm, Grasp) of what the hands may hold at sample ``i``: within a regrasp's
+    samples its hand with its grasp, else the direct ``holds``."""
+    for r in p.regrasps:
+        s, e = r["samples"]
+        if s <= i <= e:
+            g = Grasp(r["arm"], r["part"], r["grasp"]["T_part_tcp"], r["grasp"]["width"])
+            return [(ARMS.index(r["arm"]), r["arm"], g)]
+    return holds
+
+
+def _regrasp_problems(p: Plan, world, all_poses: dict, tol_pos, tol_rot) -> list[str]:
+    """Each regrasp's prefix: the part taken where it lay (its pose when the hand closes
+    within tol of where it was), its hand open at the end of the prefix, the part then at
+    its planned put-down pose and resting on the table top (lowest point within tol_pos m),
+    and the direct motion taking it from there (no jump when its hand closes on it)."""
+    out, traj = [], p.trajectory
+    for j, r in enumerate(p.regrasps):
+        s, e = r["samples"]
+        name, k = r["part"], ARMS.index(r["arm"])
+        if e >= len(traj.times):
+            out.append(f"regrasp {j}: samples {s}..{e} beyond the trajectory's {len(traj.times)}")
+            continue
+        P = all_poses[name]
+        grabbed = [i for i in range(max(s, 1), e + 1) if traj.attached[i, k]
+                   and not traj.attached[i - 1, k]]  # fmt: skip
+        if not grabbed:
+            out.append(f"regrasp {j}: the {r['arm']} hand never holds {name!r}")
+            continue
+        i = grabbed[0]
+        out += _pose_off(
+            P[i - 1],
+            P[i],
+            tol_pos,
+            tol_rot,
+            f"regrasp {j}: {name!r} jumps when the {r['arm']} hand closes on it",
+        )
+        if traj.attached[e].any():
+            out.append(f"regrasp {j}: a hand still holds a part at the end of the regrasp")
+        out += _pose_off(
+            np.asarray(r["T_world_part"]),
+            P[e],
+            tol_pos,
+            tol_rot,
+            f"regrasp {j}: {name!r} is put down off its planned pose",
+        )
+        V = _part_vertices(p, world, name)
+        low = float((V @ P[e][:3, :3].T + P[e][:3, 3])[:, 2].min())
+        if abs(low - p.table.height) > tol_pos:
+            gap = (low - p.table.height) * 1e3
+            out.append(f"regrasp {j}: {name!r}'s lowest point is {gap:+.2f} mm from the table "
+                       "top after the put-down, not resting on it")  # fmt: skip
+        for arm_k in range(2):  # the direct motion picks it up where it was put down
+            after = [i for i in range(e + 1, len(traj.times)) if traj.attached[i, arm_k]
+                     and not traj.attached[i - 1, arm_k]]  # fmt: skip
+            g = p.grasps.get(ARMS[arm_k])
+            if after and g is not None and g.part == name:
+                i = after[0]
+                out += _pose_off(P[i - 1], P[i], tol_pos, tol_rot,
+                                 f"{name!r} jumps when the {ARMS[arm_k]} hand picks it up after "
+                                 "the regrasp")  # fmt: skip
+    return out
+
+
+def _pose_off(T_want, T_got, tol_pos, tol_rot, what: str) -> list[str]:
+    dp = float(np.linalg.norm(T_got[:3, 3] - T_want[:3, 3]))
+    dr = _angle(T_want[:3, :3].T @ T_got[:3, :3])
+    if dp > tol_pos or dr > tol_rot:
+        return [f"{what} ({dp * 1e3:.2f} mm / {dr * 1e3:.2f} mrad)"]
+    return []

@@ -188,6 +188,16 @@ class SegmentName(str, enum.Enum):
     PLACE_RELEASE = "place_release"  #: the placing hand opens
     PLACE_RETREAT = "place_retreat"  #: it backs off along its approach axis
     TO_HOME = "to_home"  #: 12-D plan: both arms home
+    # Place-and-regrasp (before the direct motion): one arm moves a part to another placement.
+    REGRASP_TO_PREGRASP = "regrasp_to_pregrasp"  #: 12-D plan: home to above the part
+    REGRASP_APPROACH = "regrasp_approach"  #: straight line down to the grasp
+    REGRASP_CLOSE = "regrasp_close"  #: the hand closes on the part
+    REGRASP_LIFT = "regrasp_lift"  #: straight line up, the part held
+    REGRASP_TO_PREPLACE = "regrasp_to_preplace"  #: 12-D plan: the part above its put-down pose
+    REGRASP_PLACE_DOWN = "regrasp_place_down"  #: straight line down until it rests there
+    REGRASP_RELEASE = "regrasp_release"  #: the hand opens
+    REGRASP_RETREAT = "regrasp_retreat"  #: it backs off along its approach axis
+    REGRASP_TO_HOME = "regrasp_to_home"  #: 12-D plan: back home, the part left on the table
 
     def __str__(self) -> str:
         return self.value
@@ -384,6 +394,12 @@ class Plan:
     #: "placement": {"index", "probability", "yaw"}, "xy": [x, y] m, "candidate": k,
     #: "of": n}}``.
     cycle: dict | None = None
+    #: The regrasps before the direct motion, in order (issue 16; [] = a direct plan), each
+    #: ``{"kind": "place", "part", "arm", "grasp": {"T_part_tcp" (4, 4), "width" m, "index"},
+    #: "T_world_part_from" (4, 4) where it lay, "T_world_part" (4, 4) its planned put-down
+    #: pose, "placement": {"index", "probability"}, "xy": [x, y] m, "samples": [first, last]
+    #: the trajectory samples of its prefix, "options": regrasp options there were}``.
+    regrasps: list = field(default_factory=list)
     #: The :class:`dualasm.World` the plan was made in (robot, hand, part meshes), or None
     #: for a plan read from a file; not stored. :meth:`save` draws the pictures from it.
     world: Any = field(default=None, repr=False, compare=False)
@@ -476,6 +492,8 @@ class Plan:
             d["hand"] = dict(self.hand)
         if self.cycle is not None:
             d["cycle"] = self.cycle
+        if self.regrasps:  # only then: direct plans read and write as before
+            d["regrasps"] = list(self.regrasps)
         if include_timings:
             d["timings"] = {k: float(v) for k, v in self.timings.items()}
         return _jsonable(d, "plan")
@@ -539,6 +557,8 @@ class Plan:
             ]
             field_name = "cycle"
             cycle = _cycle_from_dict(d.get("cycle"))
+            field_name = "regrasps"
+            regrasps = [_regrasp_from_dict(r, i) for i, r in enumerate(d.get("regrasps") or [])]
             field_name = "status"
             return cls(
                 status=d["status"],
@@ -558,6 +578,7 @@ class Plan:
                 message=d.get("message", ""),
                 versions=d.get("versions") or {},
                 cycle=cycle,
+                regrasps=regrasps,
             )
         except InputError as e:
             raise InputError(f"{where}: {e}") from None
@@ -695,30 +716,44 @@ class Plan:
         A part lies at its initial pose until its hand holds it; while held it follows the
         TCP (``T_world_tcp @ inv(T_part_tcp)``); once released it stays where it was left,
         except a part let go of at ``release_insert``: it sits in the other part and moves
-        with it while the other hand holds that one (the product).
+        with it while the other hand holds that one (the product). A regrasped part
+        (:attr:`regrasps`) follows the regrasping hand with the regrasp's grasp over the
+        regrasp's samples and stays where it was put down; the direct motion takes it from
+        there.
         Without a trajectory every part gets its initial pose, shape (1, 4, 4).
         """
         traj = self.trajectory
         n = 1 if traj is None else len(traj.times)
         poses = {name: np.repeat(p.T_world_part[None], n, axis=0) for name, p in self.parts.items()}
-        if traj is None or not self.grasps:
+        if traj is None or not (self.grasps or self.regrasps):
             return poses
         robot = robot or self.make_robot()
-        for k, arm in enumerate(ARMS):
-            g = self.grasps.get(arm)
-            if g is None or g.part not in poses or not traj.attached[:, k].any():
-                continue
-            T_tcp_part = np.linalg.inv(g.T_part_tcp)
-            tip = robot.tcp_link(arm)
-            held = traj.attached[:, k]
-            P = poses[g.part]
-            for i in range(n):
-                if held[i]:
-                    P[i] = robot.link_pose(tip, traj.q[i]) @ T_tcp_part
-                elif i > 0 and held[:i].any():
-                    P[i] = P[i - 1]
+        first = 0  # the direct motion's first sample: after the regrasps
+        for r in self.regrasps:
+            s, e = r["samples"]
+            self._follow(poses[r["part"]], robot, r["arm"], r["grasp"]["T_part_tcp"], s, e + 1)
+            poses[r["part"]][e + 1 :] = poses[r["part"]][e]  # left where it was put down
+            first = max(first, e)
+        for arm, g in self.grasps.items():
+            if g.part in poses:
+                self._follow(poses[g.part], robot, arm, g.T_part_tcp, first, n)
         self._carry_inserted(poses, traj)
         return poses
+
+    def _follow(self, P, robot, arm: str, T_part_tcp, start: int, stop: int) -> None:
+        """Samples start .. stop - 1 of part poses ``P``: with ``arm``'s TCP while its hand
+        holds the part (grasp ``T_part_tcp``), else where it was last (P[start] before)."""
+        traj, k = self.trajectory, ARMS.index(arm)
+        held = traj.attached[:, k]
+        if not held[start:stop].any():
+            return
+        T_tcp_part = np.linalg.inv(np.asarray(T_part_tcp, float))
+        tip = robot.tcp_link(arm)
+        for i in range(start, stop):
+            if held[i]:
+                P[i] = robot.link_pose(tip, traj.q[i]) @ T_tcp_part
+            elif i > start:
+                P[i] = P[i - 1]
 
     def _carry_inserted(self, poses: dict[str, np.ndarray], traj) -> None:
         """The cycle: a part its hand lets go of at ``release_insert`` sits in the other
@@ -737,6 +772,22 @@ class Plan:
             T_Y_X = np.linalg.inv(Y[r]) @ X[r]
             for i in range(r + 1, len(traj.times)):
                 X[i] = Y[i] @ T_Y_X if traj.attached[i, 1 - k] else X[i - 1]
+
+
+def _regrasp_from_dict(r, i: int) -> dict:
+    """One entry of plan.json's ``regrasps`` with its poses as (4, 4) arrays, checked."""
+    where = f"regrasps[{i}]"
+    out = dict(r)
+    _arm(out["arm"], f"{where}.arm")
+    out["grasp"] = dict(out["grasp"])
+    out["grasp"]["T_part_tcp"] = _pose(out["grasp"]["T_part_tcp"], f"{where}.grasp.T_part_tcp")
+    for key in ("T_world_part_from", "T_world_part"):
+        out[key] = _pose(out[key], f"{where}.{key}")
+    s, e = (int(v) for v in out["samples"])
+    if not 0 <= s <= e:
+        raise InputError(f"{where}.samples [{s}, {e}] is not a sample range")
+    out["samples"] = [s, e]
+    return out
 
 
 def _cycle_from_dict(c) -> dict | None:

@@ -148,6 +148,28 @@ class CycleSpec:
     place_xy: tuple[float, float] | None = None
 
 
+#: The regrasp kinds ``[regrasp] allow`` names: a part passed from one hand to the other in
+#: the air, or put down in another stable placement and picked again.
+REGRASP_KINDS = ("handover", "place")
+#: Most regrasps ``[regrasp] max_regrasps`` takes.
+MAX_REGRASPS = 4
+
+
+@dataclass
+class RegraspSpec:
+    """``[regrasp]``: how a part may change grasps when no direct plan exists. ``allow``:
+    the kinds tried (of :data:`REGRASP_KINDS`; empty = none, today's behaviour: the
+    default); ``max_regrasps``: most regrasps in one plan (0..:data:`MAX_REGRASPS`)."""
+
+    allow: tuple[str, ...] = ()
+    max_regrasps: int = 1
+
+    @property
+    def enabled(self) -> bool:
+        """True when some regrasp may be tried."""
+        return bool(self.allow) and self.max_regrasps > 0
+
+
 @dataclass
 class Task:
     path: Path | None
@@ -161,6 +183,7 @@ class Task:
     planner: PlannerSpec = field(default_factory=PlannerSpec)
     grasps: GraspsSpec = field(default_factory=GraspsSpec)
     cycle: CycleSpec = field(default_factory=CycleSpec)
+    regrasp: RegraspSpec = field(default_factory=RegraspSpec)
     seed: int = 0
     output: Path | None = None
     raw: dict = field(default_factory=dict)  # the file as read, echoed into plan.json
@@ -248,9 +271,10 @@ _SCHEMA: dict[str, dict[str, str]] = {
         "time_limit": "float",
     },
     "cycle": {"release": "bool", "place": "bool", "home": "bool", "place_xy": "lvec2"},
+    "regrasp": {"allow": "regrasp_allow", "max_regrasps": "int"},
 }
 _SECTIONS = ["robot", "hand", "table", "parts", "assembly", "grasps", "search", "planner",
-             "cycle"]  # fmt: skip
+             "cycle", "regrasp"]  # fmt: skip
 #: Old key → today's name, per section: every time budget is called time_budget now.
 _OLD_KEYS = {"search": {"budget": "time_budget"}, "planner": {"time_limit": "time_budget"}}
 _CHOICES = {
@@ -346,7 +370,24 @@ class _Reader:
             return self.home(v, where)
         if kind == "tcp":
             return self.tcp(v, where)
+        if kind == "regrasp_allow":
+            return self.regrasp_allow(v, where)
         raise AssertionError(kind)
+
+    def regrasp_allow(self, v: Any, where: str) -> tuple[str, ...]:
+        """A list of :data:`REGRASP_KINDS` (each once), or "none" / [] for none."""
+        if v == "none":
+            return ()
+        if not isinstance(v, list) or not all(isinstance(k, str) for k in v):
+            self.fail(where, self._want(f"a list of {', '.join(map(repr, REGRASP_KINDS))} or "
+                                        "'none'", v))  # fmt: skip
+        for i, k in enumerate(v):
+            if k not in REGRASP_KINDS:
+                self.fail(f"{where}[{i}]", f"{_show(k)} is not a regrasp kind"
+                          + _did_you_mean(k, REGRASP_KINDS))  # fmt: skip
+            if k in v[:i]:
+                self.fail(f"{where}[{i}]", f"{_show(k)} is given twice")
+        return tuple(v)
 
     def home(self, v: Any, where: str) -> tuple[float, ...] | str:
         """12 finite angles (rad), or a group-state name (checked when the robot is built)."""
@@ -749,11 +790,15 @@ def task_from_dict(data: dict, path: Path | None = None) -> Task:
     _check_grasps(r, grasps, top.get("seed", 0))
     cycle = CycleSpec(**r.table(data.get("cycle", {}), "cycle", _SCHEMA["cycle"]))
     _check_cycle(r, cycle, table, data.get("cycle", {}))
+    regrasp = RegraspSpec(**r.table(data.get("regrasp", {}), "regrasp", _SCHEMA["regrasp"]))
+    if not 0 <= regrasp.max_regrasps <= MAX_REGRASPS:
+        r.fail("regrasp.max_regrasps", f"must be a whole number in 0..{MAX_REGRASPS}, got "
+               f"{_show(regrasp.max_regrasps)}")  # fmt: skip
     output = Path(top["output"]) if "output" in top else None
     return Task(
         path=path, parts=parts, assembly=assembly, arm_for_base=arm, robot=robot, hand=hand,
         table=table, search=search, planner=planner, grasps=grasps, cycle=cycle,
-        seed=top.get("seed", 0), output=output, raw=data,
+        regrasp=regrasp, seed=top.get("seed", 0), output=output, raw=data,
     )  # fmt: skip
 
 

@@ -138,6 +138,13 @@ EXPECTED = {
         if has("ompl")
         else [r"ompl unavailable"]
     ),
+    "regrasp.py": [
+        r"^peg_hole_regrasp: success, 1 regrasp\(s\) \(place\)",
+        rf"^  direct search \(failed\)\s+{NUM} s median",
+        rf"^  regrasp stage\s+{NUM} s median",
+        rf"^  peg_hole\s+off\s+{NUM} s\s+on\s+{NUM} s\s+ratio\s+{NUM}x\s+direct, no regrasp",
+        rf"^direct tasks with / without regrasp: median ratio {NUM}x",
+    ],
     "pictures.py": [
         rf"^raster\s+{NUM} ms\s+{NUM} ms",
         r"^pyrender\s+(\d|unavailable)",  # EGL may not start on this machine

@@ -1,0 +1,122 @@
+"""Place-and-regrasp (issue 16), warm (world and grasp sets loaded once, the grasp DB filled
+by a first run): median of --repeats runs of
+
+- the regrasp task (peg_hole_regrasp): the whole ``dualasm.plan``, and of it the regrasp
+  stage (options, their searches and motions, the transfer prefix) and the direct search
+  that failed before it;
+- every bundled task that plans directly, with ``[regrasp] allow = ["place"]`` and without:
+  ``dualasm.plan`` time of each and their ratio (target: within 10 %), the runs alternating.
+
+Targets (issue 16): regrasp search <= 5 s warm on one core; direct tasks no slower (<= 1.10x).
+Usage: python bench/regrasp.py [--repeats 3] [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+
+def run(task, world, db):
+    from dualasm.pipeline import Progress, plan
+
+    lines: list[str] = []
+
+    class Sink:
+        def write(self, s):
+            lines.append(s)
+
+        def flush(self):
+            pass
+
+    progress = Progress("json", Sink())
+    t0 = time.perf_counter()
+    p = plan(task, grasp_db=db, world=world, progress=progress)
+    wall = time.perf_counter() - t0
+    events = [json.loads(x) for x in "".join(lines).splitlines() if x.strip()]
+    searches = [e["seconds"] for e in events if e.get("event") == "done" and e["stage"] == "search"]
+    return p, wall, searches
+
+
+def main(argv=None) -> int:
+    from dualasm import Robot
+    from dualasm.grasps import GraspDB
+    from dualasm.task import bundled_tasks, load_task, task_from_dict
+    from dualasm.world import World
+
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--quick", action="store_true", help="1 cold run, peg_hole only")
+    args = ap.parse_args(argv)
+    repeats = 1 if args.quick else max(1, args.repeats)
+    tasks = bundled_tasks()
+    robot = Robot.nextage()
+    with tempfile.TemporaryDirectory() as tmp, GraspDB(Path(tmp) / "grasps.sqlite") as db:
+        path = tasks["peg_hole_regrasp"]
+        task = load_task(path)
+        world = World.from_task(task, robot=robot)
+        if not args.quick:
+            run(task, world, db)  # fills the grasp DB
+        walls, regrasp, direct_search, ok = [], [], [], None
+        for _ in range(repeats):
+            p, wall, searches = run(task, world, db)
+            walls.append(wall)
+            regrasp.append(p.timings.get("regrasp", float("nan")))
+            direct_search.append(searches[0] if searches else float("nan"))
+            ok = p
+        print(
+            f"peg_hole_regrasp: {ok.status.label}, {len(ok.regrasps)} regrasp(s) "
+            f"({ok.regrasps[0]['kind'] if ok.regrasps else '-'}), trajectory "
+            f"{ok.trajectory.duration if ok.trajectory else 0:.2f} s; {repeats} warm runs"
+        )
+        print(f"  direct search (failed)   {statistics.median(direct_search):7.2f} s median")
+        print(
+            f"  regrasp stage            {statistics.median(regrasp):7.2f} s median "
+            f"(options, their searches and motions, the transfer)"
+        )
+        print(
+            f"  whole plan               {statistics.median(walls):7.2f} s median "
+            f"({min(walls):.2f}..{max(walls):.2f})"
+        )
+        print("direct tasks, dualasm.plan warm, with [regrasp] allow = ['place'] vs without:")
+        names = [n for n in sorted(tasks) if n != "peg_hole_regrasp"]
+        if args.quick:  # the same meshes as the regrasp task's: their grasps are in the DB
+            names = ["peg_hole"]
+        ratios = []
+        for name in names:
+            base = load_task(tasks[name])
+            raw = json.loads(json.dumps(base.raw))
+            raw["regrasp"] = {"allow": ["place"]}
+            with_r = task_from_dict(raw, tasks[name])
+            w = World.from_task(base, robot=robot)
+            p0 = run(base, w, db)[0] if not args.quick else None  # warm-up (grasp sets)
+            if p0 is not None and not p0.ok:
+                print(f"  {name:<14} skipped: {p0.status.label} without regrasp")
+                continue
+            t_off, t_on = [], []
+            for _ in range(repeats):
+                t_off.append(run(base, w, db)[1])
+                p1, t, _ = run(with_r, w, db)
+                t_on.append(t)
+            ratio = statistics.median(t_on) / statistics.median(t_off)
+            ratios.append(ratio)
+            same = p1.regrasps == [] and p1.ok
+            print(
+                f"  {name:<14} off {statistics.median(t_off):6.2f} s  on "
+                f"{statistics.median(t_on):6.2f} s  ratio {ratio:5.2f}x  "
+                f"{'direct, no regrasp' if same else 'CHANGED'}"
+            )
+        if ratios:
+            print(
+                f"direct tasks with / without regrasp: median ratio "
+                f"{statistics.median(ratios):.2f}x, worst {max(ratios):.2f}x (target <= 1.10x)"
+            )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,752 @@
+"""Regrasping (issue 16): when no direct plan exists, a part changes its grasp on the way.
+
+Place-and-regrasp (``[regrasp] allow = ["place"]``): one arm picks part P from where it lies
+(a grasp clear of the table with IK there), puts it down in another stable placement at a
+free spot of the table (the same grasp, clear of the table and reachable there too),
+releases it, backs off and goes home: the *transfer prefix*. The direct pipeline (search,
+motion, verify) then runs on the world with P at its new pose, and the prefix is prepended
+to its trajectory. An option (placement × spot) is planned only when a transfer grasp
+exists for it (hand-only checks and IK, no motion), so options that cannot be reached cost
+little; the direct pipeline runs at most once per placement.
+
+The prefix's segments (:class:`dualasm.plan.SegmentName`): regrasp_to_pregrasp (12-D plan),
+regrasp_approach (line down the approach axis), regrasp_close, regrasp_lift (line up, P
+held; P may touch the table), regrasp_to_preplace (12-D plan, P held), regrasp_place_down
+(line; P may touch the table), regrasp_release, regrasp_retreat (line back along the TCP
+-z), regrasp_to_home (12-D plan). Each is planned with the C++ building blocks (the 12-D
+motion planner, the straight-line planner, TOPP-RA timing checked against the segment's
+validator) and the segments join as in the assembly motion: consecutive ones share their
+boundary sample, at rest.
+
+A second kind (``"handover"``) plugs in as another :class:`RegraspOption` kind with its own
+prefix; :data:`KINDS` lists the kinds this module plans. Frames: world = robot base
+(WAIST); metres, radians, seconds.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ._core import Termination
+from .plan import FunnelStage, Plan, Segment, SegmentName, Status, Trajectory
+from .robot import ARMS
+
+#: The regrasp kinds planned here ("handover" is planned by its own module when present).
+KINDS = ("place",)
+#: m, how far the part is lifted after the pick and the pre-place pose lies above the put-down.
+LIFT_HEIGHT = 0.05
+#: m, the pre-grasp distance along the TCP -z (the assembly search's approach distance).
+APPROACH_DISTANCE = 0.06
+#: m, how far the hand backs off along its TCP -z after releasing the part.
+RETREAT_DISTANCE = 0.05
+#: m, offsets of the put-down spots from where the part lies (tried in order).
+SPOT_OFFSETS = ((0.0, 0.0), (0.06, 0.0), (-0.06, 0.0), (0.0, -0.08), (0.0, 0.08))
+#: (x offset from where the part lies, y) m of the spots in the robot's middle a part is moved
+#: to in the placement it lies in (tried in order).
+MIDDLE_SPOTS = ((0.0, 0.0), (0.0, 0.06), (0.0, -0.06), (0.08, 0.0), (-0.08, 0.0))
+#: Most transfer grasps whose motion is tried per option.
+MAX_TRANSFER_GRASPS = 6
+#: Stable placements considered per part (the current one is skipped).
+PLACEMENT_LIMIT = 6
+#: Prefix segments in order, with what the hand holds and which contacts are intended.
+PREFIX = (
+    SegmentName.REGRASP_TO_PREGRASP,
+    SegmentName.REGRASP_APPROACH,
+    SegmentName.REGRASP_CLOSE,
+    SegmentName.REGRASP_LIFT,
+    SegmentName.REGRASP_TO_PREPLACE,
+    SegmentName.REGRASP_PLACE_DOWN,
+    SegmentName.REGRASP_RELEASE,
+    SegmentName.REGRASP_RETREAT,
+    SegmentName.REGRASP_TO_HOME,
+)
+#: Prefix segments in which the held part may touch the table (it leaves / reaches it).
+TABLE_CONTACT = (
+    SegmentName.REGRASP_CLOSE,
+    SegmentName.REGRASP_LIFT,
+    SegmentName.REGRASP_PLACE_DOWN,
+    SegmentName.REGRASP_RELEASE,
+)
+
+
+@dataclass
+class RegraspOption:
+    """One way to regrasp ``part``: ``kind`` "place", put down in stable ``placement``
+    (index, probability) at ``xy`` (m, its centre of mass), resting at ``T_world_part``
+    (4, 4); ``T_world_part_from`` (4, 4) where it lies before; ``turned``: in another
+    placement than before (else only moved)."""
+
+    kind: str
+    part: str
+    placement: int
+    probability: float
+    xy: tuple[float, float]
+    T_world_part: np.ndarray
+    T_world_part_from: np.ndarray
+    turned: bool = True
+
+    @property
+    def name(self) -> str:
+        how = "turned to placement" if self.turned else "moved in placement"
+        return (
+            f"{self.kind} {self.part} {how} {self.placement} (p = {self.probability:.2f}) "
+            f"at [{self.xy[0]:.3f}, {self.xy[1]:.3f}] m"
+        )
+
+
+@dataclass
+class TransferGrasp:
+    """A grasp ``arm`` can pick the part with where it lies and put it down with:
+    ``T_part_tcp`` (4, 4), closed jaw ``width`` (m), and the arm's joints (6,) rad at the
+    pre-grasp / grasp of the pick (``q_pre_pick``, ``q_pick``) and of the put-down."""
+
+    arm: str
+    index: int  # in the part's grasp set
+    T_part_tcp: np.ndarray
+    width: float
+    q_pre_pick: np.ndarray
+    q_pick: np.ndarray
+    q_pre_put: np.ndarray
+    q_put: np.ndarray
+
+
+@dataclass
+class Transfer:
+    """The planned prefix: ``status``, its :class:`Trajectory` (None unless solved), the
+    segment that failed and why."""
+
+    status: Status
+    trajectory: Trajectory | None = None
+    failed_segment: SegmentName | None = None
+    message: str = ""
+    planning_time: float = 0.0
+    grasp: TransferGrasp | None = None
+    segments: list = field(default_factory=list)
+
+
+# ----------------------------------------------------------------------------- options
+def place_options(world, part: str, other: str) -> list[RegraspOption]:
+    """The put-down options of ``part``, in the order they are tried:
+
+    - each stable placement but the one it lies in, most probable first, at the first of
+      :data:`SPOT_OFFSETS` from where it lies whose pose is on the table and clear of
+      ``other`` (:meth:`World.check_placement`): the part turned over;
+    - then the placement it lies in, as it lies, moved to the first free spot of
+      :data:`MIDDLE_SPOTS` (x as it lies, y on the robot's middle): within both arms' reach,
+      so that the other arm can take it (a hand-over through the table).
+    """
+    from .placement import stable_placements
+
+    T_from = np.asarray(world.T_world_part[part], float)
+    down_now = T_from[:3, :3].T @ np.array([0.0, 0.0, -1.0])  # the table's normal, part frame
+    com = T_from[:3, :3] @ world.parts[part].center_mass + T_from[:3, 3]
+    out, same = [], None
+    for p in stable_placements(
+        world.meshes[part], center_mass=world.parts[part].center_mass, limit=PLACEMENT_LIMIT
+    ):
+        down = p.T_table_part[:3, :3].T @ np.array([0.0, 0.0, -1.0])
+        if float(down @ down_now) > math.cos(1e-3):
+            same = same or p  # the placement it lies in (up to a turn about the vertical)
+            continue
+        for dx, dy in SPOT_OFFSETS:
+            xy = (float(com[0] + dx), float(com[1] + dy))
+            T = p.at(xy[0], xy[1], world.table.height)
+            if _free(world, part, T):
+                out.append(RegraspOption("place", part, p.index, p.probability, xy, T, T_from))
+                break
+    if same is not None:
+        for dx, y in MIDDLE_SPOTS:
+            xy = (float(com[0] + dx), float(y))
+            if np.hypot(xy[0] - com[0], xy[1] - com[1]) < 0.02:
+                continue  # where it lies already
+            T = T_from.copy()
+            T[:2, 3] += (xy[0] - com[0], xy[1] - com[1])
+            if _free(world, part, T):
+                out.append(
+                    RegraspOption(
+                        "place", part, same.index, same.probability, xy, T, T_from, turned=False
+                    )
+                )
+                break
+    return out
+
+
+def _free(world, part: str, T_world_part: np.ndarray) -> bool:
+    """``part`` at ``T_world_part`` rests on the table, clear of the other part."""
+    from .task import TaskError
+
+    moved = dataclasses.replace(world, T_world_part={**world.T_world_part, part: T_world_part})
+    try:
+        moved.check_placement()
+    except TaskError:
+        return False
+    return True
+
+
+def transfer_grasps(
+    world, grasp_set, option: RegraspOption, other: str, arms=ARMS, limit: int = MAX_TRANSFER_GRASPS
+) -> tuple[list[TransferGrasp], dict]:
+    """The grasps of ``grasp_set`` (best first) that pick ``option.part`` where it lies and
+    put it down at ``option.T_world_part``: the open hand at the grasp and pre-grasp
+    (:data:`APPROACH_DISTANCE` back along the TCP -z) clear of the table and the ``other``
+    part at both poses, IK for ``arm`` at all four. At most ``limit``, arms in ``arms``
+    order per grasp. Returns (grasps, reasons: why the others were dropped, counts)."""
+    robot, hand = world.robot, world.hand
+    scene = world.scene()
+    poses = np.asarray(grasp_set.poses, float)
+    back = np.eye(4)
+    back[2, 3] = -APPROACH_DISTANCE
+    reasons = {"hand hits the table or the other part": 0, "out of reach (no IK)": 0}
+    if len(poses) == 0:
+        return [], reasons
+    T_pick = option.T_world_part_from @ poses
+    T_put = option.T_world_part @ poses
+    hits = np.zeros(len(poses), bool)
+    for T in (T_pick, T_pick @ back, T_put, T_put @ back):
+        for arm in ARMS:
+            hits |= scene.check_hand(hand.max_width, T, ["table", other], arm=arm)
+    reasons["hand hits the table or the other part"] = int(hits.sum())
+    out: list[TransferGrasp] = []
+    for i in np.flatnonzero(~hits):
+        for arm in arms:
+            q_pre_pick = robot.ik(arm, T_pick[i] @ back)
+            q_pick = None if q_pre_pick is None else robot.ik(arm, T_pick[i], q_pre_pick)
+            q_pre_put = None if q_pick is None else robot.ik(arm, T_put[i] @ back, q_pick)
+            q_put = None if q_pre_put is None else robot.ik(arm, T_put[i], q_pre_put)
+            if q_put is None:
+                reasons["out of reach (no IK)"] += 1
+                continue
+            out.append(
+                TransferGrasp(
+                    arm,
+                    int(i),
+                    poses[i],
+                    float(grasp_set.widths[i]),
+                    q_pre_pick,
+                    q_pick,
+                    q_pre_put,
+                    q_put,
+                )
+            )
+            break
+        if len(out) >= limit:
+            break
+    return out, {k: v for k, v in reasons.items() if v}
+
+
+def arms_nearest(world, T_world_part: np.ndarray) -> tuple[str, str]:
+    """Both arms, the one whose shoulder is nearer the part first."""
+    d = {
+        a: float(np.linalg.norm(T_world_part[:3, 3] - world.robot.ik_solver(a).shoulder))
+        for a in ARMS
+    }
+    return tuple(sorted(ARMS, key=lambda a: d[a]))
+
+
+# ----------------------------------------------------------------------------- the prefix
+@dataclass
+class TransferSettings:
+    """The prefix's motion settings (the task's planner and the assembly motion's)."""
+
+    planner: str = "rrtconnect"
+    seed: int = 0
+    range: float = 0.0
+    goal_bias: float = 0.3
+    shortcut_attempts: int = 500
+    segment_time_budget: float = 5.0  # s per 12-D segment
+    resolution: float = 0.005  # rad, as the pipeline's motion
+    acceleration_limit: float = 2.0  # rad/s²
+    dt: float = 0.01  # s
+    gripper_time: float = 0.5  # s
+
+
+def plan_transfer(
+    world,
+    moved_world,
+    option: RegraspOption,
+    g: TransferGrasp,
+    settings: TransferSettings,
+    termination=None,
+) -> Transfer:
+    """The transfer prefix of ``option`` with grasp ``g``: from the robot's home pose (the
+    other arm staying there) back to it, the part left at ``option.T_world_part``.
+    ``world``: the part where it lies; ``moved_world``: where it is put down."""
+    from .motion import as_validator, plan_motion, plan_straight_line, tcp_poses
+    from .timing import time_parameterize
+
+    t0 = time.perf_counter()
+    robot = world.robot
+    k = ARMS.index(g.arm)
+    q_home = np.asarray(robot.initial_pose, float)
+    open_w = np.full(2, world.hand.max_width)
+    closed_w = open_w.copy()
+    closed_w[k] = g.width
+    held = {g.arm: (option.part, np.linalg.inv(g.T_part_tcp))}
+    before, after = world.scene(), moved_world.scene()
+    table = [(option.part, "table")]
+
+    def q12(q6):
+        q = q_home.copy()
+        q[6 * k : 6 * k + 6] = q6
+        return q
+
+    pieces: list[tuple[SegmentName, Trajectory, bool]] = []  # (name, timing, held)
+    plans = 0
+
+    def fail(name, status, message) -> Transfer:
+        return Transfer(
+            getattr(Status, status.label) if hasattr(status, "label") else status,
+            None,
+            name,
+            message,
+            time.perf_counter() - t0,
+            g,
+        )
+
+    def timed(name, path, validator, widths, holding):
+        tr = time_parameterize(
+            robot,
+            path,
+            acceleration_limit=settings.acceleration_limit,
+            dt=settings.dt,
+            validator=validator,
+            resolution=settings.resolution,
+        )
+        tr.gripper_widths = np.repeat(widths[None], len(tr.times), axis=0)
+        pieces.append((name, tr, holding))
+
+    def plan(name, a, b, scene, hold, widths):
+        nonlocal plans
+        sub = (
+            Termination(settings.segment_time_budget)
+            if termination is None
+            else termination.within(settings.segment_time_budget)
+        )
+        r = plan_motion(
+            robot,
+            scene,
+            a,
+            b,
+            planner=settings.planner,
+            termination=sub,
+            seed=settings.seed + plans,
+            held=hold if hold else {},
+            jaw_width=tuple(widths),
+            range=settings.range,
+            goal_bias=settings.goal_bias,
+            resolution=settings.resolution,
+            shortcut_attempts=settings.shortcut_attempts,
+        )
+        plans += 1
+        if r.status != Status.success:
+            return r.status, r.message or str(r.status)
+        v = as_validator(scene, hold if hold else {}, jaw_width=tuple(widths))
+        timed(name, np.asarray(r.path), v, widths, bool(hold))
+        return None
+
+    def line(name, a, T_goal, scene, hold, widths, allowed=()):
+        r = plan_straight_line(
+            robot,
+            scene,
+            a,
+            T_goal,
+            held=hold if hold else {},
+            jaw_width=tuple(widths),
+            allowed=allowed,
+            resolution=settings.resolution,
+            termination=termination,
+        )
+        if r.status != Status.success:
+            return r.status, r.message or str(r.status)
+        v = as_validator(scene, hold if hold else {}, jaw_width=tuple(widths), allowed=allowed)
+        timed(name, np.asarray(r.path), v, widths, bool(hold))
+        return None
+
+    def gripper(name, q, w_from, w_to, holding):
+        n = max(2, int(math.ceil(settings.gripper_time / settings.dt)) + 1)
+        t = np.linspace(0.0, settings.gripper_time, n)
+        s = (t / settings.gripper_time)[:, None]
+        tr = Trajectory(
+            t,
+            np.repeat(q[None], n, axis=0),
+            w_from + (w_to - w_from) * s,
+            qd=np.zeros((n, 12)),
+            qdd=np.zeros((n, 12)),
+        )
+        pieces.append((name, tr, holding))
+
+    def last_q():
+        return pieces[-1][1].q[-1].copy()
+
+    def up(q, dz):
+        T = tcp_poses(robot, q)
+        T[k, 2, 3] += dz
+        return T
+
+    def goal(q, T_arm):
+        T = tcp_poses(robot, q)
+        T[k] = T_arm
+        return T
+
+    T_pick = option.T_world_part_from @ g.T_part_tcp
+    T_put = option.T_world_part @ g.T_part_tcp
+    q_pre_put = q12(g.q_pre_put)
+    steps = [
+        (
+            SegmentName.REGRASP_TO_PREGRASP,
+            lambda: plan(
+                SegmentName.REGRASP_TO_PREGRASP, q_home, q12(g.q_pre_pick), before, None, open_w
+            ),
+        ),
+        (
+            SegmentName.REGRASP_APPROACH,
+            lambda: line(
+                SegmentName.REGRASP_APPROACH, last_q(), goal(last_q(), T_pick), before, None, open_w
+            ),
+        ),
+        (
+            SegmentName.REGRASP_CLOSE,
+            lambda: gripper(SegmentName.REGRASP_CLOSE, last_q(), open_w, closed_w, True),
+        ),
+        (
+            SegmentName.REGRASP_LIFT,
+            lambda: line(
+                SegmentName.REGRASP_LIFT,
+                last_q(),
+                up(last_q(), LIFT_HEIGHT),
+                before,
+                held,
+                closed_w,
+                table,
+            ),
+        ),
+        (
+            SegmentName.REGRASP_TO_PREPLACE,
+            lambda: plan(
+                SegmentName.REGRASP_TO_PREPLACE, last_q(), q_pre_put, before, held, closed_w
+            ),
+        ),
+        (
+            SegmentName.REGRASP_PLACE_DOWN,
+            lambda: line(
+                SegmentName.REGRASP_PLACE_DOWN,
+                last_q(),
+                goal(last_q(), T_put),
+                before,
+                held,
+                closed_w,
+                table,
+            ),
+        ),
+        (
+            SegmentName.REGRASP_RELEASE,
+            lambda: gripper(SegmentName.REGRASP_RELEASE, last_q(), closed_w, open_w, False),
+        ),
+        (
+            SegmentName.REGRASP_RETREAT,
+            lambda: line(
+                SegmentName.REGRASP_RETREAT,
+                last_q(),
+                _backed_off(robot, last_q(), k, RETREAT_DISTANCE),
+                after,
+                None,
+                open_w,
+            ),
+        ),
+        (
+            SegmentName.REGRASP_TO_HOME,
+            lambda: plan(SegmentName.REGRASP_TO_HOME, last_q(), q_home, after, None, open_w),
+        ),
+    ]
+    for name, step in steps:
+        if termination is not None and termination.should_stop():
+            return fail(name, termination.reason, f"{termination.reason.label} before '{name}'")
+        got = step()
+        if got is not None:
+            return fail(name, got[0], got[1])
+    traj = join(pieces, k)
+    return Transfer(
+        Status.success, traj, None, "", time.perf_counter() - t0, g, [n for n, _, _ in pieces]
+    )
+
+
+def _backed_off(robot, q, k: int, d: float) -> np.ndarray:
+    """Both TCP poses at q, arm ``k``'s moved ``d`` m back along its own -z."""
+    from .motion import tcp_poses
+
+    T = tcp_poses(robot, q)
+    T[k, :3, 3] -= d * T[k, :3, 2]
+    return T
+
+
+def join(pieces, k: int) -> Trajectory:
+    """Timed pieces (name, Trajectory from t = 0, held) one after the other: consecutive ones
+    share their boundary sample (which belongs to the earlier one for ``attached``), as the
+    assembly motion joins its segments; arm ``k`` holds the part in the held pieces."""
+    times, q, w, qd, qdd, att, segs = [], [], [], [], [], [], []
+    t_end, start = 0.0, 0
+    for n, (name, tr, holding) in enumerate(pieces):
+        skip = 1 if n > 0 else 0
+        m = len(tr.times)
+        times.append(tr.times[skip:] + t_end)
+        q.append(tr.q[skip:])
+        w.append(tr.gripper_widths[skip:])
+        qd.append(np.zeros((m - skip, 12)) if tr.qd is None else tr.qd[skip:])
+        qdd.append(np.zeros((m - skip, 12)) if tr.qdd is None else tr.qdd[skip:])
+        a = np.zeros((m - skip, 2), bool)
+        a[:, k] = holding
+        att.append(a)
+        end = start + m - 1
+        segs.append(Segment(name, start, end))
+        start, t_end = end, float(times[-1][-1])
+    return Trajectory(
+        np.concatenate(times),
+        np.vstack(q),
+        np.vstack(w),
+        segs,
+        np.vstack(att),
+        np.vstack(qd),
+        np.vstack(qdd),
+    )
+
+
+def prepend(prefix: Trajectory, direct: Trajectory) -> Trajectory:
+    """``prefix`` then ``direct`` (which starts where the prefix ends, both at rest): the
+    direct samples after its first follow, its segments shifted to share the boundary."""
+    off = len(prefix.times) - 1
+    t0 = float(prefix.times[-1]) - float(direct.times[0])
+
+    def cat(a, b, n):
+        a = np.zeros((len(prefix.times), n)) if a is None else a
+        b = np.zeros((len(direct.times), n)) if b is None else b
+        return np.vstack([a, b[1:]])
+
+    segs = list(prefix.segments) + [
+        Segment(s.name, s.start + off, s.end + off) for s in direct.segments
+    ]
+    return Trajectory(
+        np.concatenate([prefix.times, direct.times[1:] + t0]),
+        np.vstack([prefix.q, direct.q[1:]]),
+        np.vstack([prefix.gripper_widths, direct.gripper_widths[1:]]),
+        segs,
+        np.vstack([prefix.attached, direct.attached[1:]]),
+        cat(prefix.qd, direct.qd, 12),
+        cat(prefix.qdd, direct.qdd, 12),
+    )
+
+
+def record(option: RegraspOption, transfer: Transfer, n_options: int) -> dict:
+    """plan.json's entry for a place-and-regrasp (see :attr:`Plan.regrasps`)."""
+    g = transfer.grasp
+    end = len(transfer.trajectory.times) - 1
+    return {
+        "kind": option.kind,
+        "part": option.part,
+        "arm": g.arm,
+        "grasp": {
+            "T_part_tcp": np.asarray(g.T_part_tcp, float),
+            "width": float(g.width),
+            "index": int(g.index),
+        },
+        "T_world_part_from": np.asarray(option.T_world_part_from, float),
+        "T_world_part": np.asarray(option.T_world_part, float),
+        "placement": {"index": int(option.placement), "probability": float(option.probability)},
+        "xy": [float(option.xy[0]), float(option.xy[1])],
+        "turned": bool(option.turned),
+        "samples": [0, int(end)],
+        "options": int(n_options),
+    }
+
+
+# ----------------------------------------------------------------------------- the search
+def plan_place_regrasp(
+    task, world, grasp_sets, direct: Plan, progress, max_motion_attempts, termination
+) -> Plan:
+    """After ``direct`` came out infeasible: try place-and-regrasp of each part (the base
+    part first), each placement option in turn (see the module doc). Returns the first plan
+    that succeeds and verifies, else ``direct`` with a funnel stage and message saying which
+    options were tried and why each failed. Never raises for an infeasible option."""
+    t0 = time.perf_counter()
+    a = task.assembly
+    progress.start(
+        "regrasp", f"direct plan infeasible ({direct.message}); trying place-and-regrasp"
+    )
+    tried: list[tuple[str, str]] = []  # (option, why it failed)
+    n_options = 0
+    settings = TransferSettings(
+        planner=task.planner.name,
+        seed=task.seed,
+        range=task.planner.range,
+        goal_bias=task.planner.goal_bias,
+        shortcut_attempts=task.planner.shortcut_attempts,
+        segment_time_budget=task.planner.time_budget,
+    )
+    stopped = None
+    first, at_table = _blamed(task, direct)
+    order = [(a.base, a.other), (a.other, a.base)]
+    order.sort(key=lambda po: po[0] != first)
+    for part, other in order:
+        if part in world.fixtured:
+            continue
+        options = place_options(world, part, other)
+        if at_table and part == first:  # out of reach where it lies: move it first
+            options.sort(key=lambda o: o.turned)
+        n_options += len(options)
+        for option in options:
+            if termination.should_stop():
+                stopped = termination.reason
+                break
+            why, plan, transfer = _try_option(
+                task,
+                world,
+                grasp_sets,
+                direct,
+                option,
+                other,
+                settings,
+                progress,
+                max_motion_attempts,
+                termination,
+            )
+            if plan is not None:
+                plan.regrasps = [record(option, transfer, n_options)]
+                _funnel(task, plan, direct, tried, n_options, ok=True)
+                plan.timings["regrasp"] = progress.done(
+                    "regrasp",
+                    f"planned with {option.name} ({len(tried)} other option(s) failed before)",
+                )
+                return plan
+            tried.append((option.name, why))
+            if why.startswith(("timeout", "cancelled")):
+                stopped = termination.reason if termination.should_stop() else None
+        if stopped is not None:
+            break
+    _funnel(task, direct, direct, tried, n_options, ok=False)
+    if stopped is not None:
+        direct.status = getattr(Status, stopped.label)
+    detail = "; ".join(f"{o}: {w}" for o, w in tried) or "no other stable placement on the table"
+    direct.message = f"{direct.message}; place-and-regrasp: {detail}"
+    direct.timings["regrasp"] = progress.done(
+        "regrasp", f"none of {len(tried)} option(s) planned", seconds=time.perf_counter() - t0
+    )
+    return direct
+
+
+def _blamed(task, direct: Plan) -> tuple[str | None, bool]:
+    """(the part whose arm's search stage let none through first, whether that stage is
+    one at the table: the part is out of that arm's reach or blocked where it lies). With
+    ``assembly.arm_for_base = "auto"`` (or no emptied stage) no part is blamed."""
+    arms = {"right": "left", "left": "right"}
+    if task.arm_for_base not in arms:
+        return None, False
+    part_of = {task.arm_for_base: task.assembly.base, arms[task.arm_for_base]: task.assembly.other}
+    for s in direct.funnel:
+        name, _, rest = s.stage.partition(" (")
+        arm = rest.rstrip(")")
+        if s.count == 0 and arm in part_of:
+            return part_of[arm], name.startswith("table_")
+    return None, False
+
+
+def _try_option(
+    task,
+    world,
+    grasp_sets,
+    direct,
+    option,
+    other,
+    settings,
+    progress,
+    max_motion_attempts,
+    termination,
+):
+    """(why it failed, None, None) or ("", the verified plan with its prefix, the
+    :class:`Transfer`)."""
+    from . import pipeline
+
+    moved = dataclasses.replace(
+        world, T_world_part={**world.T_world_part, option.part: option.T_world_part}
+    )
+    progress.start("option", option.name)
+    grasps, dropped = transfer_grasps(
+        world,
+        grasp_sets[option.part],
+        option,
+        other,
+        arms=arms_nearest(world, option.T_world_part_from),
+    )
+    if not grasps:
+        why = (
+            "no grasp picks it where it lies and puts it down there ("
+            + ", ".join(f"{v} {k}" for k, v in dropped.items())
+            + ")"
+        )
+        progress.done("option", why)
+        return why, None, None
+    plan = pipeline._base_plan(
+        task, moved, direct.funnel[: _grasp_stages(task, direct)], direct.timings
+    )
+    plan.hand = direct.hand
+    pipeline._plan_placed(task, moved, grasp_sets, plan, progress, max_motion_attempts, termination)
+    if not plan.ok:
+        why = f"{plan.status.label}: {plan.message}"
+        progress.done("option", why)
+        return why, None, None
+    failures = []
+    for g in grasps:
+        tr = plan_transfer(world, moved, option, g, settings, termination)
+        if tr.status != Status.success:
+            failures.append(f"{g.arm} grasp {g.index}: '{tr.failed_segment}' {tr.status.label}")
+            if tr.status in (Status.timeout, Status.cancelled) and termination.should_stop():
+                break
+            continue
+        whole = dataclasses.replace(plan, trajectory=prepend(tr.trajectory, plan.trajectory))
+        whole.parts = {n: dataclasses.replace(p) for n, p in plan.parts.items()}
+        whole.parts[option.part].T_world_part = np.asarray(option.T_world_part_from, float)
+        whole.world = world
+        whole.regrasps = [record(option, tr, 0)]
+        problems = pipeline.verify(whole, world.robot, hand=world.hand, world=world)
+        if problems:
+            failures.append(f"{g.arm} grasp {g.index}: verify: {problems[0]}")
+            continue
+        progress.done(
+            "option",
+            f"planned: {g.arm} arm, grasp {g.index}, transfer {tr.trajectory.duration:.2f} s",
+        )
+        return "", whole, tr
+    why = "no transfer motion (" + "; ".join(failures) + ")"
+    progress.done("option", why)
+    return why, None, None
+
+
+def _grasp_stages(task, p: Plan) -> int:
+    """How many stages lead ``p``'s funnel with the parts' grasp sets ("grasps NAME")."""
+    names = {f"grasps {task.assembly.base}", f"grasps {task.assembly.other}"}
+    n = 0
+    while n < len(p.funnel) and p.funnel[n].stage in names:
+        n += 1
+    return n
+
+
+def _funnel(plan_task, plan: Plan, direct: Plan, tried, n_options: int, ok: bool) -> None:
+    """The regrasp stage of the funnel: options tried, how many planned, why the others
+    failed; on success the direct plan's failure leads it."""
+    reasons: dict[str, int] = {}
+    for name, why in tried:
+        key = f"{name}: {why}"
+        key = key if len(key) <= 200 else key[:197] + "..."
+        reasons[key] = reasons.get(key, 0) + 1
+    stage = FunnelStage(
+        f"regrasp place ({len(tried) + ok} of {n_options} options tried)", int(ok), reasons
+    )
+    if ok:
+        at = _grasp_stages(plan_task, plan)
+        plan.funnel.insert(at, FunnelStage("direct assembly", 0, {direct.message[:200]: 1}))
+        plan.funnel.insert(at + 1, stage)
+    else:
+        plan.funnel.append(stage)

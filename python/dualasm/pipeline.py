@@ -248,21 +248,15 @@ def plan(
         failed.append(f"{_placement_name(placed, choice)}: {result_plan.message}")
     if choices != [{}]:
         _record_placements(result_plan, failed, len(choices))
-    if _regrasp_wanted(task, result_plan):
-        from .regrasp import plan_place_regrasp
+    if task.regrasp.enabled and result_plan.status is Status.infeasible:
+        from .regrasp import plan_regrasp
 
-        # Only now, so that a direct plan costs nothing more: the last world tried (with
-        # automatic placements, its placement) is the one the part is moved in.
-        result_plan = plan_place_regrasp(task, result_plan.world, grasp_sets, result_plan,
-                                         progress, max_motion_attempts, termination)  # fmt: skip
+        # Only now (the direct plan infeasible, not stopped), so that a direct plan costs
+        # nothing more: the last world tried (with automatic placements, its placement) is
+        # the one the parts are regrasped in.
+        result_plan = plan_regrasp(task, result_plan.world, grasp_sets, result_plan, progress,
+                                   max_motion_attempts, termination)  # fmt: skip
     return result_plan
-
-
-def _regrasp_wanted(task: Task, result_plan: Plan) -> bool:
-    """Place-and-regrasp is tried when the task allows it and the direct plan is
-    infeasible (not stopped by a timeout or cancel)."""
-    spec = task.regrasp
-    return spec.enabled and "place" in spec.allow and result_plan.status is Status.infeasible
 
 
 def _check_place_xy(task: Task, world: World) -> None:

@@ -18,9 +18,10 @@ motion planner, the straight-line planner, TOPP-RA timing checked against the se
 validator) and the segments join as in the assembly motion: consecutive ones share their
 boundary sample, at rest.
 
-A second kind (``"handover"``) plugs in as another :class:`RegraspOption` kind with its own
-prefix; :data:`KINDS` lists the kinds this module plans. Frames: world = robot base
-(WAIST); metres, radians, seconds.
+A second kind (``"handover"``) plugs in through :data:`PLANNERS` (kind -> planner with the
+signature of :func:`plan_place_regrasp`); :func:`plan_regrasp` tries the task's kinds in its
+``[regrasp] allow`` order. Its :attr:`Plan.regrasps` entries carry their own ``kind``.
+Frames: world = robot base (WAIST); metres, radians, seconds.
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ from ._core import Termination
 from .plan import FunnelStage, Plan, Segment, SegmentName, Status, Trajectory
 from .robot import ARMS
 
-#: The regrasp kinds planned here ("handover" is planned by its own module when present).
+#: The regrasp kinds planned here; :data:`PLANNERS` maps each kind to its planner.
 KINDS = ("place",)
 #: m, how far the part is lifted after the pick and the pre-place pose lies above the put-down.
 LIFT_HEIGHT = 0.05
@@ -750,3 +751,29 @@ def _funnel(plan_task, plan: Plan, direct: Plan, tried, n_options: int, ok: bool
         plan.funnel.insert(at + 1, stage)
     else:
         plan.funnel.append(stage)
+
+
+#: kind -> planner(task, world, grasp_sets, direct, progress, max_motion_attempts,
+#: termination) -> Plan: the regrasp kinds :func:`plan_regrasp` can try. A kind the task
+#: allows but no planner is registered for is reported in the funnel, not planned.
+PLANNERS = {"place": plan_place_regrasp}
+
+
+def plan_regrasp(task, world, grasp_sets, direct: Plan, progress, max_motion_attempts,
+                 termination) -> Plan:  # fmt: skip
+    """After ``direct`` came out infeasible: each kind of ``task.regrasp.allow`` in turn
+    (:data:`PLANNERS`) until one plans, or the plan's termination fires. Returns that plan,
+    else the infeasible one with every kind's funnel stage."""
+    result = direct
+    for kind in task.regrasp.allow:
+        planner = PLANNERS.get(kind)
+        if planner is None:
+            why = f"regrasp kind {kind!r} is not planned by this version of dualasm"
+            result.funnel.append(FunnelStage(f"regrasp {kind}", 0, {why: 1}))
+            result.message = f"{result.message}; {why}"
+            continue
+        result = planner(task, world, grasp_sets, result, progress, max_motion_attempts,
+                         termination)  # fmt: skip
+        if result.status is not Status.infeasible:
+            break
+    return result

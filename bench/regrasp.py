@@ -1,9 +1,10 @@
 """Place-and-regrasp (issue 16), warm (world and grasp sets loaded once, the grasp DB filled
 by a first run): median of --repeats runs of
 
-- the regrasp task (peg_hole_regrasp): the whole ``dualasm.plan``, and of it the regrasp
-  stage (options, their searches and motions, the transfer prefix) and the direct search
-  that failed before it;
+- the regrasp tasks (peg_hole_regrasp: the peg moved within the other arm's reach;
+  bracket_block_regrasp: the block turned onto a side face): the whole ``dualasm.plan``,
+  and of it the regrasp stage (options, their searches and motions, the transfer prefix),
+  the options' searches, and the direct search that failed before them;
 - every bundled task that plans directly, with ``[regrasp] allow = ["place"]`` and without:
   ``dualasm.plan`` time of each and their ratio (target: within 10 %), the runs alternating.
 
@@ -42,6 +43,46 @@ def run(task, world, db):
     return p, wall, searches
 
 
+#: The bundled tasks that plan only with a place-and-regrasp.
+REGRASP_TASKS = ("peg_hole_regrasp", "bracket_block_regrasp")
+
+
+def regrasp_runs(name, path, robot, db, repeats: int, warm: bool) -> None:
+    """Print the median times of ``repeats`` runs of a regrasp task."""
+    from dualasm.task import load_task
+    from dualasm.world import World
+
+    task = load_task(path)
+    world = World.from_task(task, robot=robot)
+    if warm:
+        run(task, world, db)  # fills the grasp DB
+    walls, regrasp, direct_search, option_search, p = [], [], [], [], None
+    for _ in range(repeats):
+        p, wall, searches = run(task, world, db)
+        walls.append(wall)
+        regrasp.append(p.timings.get("regrasp", float("nan")))
+        direct_search.append(searches[0] if searches else float("nan"))
+        option_search.append(sum(searches[1:]))
+    r = p.regrasps[0] if p.regrasps else None
+    how = "-" if r is None else f"{r['kind']}, {'turned' if r['turned'] else 'moved'} {r['part']}"
+    print(
+        f"{name}: {p.status.label}, {len(p.regrasps)} regrasp(s) ({how}), trajectory "
+        f"{p.trajectory.duration if p.trajectory else 0:.2f} s; {repeats} "
+        f"{'warm' if warm else 'cold'} runs"
+    )
+    med = statistics.median
+    print(f"  direct search (failed)   {med(direct_search):7.2f} s median")
+    print(f"  regrasp searches         {med(option_search):7.2f} s median (the options' searches)")
+    print(
+        f"  regrasp stage            {med(regrasp):7.2f} s median "
+        "(options, their searches and motions, the transfer)"
+    )
+    print(
+        f"  whole plan               {med(walls):7.2f} s median "
+        f"({min(walls):.2f}..{max(walls):.2f})"
+    )
+
+
 def main(argv=None) -> int:
     from dualasm import Robot
     from dualasm.grasps import GraspDB
@@ -56,34 +97,11 @@ def main(argv=None) -> int:
     tasks = bundled_tasks()
     robot = Robot.nextage()
     with tempfile.TemporaryDirectory() as tmp, GraspDB(Path(tmp) / "grasps.sqlite") as db:
-        path = tasks["peg_hole_regrasp"]
-        task = load_task(path)
-        world = World.from_task(task, robot=robot)
-        if not args.quick:
-            run(task, world, db)  # fills the grasp DB
-        walls, regrasp, direct_search, ok = [], [], [], None
-        for _ in range(repeats):
-            p, wall, searches = run(task, world, db)
-            walls.append(wall)
-            regrasp.append(p.timings.get("regrasp", float("nan")))
-            direct_search.append(searches[0] if searches else float("nan"))
-            ok = p
-        print(
-            f"peg_hole_regrasp: {ok.status.label}, {len(ok.regrasps)} regrasp(s) "
-            f"({ok.regrasps[0]['kind'] if ok.regrasps else '-'}), trajectory "
-            f"{ok.trajectory.duration if ok.trajectory else 0:.2f} s; {repeats} warm runs"
-        )
-        print(f"  direct search (failed)   {statistics.median(direct_search):7.2f} s median")
-        print(
-            f"  regrasp stage            {statistics.median(regrasp):7.2f} s median "
-            f"(options, their searches and motions, the transfer)"
-        )
-        print(
-            f"  whole plan               {statistics.median(walls):7.2f} s median "
-            f"({min(walls):.2f}..{max(walls):.2f})"
-        )
+        names = ["peg_hole_regrasp"] if args.quick else list(REGRASP_TASKS)
+        for name in names:
+            regrasp_runs(name, tasks[name], robot, db, repeats, warm=not args.quick)
         print("direct tasks, dualasm.plan warm, with [regrasp] allow = ['place'] vs without:")
-        names = [n for n in sorted(tasks) if n != "peg_hole_regrasp"]
+        names = [n for n in sorted(tasks) if n not in REGRASP_TASKS]
         if args.quick:  # the same meshes as the regrasp task's: their grasps are in the DB
             names = ["peg_hole"]
         ratios = []

@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._core import Termination
+from ._core import InputError, Termination
 from .plan import FunnelStage, Plan, Segment, SegmentName, Status, Trajectory
 from .robot import ARMS
 
@@ -693,7 +693,17 @@ def _try_option(
         task, moved, direct.funnel[: _grasp_stages(task, direct)], direct.timings
     )
     plan.hand = direct.hand
-    pipeline._plan_placed(task, moved, grasp_sets, plan, progress, max_motion_attempts, termination)
+    try:
+        pipeline._plan_placed(
+            task, moved, grasp_sets, plan, progress, max_motion_attempts, termination
+        )
+    except InputError as e:
+        # A stage refusing what it was handed for this option (seen: the motion's timing of
+        # a degenerate path, "dt gives over 1e7 samples") ends this option, not the plan:
+        # the task itself was valid, and the next option may plan.
+        why = f"error in the direct pipeline: {e}"
+        progress.done("option", why)
+        return why, None, None
     if not plan.ok:
         why = f"{plan.status.label}: {plan.message}"
         progress.done("option", why)

@@ -139,7 +139,8 @@ EXPECTED = {
         else [r"ompl unavailable"]
     ),
     "regrasp.py": [
-        r"^peg_hole_regrasp: success, 1 regrasp\(s\) \(place\)",
+        r"^peg_hole_regrasp: success, 1 regrasp\(s\) \(place, moved peg\)",
+        rf"^  regrasp searches\s+{NUM} s median",
         rf"^  direct search \(failed\)\s+{NUM} s median",
         rf"^  regrasp stage\s+{NUM} s median",
         rf"^  peg_hole\s+off\s+{NUM} s\s+on\s+{NUM} s\s+ratio\s+{NUM}x\s+direct, no regrasp",

@@ -21,7 +21,8 @@ from dualasm.world import World
 trimesh = pytest.importorskip("trimesh")
 
 TASKS = bundled_tasks()
-REGRASP = TASKS["peg_hole_regrasp"]
+#: The bundled regrasp tasks: the peg moved within the left arm's reach, the block turned.
+REGRASP_TASKS = ("peg_hole_regrasp", "bracket_block_regrasp")
 
 
 @pytest.fixture(scope="module")
@@ -46,11 +47,12 @@ def plan_raw(raw, path, robot, db):
     return plan(task, grasp_db=db, world=World.from_task(task, robot=robot))
 
 
-@pytest.fixture(scope="module")
-def regrasped(robot, db):
-    return plan(
-        load_task(REGRASP), grasp_db=db, world=World.from_task(load_task(REGRASP), robot=robot)
-    )
+@pytest.fixture(scope="module", params=REGRASP_TASKS)
+def regrasped(request, robot, db):
+    """(task path, its plan), each planned once for the module."""
+    path = TASKS[request.param]
+    task = load_task(path)
+    return path, plan(task, grasp_db=db, world=World.from_task(task, robot=robot))
 
 
 # ----------------------------------------------------------------------------- the task file
@@ -101,21 +103,22 @@ def test_regrasp_section_defaults_and_none():
 
 
 # ----------------------------------------------------------------------------- the bundled task
-def test_regrasp_task_is_infeasible_without_regrasp(robot, db):
-    raw = raw_of(REGRASP)
+@pytest.mark.parametrize("name", REGRASP_TASKS)
+def test_regrasp_task_is_infeasible_without_regrasp(name, robot, db):
+    raw = raw_of(TASKS[name])
     del raw["regrasp"]
-    direct = plan_raw(raw, REGRASP, robot, db)
+    direct = plan_raw(raw, TASKS[name], robot, db)
     assert direct.status is Status.infeasible, direct.message
     assert direct.regrasps == []
     assert not any(s.stage.startswith("regrasp") for s in direct.funnel)
 
 
 def test_regrasp_task_plans_with_one_place_and_verifies(regrasped, robot):
-    p = regrasped
+    path, p = regrasped
     assert p.status is Status.success, p.message
     assert len(p.regrasps) == 1
     r = p.regrasps[0]
-    assert (r["kind"], r["part"]) == ("place", "peg")
+    assert r["kind"] == "place"
     names = [s.name for s in p.trajectory.segments]
     assert names[: len(PREFIX)] == list(PREFIX)
     assert names[len(PREFIX)] == SegmentName.TO_PREGRASP  # then the direct motion
@@ -125,16 +128,25 @@ def test_regrasp_task_plans_with_one_place_and_verifies(regrasped, robot):
     stages = [s.stage for s in p.funnel]
     assert "direct assembly" in stages
     assert any(s.startswith("regrasp place (") for s in stages)
-    # The peg starts where the task put it, beyond the left arm's reach, and is put down
-    # nearer the middle, standing as before; the left hand then picks it from there.
-    T0 = load_task(REGRASP).parts["peg"].T_world_part
-    assert np.allclose(p.parts["peg"].T_world_part, T0)
-    assert r["T_world_part"][1, 3] - T0[1, 3] > 0.1
-    assert np.allclose(r["T_world_part"][:3, :3], T0[:3, :3], atol=1e-9)
-    assert p.grasps["left"].part == "peg" and r["arm"] == "right"
+    T0 = load_task(path).parts[r["part"]].T_world_part
+    assert np.allclose(p.parts[r["part"]].T_world_part, T0)  # the plan starts where it lay
+    if path == TASKS["peg_hole_regrasp"]:
+        # The peg lies beyond the left arm's reach: the right arm puts it down nearer the
+        # middle, standing as before; the left hand then picks it from there.
+        assert r["part"] == "peg" and not r["turned"]
+        assert r["T_world_part"][1, 3] - T0[1, 3] > 0.1
+        assert np.allclose(r["T_world_part"][:3, :3], T0[:3, :3], atol=1e-9)
+        assert p.grasps["left"].part == "peg" and r["arm"] == "right"
+    else:
+        # The block is put down on another face where it lay.
+        assert r["part"] == "block" and r["turned"]
+        down0 = T0[:3, :3].T @ [0, 0, -1]
+        down1 = r["T_world_part"][:3, :3].T @ [0, 0, -1]
+        assert down0 @ down1 < 0.5
 
 
 def test_regrasp_plan_round_trips_plan_json(regrasped, tmp_path):
+    _, regrasped = regrasped
     files = regrasped.save(tmp_path / "out", pictures=False)
     back = Plan.load(files["plan"])
     assert back.to_json(include_timings=False) == regrasped.to_json(include_timings=False)
@@ -148,14 +160,15 @@ def test_regrasp_plan_round_trips_plan_json(regrasped, tmp_path):
 def test_part_follows_the_regrasping_hand_and_ends_at_rest(regrasped, robot):
     """Independent of Plan.part_poses: FK of the trajectory times the recorded grasp, and
     trimesh for the block's lowest point."""
-    p, r = regrasped, regrasped.regrasps[0]
+    path, p = regrasped
+    r = p.regrasps[0]
     traj = p.trajectory
     arm, k = r["arm"], ("right", "left").index(r["arm"])
     s, e = r["samples"]
     T_tcp_part = np.linalg.inv(r["grasp"]["T_part_tcp"])
     name = r["part"]
     P = p.part_poses(robot)[name]
-    T0 = load_task(REGRASP).parts[name].T_world_part
+    T0 = load_task(path).parts[name].T_world_part
     held = np.flatnonzero(traj.attached[s : e + 1, k]) + s
     assert len(held) > 10
     first = held[0]
@@ -170,7 +183,7 @@ def test_part_follows_the_regrasping_hand_and_ends_at_rest(regrasped, robot):
         P[e][:3, :3], T0[:3, :3]
     )
     assert np.allclose(P[e], r["T_world_part"], atol=1e-3)
-    mesh = trimesh.load(load_task(REGRASP).parts[name].mesh, force="mesh")
+    mesh = trimesh.load(load_task(path).parts[name].mesh, force="mesh")
     low = float(trimesh.transform_points(mesh.vertices, P[e])[:, 2].min())
     assert low == pytest.approx(p.table.height, abs=1e-3)
     assert not traj.attached[e].any()
@@ -187,6 +200,7 @@ def test_part_follows_the_regrasping_hand_and_ends_at_rest(regrasped, robot):
 def test_verify_catches_a_wrong_put_down_pose(regrasped, robot):
     import copy
 
+    _, regrasped = regrasped
     p = copy.copy(regrasped)
     p.regrasps = [dict(regrasped.regrasps[0])]
     T = np.array(p.regrasps[0]["T_world_part"])
@@ -234,3 +248,61 @@ def test_infeasible_with_regrasp_allowed_has_regrasp_funnel(robot, db):
     assert turned and all("no grasp picks it where it lies" in k for k in turned), turned
     assert "place-and-regrasp" in p.message
     assert p.regrasps == []
+
+
+def test_turned_transfer_puts_the_part_down_in_another_placement(robot, db):
+    """The transfer prefix alone for a turned option: peg_hole's 40 mm tall block, bore up,
+    picked with a grasp tilted 45° and put down on its side (a grasp clear of the table in
+    both placements exists for a part this tall). The block ends resting on the table top
+    (trimesh) in the other placement, having followed the hand (FK)."""
+    import dataclasses
+
+    from dualasm import regrasp
+    from dualasm.pipeline import _grasp_sets
+
+    task = load_task(TASKS["peg_hole"])
+    world = World.from_task(task, robot=robot)
+    gs = _grasp_sets(world, db, task)["block"]
+    options = [o for o in regrasp.place_options(world, "block", "peg") if o.turned]
+    assert options
+    T0 = world.T_world_part["block"]
+    for option in options:
+        grasps, _ = regrasp.transfer_grasps(world, gs, option, "peg")
+        if grasps:
+            break
+    assert grasps, "no transfer grasp for any turned placement of the block"
+    down0, down1 = T0[:3, :3].T @ [0, 0, -1], option.T_world_part[:3, :3].T @ [0, 0, -1]
+    assert down0 @ down1 < 0.5  # another face on the table
+    moved = dataclasses.replace(
+        world, T_world_part={**world.T_world_part, "block": option.T_world_part}
+    )
+    for g in grasps:
+        tr = regrasp.plan_transfer(world, moved, option, g, regrasp.TransferSettings())
+        if tr.status is Status.success:
+            break
+    assert tr.status is Status.success, (tr.failed_segment, tr.message)
+    traj = tr.trajectory
+    assert [s.name for s in traj.segments] == list(regrasp.PREFIX)
+    k = ("right", "left").index(g.arm)
+    held = np.flatnonzero(traj.attached[:, k])
+    T_tcp_part = np.linalg.inv(g.T_part_tcp)
+    at_close = robot.fk(g.arm, traj.q[held[0], 6 * k : 6 * k + 6]) @ T_tcp_part
+    assert np.linalg.norm(at_close[:3, 3] - T0[:3, 3]) < 1e-3  # taken where it lay
+    at_release = robot.fk(g.arm, traj.q[held[-1], 6 * k : 6 * k + 6]) @ T_tcp_part
+    assert np.allclose(at_release, option.T_world_part, atol=1e-3)
+    mesh = trimesh.load(task.parts["block"].mesh, force="mesh")
+    low = float(trimesh.transform_points(mesh.vertices, at_release)[:, 2].min())
+    assert low == pytest.approx(world.table.height, abs=1e-3)
+    assert np.allclose(traj.q[0], robot.initial_pose) and np.allclose(
+        traj.q[-1], robot.initial_pose
+    )
+    assert not traj.attached[-1].any()
+
+
+def test_regrasp_plan_is_deterministic_by_seed(regrasped, robot, db):
+    path, p = regrasped
+    if path != TASKS["peg_hole_regrasp"]:
+        pytest.skip("one task is enough")
+    task = load_task(path)
+    again = plan(task, grasp_db=db, world=World.from_task(task, robot=robot))
+    assert again.to_json(include_timings=False) == p.to_json(include_timings=False)

@@ -306,3 +306,25 @@ def test_regrasp_plan_is_deterministic_by_seed(regrasped, robot, db):
     task = load_task(path)
     again = plan(task, grasp_db=db, world=World.from_task(task, robot=robot))
     assert again.to_json(include_timings=False) == p.to_json(include_timings=False)
+
+
+def test_cancel_during_the_regrasp_is_a_result(robot, db):
+    """The plan's termination cancelled once the first regrasp option starts: status
+    cancelled with the regrasp stage in the funnel, not an exception or a partial plan."""
+    from dualasm import Termination
+    from dualasm.pipeline import Progress
+
+    stop = Termination()
+
+    class CancelAtOption(Progress):
+        def start(self, stage, detail=""):
+            super().start(stage, detail)
+            if stage == "option":
+                stop.cancel()
+
+    task = load_task(TASKS["peg_hole_regrasp"])
+    p = plan(task, grasp_db=db, world=World.from_task(task, robot=robot),
+             progress=CancelAtOption("quiet"), termination=stop)  # fmt: skip
+    assert p.status is Status.cancelled, (p.status, p.message)
+    assert p.regrasps == []
+    assert any(s.stage.startswith("regrasp place (") for s in p.funnel)

@@ -266,6 +266,95 @@ class TransferSettings:
     gripper_time: float = 0.5  # s
 
 
+class _Sequence:
+    """The prefix's segments in order, each timed from rest to rest (as the C++ assembly
+    motion's ``Sequence``): every step returns False once a segment failed (``failed``,
+    ``status``, ``message`` then say which and why). Arm ``k`` moves; the other rests."""
+
+    def __init__(self, robot, settings: TransferSettings, termination, k: int):
+        self.robot, self.settings, self.termination, self.k = robot, settings, termination, k
+        self.pieces: list[tuple[SegmentName, Trajectory, bool]] = []  # (name, timing, held)
+        self.plans = 0
+        self.failed: SegmentName | None = None
+        self.status, self.message = Status.success, ""
+
+    def last_q(self) -> np.ndarray:
+        return self.pieces[-1][1].q[-1].copy()
+
+    def tcp_goal(self, T_arm: np.ndarray) -> np.ndarray:
+        """(2, 4, 4) TCP goals from the last q: the moving arm's at ``T_arm``."""
+        from .motion import tcp_poses
+
+        T = tcp_poses(self.robot, self.last_q())
+        T[self.k] = T_arm
+        return T
+
+    def _stopped(self, name) -> bool:
+        t = self.termination
+        if t is not None and t.should_stop():
+            return self._fail(name, t.reason, f"{t.reason.label} before '{name}'")
+        return False
+
+    def _fail(self, name, status, message) -> bool:
+        self.failed, self.status, self.message = name, getattr(Status, status.label), message
+        return False
+
+    def _timed(self, name, path, validator, widths, holding: bool) -> bool:
+        from .timing import time_parameterize
+
+        s = self.settings
+        tr = time_parameterize(self.robot, path, acceleration_limit=s.acceleration_limit,
+                               dt=s.dt, validator=validator, resolution=s.resolution)  # fmt: skip
+        tr.gripper_widths = np.repeat(widths[None], len(tr.times), axis=0)
+        self.pieces.append((name, tr, holding))
+        return True
+
+    def plan(self, name, a, b, scene, held, widths) -> bool:
+        """A 12-D plan from ``a`` to ``b``; the k-th such segment plans with seed + k."""
+        from .motion import as_validator, plan_motion
+
+        if self._stopped(name):
+            return False
+        s, t = self.settings, self.termination
+        budget = Termination(s.segment_time_budget) if t is None else t.within(
+            s.segment_time_budget)  # fmt: skip
+        r = plan_motion(self.robot, scene, a, b, planner=s.planner, termination=budget,
+                        seed=s.seed + self.plans, held=held, jaw_width=tuple(widths),
+                        range=s.range, goal_bias=s.goal_bias, resolution=s.resolution,
+                        shortcut_attempts=s.shortcut_attempts)  # fmt: skip
+        self.plans += 1
+        if r.status != Status.success:
+            return self._fail(name, r.status, r.message or str(r.status))
+        v = as_validator(scene, held, jaw_width=tuple(widths))
+        return self._timed(name, np.asarray(r.path), v, widths, bool(held))
+
+    def line(self, name, T_goal, scene, held, widths, allowed=()) -> bool:
+        """Straight TCP lines from the last q to ``T_goal`` (2, 4, 4)."""
+        from .motion import as_validator, plan_straight_line
+
+        if self._stopped(name):
+            return False
+        r = plan_straight_line(self.robot, scene, self.last_q(), T_goal, held=held,
+                               jaw_width=tuple(widths), allowed=allowed,
+                               resolution=self.settings.resolution,
+                               termination=self.termination)  # fmt: skip
+        if r.status != Status.success:
+            return self._fail(name, r.status, r.message or str(r.status))
+        v = as_validator(scene, held, jaw_width=tuple(widths), allowed=allowed)
+        return self._timed(name, np.asarray(r.path), v, widths, bool(held))
+
+    def gripper(self, name, w_from, w_to, holding: bool) -> bool:
+        """The jaws move from ``w_from`` to ``w_to`` (2,) m, the arms at rest."""
+        s = self.settings
+        n = max(2, int(math.ceil(s.gripper_time / s.dt)) + 1)
+        t = np.linspace(0.0, s.gripper_time, n)
+        q = np.repeat(self.last_q()[None], n, axis=0)
+        w = w_from + (w_to - w_from) * (t / s.gripper_time)[:, None]
+        z = np.zeros((n, 12))
+        self.pieces.append((name, Trajectory(t, q, w, qd=z, qdd=z), holding))
+        return True
+
+
 def plan_transfer(
     world,
     moved_world,
@@ -276,10 +365,8 @@ def plan_transfer(
 ) -> Transfer:
     """The transfer prefix of ``option`` with grasp ``g``: from the robot's home pose (the
     other arm staying there) back to it, the part left at ``option.T_world_part``.
-    ``world``: the part where it lies; ``moved_world``: where it is put down."""
-    from .motion import as_validator, plan_motion, plan_straight_line, tcp_poses
-    from .timing import time_parameterize
-
+    ``world``: the part where it lies; ``moved_world``: where it is put down. The held part
+    may touch the table in regrasp_lift and regrasp_place_down."""
     t0 = time.perf_counter()
     robot = world.robot
     k = ARMS.index(g.arm)
@@ -296,184 +383,39 @@ def plan_transfer(
         q[6 * k : 6 * k + 6] = q6
         return q
 
-    pieces: list[tuple[SegmentName, Trajectory, bool]] = []  # (name, timing, held)
-    plans = 0
-
-    def fail(name, status, message) -> Transfer:
-        return Transfer(
-            getattr(Status, status.label) if hasattr(status, "label") else status,
-            None,
-            name,
-            message,
-            time.perf_counter() - t0,
-            g,
-        )
-
-    def timed(name, path, validator, widths, holding):
-        tr = time_parameterize(
-            robot,
-            path,
-            acceleration_limit=settings.acceleration_limit,
-            dt=settings.dt,
-            validator=validator,
-            resolution=settings.resolution,
-        )
-        tr.gripper_widths = np.repeat(widths[None], len(tr.times), axis=0)
-        pieces.append((name, tr, holding))
-
-    def plan(name, a, b, scene, hold, widths):
-        nonlocal plans
-        sub = (
-            Termination(settings.segment_time_budget)
-            if termination is None
-            else termination.within(settings.segment_time_budget)
-        )
-        r = plan_motion(
-            robot,
-            scene,
-            a,
-            b,
-            planner=settings.planner,
-            termination=sub,
-            seed=settings.seed + plans,
-            held=hold if hold else {},
-            jaw_width=tuple(widths),
-            range=settings.range,
-            goal_bias=settings.goal_bias,
-            resolution=settings.resolution,
-            shortcut_attempts=settings.shortcut_attempts,
-        )
-        plans += 1
-        if r.status != Status.success:
-            return r.status, r.message or str(r.status)
-        v = as_validator(scene, hold if hold else {}, jaw_width=tuple(widths))
-        timed(name, np.asarray(r.path), v, widths, bool(hold))
-        return None
-
-    def line(name, a, T_goal, scene, hold, widths, allowed=()):
-        r = plan_straight_line(
-            robot,
-            scene,
-            a,
-            T_goal,
-            held=hold if hold else {},
-            jaw_width=tuple(widths),
-            allowed=allowed,
-            resolution=settings.resolution,
-            termination=termination,
-        )
-        if r.status != Status.success:
-            return r.status, r.message or str(r.status)
-        v = as_validator(scene, hold if hold else {}, jaw_width=tuple(widths), allowed=allowed)
-        timed(name, np.asarray(r.path), v, widths, bool(hold))
-        return None
-
-    def gripper(name, q, w_from, w_to, holding):
-        n = max(2, int(math.ceil(settings.gripper_time / settings.dt)) + 1)
-        t = np.linspace(0.0, settings.gripper_time, n)
-        s = (t / settings.gripper_time)[:, None]
-        tr = Trajectory(
-            t,
-            np.repeat(q[None], n, axis=0),
-            w_from + (w_to - w_from) * s,
-            qd=np.zeros((n, 12)),
-            qdd=np.zeros((n, 12)),
-        )
-        pieces.append((name, tr, holding))
-
-    def last_q():
-        return pieces[-1][1].q[-1].copy()
-
-    def up(q, dz):
-        T = tcp_poses(robot, q)
-        T[k, 2, 3] += dz
-        return T
-
-    def goal(q, T_arm):
-        T = tcp_poses(robot, q)
-        T[k] = T_arm
-        return T
-
-    T_pick = option.T_world_part_from @ g.T_part_tcp
     T_put = option.T_world_part @ g.T_part_tcp
-    q_pre_put = q12(g.q_pre_put)
-    steps = [
-        (
-            SegmentName.REGRASP_TO_PREGRASP,
-            lambda: plan(
-                SegmentName.REGRASP_TO_PREGRASP, q_home, q12(g.q_pre_pick), before, None, open_w
-            ),
-        ),
-        (
-            SegmentName.REGRASP_APPROACH,
-            lambda: line(
-                SegmentName.REGRASP_APPROACH, last_q(), goal(last_q(), T_pick), before, None, open_w
-            ),
-        ),
-        (
-            SegmentName.REGRASP_CLOSE,
-            lambda: gripper(SegmentName.REGRASP_CLOSE, last_q(), open_w, closed_w, True),
-        ),
-        (
-            SegmentName.REGRASP_LIFT,
-            lambda: line(
-                SegmentName.REGRASP_LIFT,
-                last_q(),
-                up(last_q(), LIFT_HEIGHT),
-                before,
-                held,
-                closed_w,
-                table,
-            ),
-        ),
-        (
-            SegmentName.REGRASP_TO_PREPLACE,
-            lambda: plan(
-                SegmentName.REGRASP_TO_PREPLACE, last_q(), q_pre_put, before, held, closed_w
-            ),
-        ),
-        (
-            SegmentName.REGRASP_PLACE_DOWN,
-            lambda: line(
-                SegmentName.REGRASP_PLACE_DOWN,
-                last_q(),
-                goal(last_q(), T_put),
-                before,
-                held,
-                closed_w,
-                table,
-            ),
-        ),
-        (
-            SegmentName.REGRASP_RELEASE,
-            lambda: gripper(SegmentName.REGRASP_RELEASE, last_q(), closed_w, open_w, False),
-        ),
-        (
-            SegmentName.REGRASP_RETREAT,
-            lambda: line(
-                SegmentName.REGRASP_RETREAT,
-                last_q(),
-                _backed_off(robot, last_q(), k, RETREAT_DISTANCE),
-                after,
-                None,
-                open_w,
-            ),
-        ),
-        (
-            SegmentName.REGRASP_TO_HOME,
-            lambda: plan(SegmentName.REGRASP_TO_HOME, last_q(), q_home, after, None, open_w),
-        ),
-    ]
-    for name, step in steps:
-        if termination is not None and termination.should_stop():
-            return fail(name, termination.reason, f"{termination.reason.label} before '{name}'")
-        got = step()
-        if got is not None:
-            return fail(name, got[0], got[1])
-    traj = join(pieces, k)
-    return Transfer(
-        Status.success, traj, None, "", time.perf_counter() - t0, g, [n for n, _, _ in pieces]
-    )
+    seq = _Sequence(robot, settings, termination, k)
+    S = SegmentName
+    ok = (
+        seq.plan(S.REGRASP_TO_PREGRASP, q_home, q12(g.q_pre_pick), before, {}, open_w)
+        and seq.line(S.REGRASP_APPROACH, seq.tcp_goal(option.T_world_part_from @ g.T_part_tcp),
+                     before, {}, open_w)
+        and seq.gripper(S.REGRASP_CLOSE, open_w, closed_w, True)
+        and seq.line(S.REGRASP_LIFT, seq.tcp_goal(_raised(robot, seq.last_q(), k, LIFT_HEIGHT)),
+                     before, held, closed_w, table)
+        and seq.plan(S.REGRASP_TO_PREPLACE, seq.last_q(), q12(g.q_pre_put), before, held,
+                     closed_w)
+        and seq.line(S.REGRASP_PLACE_DOWN, seq.tcp_goal(T_put), before, held, closed_w, table)
+        and seq.gripper(S.REGRASP_RELEASE, closed_w, open_w, False)
+        and seq.line(S.REGRASP_RETREAT, _backed_off(robot, seq.last_q(), k, RETREAT_DISTANCE),
+                     after, {}, open_w)
+        and seq.plan(S.REGRASP_TO_HOME, seq.last_q(), q_home, after, {}, open_w)
+    )  # fmt: skip
+    names = [n for n, _, _ in seq.pieces]
+    if not ok:
+        return Transfer(seq.status, None, seq.failed, seq.message, time.perf_counter() - t0, g,
+                        names)  # fmt: skip
+    traj = join(seq.pieces, k)
+    return Transfer(Status.success, traj, None, "", time.perf_counter() - t0, g, names)
+
+
+def _raised(robot, q, k: int, dz: float) -> np.ndarray:
+    """Arm ``k``'s TCP pose (4, 4) at q, ``dz`` m higher."""
+    from .motion import tcp_poses
+
+    T = tcp_poses(robot, q)[k]
+    T[2, 3] += dz
+    return T
 
 
 def _backed_off(robot, q, k: int, d: float) -> np.ndarray:

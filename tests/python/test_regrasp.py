@@ -127,6 +127,9 @@ def test_regrasp_task_plans_with_one_place_and_verifies(regrasped, robot):
     assert verify(p, robot) == []  # with the plan's own mesh files
     stages = [s.stage for s in p.funnel]
     assert "direct assembly" in stages
+    # No option ended in an error (bracket_block_regrasp's first option once did: the
+    # motion's TOPP-RA timing of one of its paths came out at 5e6 s and raised).
+    assert not any("error" in why for s in p.funnel for why in s.reasons), p.funnel
     assert any(s.startswith("regrasp place (") for s in stages)
     T0 = load_task(path).parts[r["part"]].T_world_part
     assert np.allclose(p.parts[r["part"]].T_world_part, T0)  # the plan starts where it lay

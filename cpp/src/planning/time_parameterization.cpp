@@ -402,7 +402,10 @@ TimedPath time_optimal_trajectory(const Eigen::MatrixXd& waypoints,
   out.message = controllable_sets(p, K);
   if (!out.message.empty()) return out;
   const GridTiming timing = grid_timing(p, greedy_speeds(p, K));
-  if (!timing.t.allFinite()) {
+  // A speed that (nearly) vanishes between grid points gives an infinite or absurd duration
+  // (seen: 5e6 s for a 12-D plan of a few rad): a numerical failure of this timing, not a
+  // property of the path, so the caller times the polyline exactly instead.
+  if (!timing.t.allFinite() || !(timing.t[p.stages] < 1e7 * options.dt)) {
     out.message = "the path speed vanishes between grid points (numerical failure)";
     return out;
   }

@@ -15,6 +15,7 @@ void bind_scene(py::module_& m);
 void bind_motion_planner(py::module_& m);
 void bind_time_parameterization(py::module_& m);
 void bind_assembly_search(py::module_& m);
+void bind_handover_search(py::module_& m);
 void bind_rasterizer(py::module_& m);
 void bind_controller_export(py::module_& m);
 }  // namespace dualasm::bindings
@@ -36,6 +37,7 @@ PYBIND11_MODULE(_core, m) {
   bind_motion_planner(m);
   bind_time_parameterization(m);
   bind_assembly_search(m);
+  bind_handover_search(m);
   bind_rasterizer(m);
   bind_controller_export(m);
 }

@@ -26,6 +26,8 @@ struct PyHandoverSearch {
 std::vector<PartGrasp> grasps_of(const py::handle& h, const std::string& what) {
   const auto t = h.cast<py::tuple>();
   if (t.size() != 3) throw InputError(what + " must be (poses, widths, scores)");
+  const auto n = [](const py::handle& a) { return py::array_t<double>::ensure(a).size(); };
+  if (n(t[0]) == 0 && n(t[1]) == 0 && n(t[2]) == 0) return {};  // no grasps: infeasible
   const auto T = to_poses(t[0], what + ": poses (T_part_tcp)");
   const auto W =
       to_matrix(py::array_t<double>::ensure(t[1]).reshape({-1, 1}), 1, what + ": widths");

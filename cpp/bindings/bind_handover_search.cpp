@@ -199,8 +199,7 @@ void bind_handover_search(py::module_& m) {
           "hands_collide",
           [](const PyHandoverSearch& s, const py::handle& Tr, double wr, const py::handle& Tl,
              double wl) {
-            return s.collision
-                ->hands_hit(to_pose(Tr, "T_right"), wr, to_pose(Tl, "T_left"), wl)
+            return s.collision->hands_hit(to_pose(Tr, "T_right"), wr, to_pose(Tl, "T_left"), wl)
                 .hit();
           },
           py::arg("T_right"), py::arg("width_right"), py::arg("T_left"), py::arg("width_left"),

@@ -6,7 +6,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AssemblyMotionResult', 'AssemblyMotionSegment', 'AssemblySearch', 'AssemblySolution', 'CallbackValidator', 'ClampedCubicSpline', 'Clearance', 'CollisionMesh', 'CollisionScene', 'ControllerExport', 'DisabledCollision', 'FunnelStage', 'GripperEvent', 'GroupState', 'HandDescription', 'HandError', 'HandModel', 'HandPiece', 'HeldParts', 'IkSolver', 'InputError', 'JointTrajectory', 'JointTrajectoryPoint', 'MeshDiagnostics', 'MeshError', 'MotionPlanResult', 'MotionPlanner', 'Rasterizer', 'RobotModel', 'SceneValidator', 'SearchResult', 'Srdf', 'SrdfError', 'StateValidator', 'Status', 'StraightLinePlanner', 'StraightLineResult', 'Termination', 'TimedPath', 'TriangleMesh', 'UrdfError', 'assembly_ik_seed', 'build_controller_export', 'chord_length_parameters', 'densify_path', 'group_state_q12', 'ik_seed_tables_built', 'initial_pose', 'kdl_ik_batch', 'load_mesh', 'mesh_cache_size', 'path_length', 'plan_assembly_motion', 'read_hand_json', 'read_srdf_file', 'read_srdf_string', 'ros_duration', 'ros_export_files', 'side_ok', 'symmetry_ok', 'time_optimal_trajectory', 'time_parameterize', 'write_ros_export', 'yaml_double']
+__all__: list[str] = ['AssemblyMotionResult', 'AssemblyMotionSegment', 'AssemblySearch', 'AssemblySolution', 'CallbackValidator', 'ClampedCubicSpline', 'Clearance', 'CollisionMesh', 'CollisionScene', 'ControllerExport', 'DisabledCollision', 'FunnelStage', 'GripperEvent', 'GroupState', 'HandDescription', 'HandError', 'HandModel', 'HandPiece', 'HandoverResult', 'HandoverSearch', 'HandoverSolution', 'HeldParts', 'IkSolver', 'InputError', 'JointTrajectory', 'JointTrajectoryPoint', 'MeshDiagnostics', 'MeshError', 'MotionPlanResult', 'MotionPlanner', 'Rasterizer', 'RobotModel', 'SceneValidator', 'SearchResult', 'Srdf', 'SrdfError', 'StateValidator', 'Status', 'StraightLinePlanner', 'StraightLineResult', 'Termination', 'TimedPath', 'TriangleMesh', 'UrdfError', 'assembly_ik_seed', 'build_controller_export', 'chord_length_parameters', 'densify_path', 'group_state_q12', 'ik_seed_tables_built', 'initial_pose', 'kdl_ik_batch', 'load_mesh', 'mesh_cache_size', 'path_length', 'plan_assembly_motion', 'read_hand_json', 'read_srdf_file', 'read_srdf_string', 'ros_duration', 'ros_export_files', 'side_ok', 'symmetry_ok', 'time_optimal_trajectory', 'time_parameterize', 'write_ros_export', 'yaml_double']
 class InputError(ValueError):
     pass
 class UrdfError(InputError):
@@ -1360,6 +1360,121 @@ class AssemblySearch:
     def num_candidates(self) -> int:
         """
         Number of candidate poses.
+        """
+class HandoverSolution:
+    """
+    One feasible handover (see dualasm.handover.HandoverSolution).
+    """
+    @property
+    def T_world_part(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        (4, 4) pose of the part at the handover.
+        """
+    @property
+    def candidate(self) -> int:
+        """
+        Index into the candidates.
+        """
+    @property
+    def giving_grasp(self) -> int:
+        """
+        Index into the giving grasps.
+        """
+    @property
+    def q_handover(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        (12,) rad, both hands on the part.
+        """
+    @property
+    def q_pregrasp(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        (12,) rad, the receiving arm at its pre-grasp, the giving arm holding.
+        """
+    @property
+    def receiving_grasp(self) -> int:
+        """
+        Index into the receiving grasps.
+        """
+    @property
+    def score(self) -> float:
+        """
+        Weighted score, higher is better.
+        """
+    @property
+    def score_terms(self) -> typing.Annotated[list[float], "FixedSize(4)"]:
+        """
+        (grasp, joint_margin, manipulability, separation), each in [0, 1].
+        """
+class HandoverResult:
+    """
+    Raw result of HandoverSearch.search.
+    """
+    @property
+    def candidates_examined(self) -> int:
+        ...
+    @property
+    def funnel(self) -> list[FunnelStage]:
+        """
+        Stages in the order applied.
+        """
+    @property
+    def ik_calls(self) -> int:
+        """
+        IK solves run
+        """
+    @property
+    def solutions(self) -> list[HandoverSolution]:
+        """
+        Best score first.
+        """
+    @property
+    def status(self) -> Status:
+        """
+        Status.success, .infeasible, .timeout or .cancelled.
+        """
+    @property
+    def time_hand(self) -> float:
+        """
+        s in hand-only checks
+        """
+    @property
+    def time_ik(self) -> float:
+        """
+        s in IK and the approach line
+        """
+    @property
+    def time_state(self) -> float:
+        """
+        s in full-state checks
+        """
+    @property
+    def wall_time(self) -> float:
+        """
+        s
+        """
+class HandoverSearch:
+    """
+    The handover-pose search (C++ dualasm::HandoverSearch) with its own collision scenes
+    for one part. Build once per part; search() as often as needed.
+    """
+    def __init__(self, model: RobotModel, hand: HandModel, *, mesh: typing.Any, table: typing.Any, allowed: collections.abc.Sequence[tuple[str, str]] = [], ik_table_size: typing.SupportsInt | typing.SupportsIndex = 20000, ik_right: IkSolver | None = None, ik_left: IkSolver | None = None) -> None:
+        """
+        mesh: TriangleMesh or (V (n,3) m, F (m,3)) in the part frame; table: None or
+        (top_height, (sx, sy), (cx, cy), thickness) m; allowed: [(body, body)] pairs never
+        reported in full-state checks; ik_right / ik_left: IkSolvers of this model to share.
+        """
+    def hands_collide(self, T_right: typing.Any, width_right: typing.SupportsFloat | typing.SupportsIndex, T_left: typing.Any, width_left: typing.SupportsFloat | typing.SupportsIndex) -> bool:
+        """
+        The search's own hand-vs-hand query (poses (4,4) in one frame, widths m).
+        """
+    def search(self, *, giving_grasps: typing.Any, receiving_grasps: typing.Any, giving_ids: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex], receiving_ids: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex], giving_arm: str, candidates: typing.Any, approach_distance: typing.SupportsFloat | typing.SupportsIndex, open_width: typing.SupportsFloat | typing.SupportsIndex, symmetry_margin: typing.SupportsFloat | typing.SupportsIndex, q_home: typing.Any, seed: typing.SupportsInt | typing.SupportsIndex = 0, max_solutions: typing.SupportsInt | typing.SupportsIndex = 0, termination: Termination | None = None, time_budget: typing.SupportsFloat | typing.SupportsIndex = 0.0, ik_max_attempts: typing.SupportsInt | typing.SupportsIndex = 7, symmetry_filter: bool = True, workspace_test: bool = True, approach_line: bool = True, reasons: bool = True, release_opening: typing.SupportsFloat | typing.SupportsIndex = 0.0, weights: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(4)"] = [1.0, 1.0, 1.0, 0.5]) -> HandoverResult:
+        """
+        Run one search without the GIL. *_grasps: (poses (N,4,4) T_part_tcp, widths (N,) m,
+        scores (N,)); *_ids: grasp indices to try, in order; giving_arm 'right' | 'left';
+        candidates (K,4,4) T_world_part; approach_distance, open_width, symmetry_margin m;
+        q_home (12,) rad; max_solutions 0 = all; termination: a Termination or None,
+        time_budget s (0 = none): Status.timeout / .cancelled with the solutions so far;
+        Ctrl-C raises KeyboardInterrupt. Deterministic for a seed.
         """
 class Rasterizer:
     """

@@ -400,8 +400,9 @@ def search_handover(
     KeyboardInterrupt; ``max_solutions`` (default 10): stop at the first that many solutions in
     search order (candidates in order; within one, the giving then the receiving grasps in
     the order given, best first for a GraspSet) and return them best score first (0 = all:
-    every feasible pair at every candidate, minutes with a thousand grasps a side); ``approach_distance`` (m, default 0.06) and ``open_width`` (m, default the
-    hand's maximum) of the receiving pre-grasp; ``symmetry_margin`` (m): the right TCP at
+    every feasible pair at every candidate, minutes with a thousand grasps a side);
+    ``approach_distance`` (m, default 0.06) and ``open_width`` (m, default the hand's
+    maximum) of the receiving pre-grasp; ``symmetry_margin`` (m): the right TCP at
     most this far left of the left one; ``ik_max_attempts``; ``symmetry_filter``;
     ``approach_line``: the receiving arm's straight approach must stay in one IK branch;
     ``release_opening`` (m): the hands must also clear each other with the giving jaw opened

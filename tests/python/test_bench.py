@@ -82,6 +82,12 @@ EXPECTED = {
         rf"^  place_down\s+line\s+success\s+{NUM} ms",
         rf"^dualasm\.plan, full cycle, warm: {NUM} s median .*success, trajectory {NUM} s",
     ],
+    "handover.py": [
+        rf"^assembly baseline \(peg_hole task, exhaustive, \d+ candidates\): {NUM} ms median",
+        rf"^flat_block/block \(\d+g\)\s+first 10\s+{NUM} ms\s+success .* {NUM}x assembly",
+        rf"^flat_block/block \(\d+g top\)\s+from top\s+{NUM} ms",
+        r"^slowest handover row .* the 5 s target",
+    ],
     "funnel_overhead.py": [
         rf"^reasons on / off: {NUM}x",
         rf"^straight lines on / off: {NUM}x",

@@ -133,11 +133,10 @@ void HandoverProblem::validate() const {
 }
 
 // ---------------------------------------------------------------------------------- collision
-HandoverCollision::HandoverCollision(std::shared_ptr<const RobotModel> robot,
-                                     std::shared_ptr<const HandModel> hand,
-                                     const TriangleMesh& part,
-                                     const std::optional<TableBox>& table,
-                                     const std::vector<std::pair<std::string, std::string>>& allowed)
+HandoverCollision::HandoverCollision(
+    std::shared_ptr<const RobotModel> robot, std::shared_ptr<const HandModel> hand,
+    const TriangleMesh& part, const std::optional<TableBox>& table,
+    const std::vector<std::pair<std::string, std::string>>& allowed)
     : hands_(nullptr, hand), both_(robot, hand), one_(robot, hand), has_table_(table) {
   if (!hand) throw InputError("hand is None: a handover needs a hand model");
   for (CollisionScene* s : {&hands_, &both_, &one_})
@@ -261,7 +260,7 @@ class Run {
     r.candidates_examined = examined;
     r.funnel = funnel(examined, static_cast<std::int64_t>(r.solutions.size()));
     const Status why = term_.reason();
-    r.status = stopped ? (why == Status::Success ? Status::Timeout : why)
+    r.status = stopped               ? (why == Status::Success ? Status::Timeout : why)
                : r.solutions.empty() ? Status::Infeasible
                                      : Status::Success;
     r.wall_time = std::chrono::duration<double>(Clock::now() - t0).count();
@@ -329,8 +328,7 @@ class Run {
     // ... and vs the giving hand, which still holds.
     const HandHit hh =
         timed(t_hand_, [&] { return hands(G.T_part_tcp, G.width, T_pre, p_.open_width); });
-    if (!cnt_pre_hands_.add(!hh.hit(), hh.hit() ? pair_contact(hh, "pre-grasp") : "",
-                            o_.reasons))
+    if (!cnt_pre_hands_.add(!hh.hit(), hh.hit() ? pair_contact(hh, "pre-grasp") : "", o_.reasons))
       return false;
     memo = 1;
     return true;
@@ -378,8 +376,7 @@ class Run {
       h = timed(t_hand_, [&] { return col_.hand_vs_table(Arm(arm), T_pre, p_.open_width); });
       at = "pre-grasp";
     }
-    if (!cnt[kTableHand].add(!h.hit(), h.hit() ? contact(h, arm, "the table", at) : "",
-                             o_.reasons))
+    if (!cnt[kTableHand].add(!h.hit(), h.hit() ? contact(h, arm, "the table", at) : "", o_.reasons))
       return false;
     std::string why = unreachable(arm, T, "handover");
     if (why.empty() && recv) why = unreachable(arm, T_pre, "pre-grasp");
@@ -471,8 +468,10 @@ class Run {
     for (int a = 0; a < 2; ++a) cand_arm_[a] = {};
     // TCP positions of every grasp at this candidate, for the symmetry prefilter.
     std::vector<double> y_give(p_.giving_grasps.size()), y_recv(p_.receiving_grasps.size());
-    for (int g : p_.giving_ids) y_give[g] = (T_world_part * p_.giving_grasps[g].T_part_tcp).translation().y();
-    for (int r : p_.receiving_ids) y_recv[r] = (T_world_part * p_.receiving_grasps[r].T_part_tcp).translation().y();
+    for (int g : p_.giving_ids)
+      y_give[g] = (T_world_part * p_.giving_grasps[g].T_part_tcp).translation().y();
+    for (int r : p_.receiving_ids)
+      y_recv[r] = (T_world_part * p_.receiving_grasps[r].T_part_tcp).translation().y();
     const std::size_t nr = p_.receiving_ids.size();
     for (std::size_t i = 0; i < p_.giving_ids.size(); ++i) {
       const int g = p_.giving_ids[i];
@@ -577,7 +576,8 @@ class Run {
     f.push_back(cnt_hands_.stage("hand_vs_hand", "both"));
     f.push_back(cnt_pre_part_.stage("pregrasp_part", recv));
     f.push_back(cnt_pre_hands_.stage("pregrasp_hands", "both"));
-    for (int a : {give_, recv_}) f.push_back(tot_arm_[a][kIk].stage("ik", a == give_ ? give : recv));
+    for (int a : {give_, recv_})
+      f.push_back(tot_arm_[a][kIk].stage("ik", a == give_ ? give : recv));
     if (o_.approach_line) f.push_back(tot_.line.stage("approach_line", recv));
     f.push_back(tot_.state_handover.stage("state_handover", "both"));
     f.push_back(tot_.state_pregrasp.stage("state_pregrasp", "both"));
@@ -629,8 +629,7 @@ HandoverResult HandoverSearch::search(const HandoverProblem& problem,
     throw InputError("max_solutions must be ≥ 0 (0 = all), got " +
                      std::to_string(options.max_solutions));
   if (options.ik.max_attempts < 1)
-    throw InputError("ik max_attempts must be ≥ 1, got " +
-                     std::to_string(options.ik.max_attempts));
+    throw InputError("ik max_attempts must be ≥ 1, got " + std::to_string(options.ik.max_attempts));
   if (!(options.release_opening >= 0) || !(options.release_opening <= 0.5))
     throw InputError("release_opening must be in 0..0.5 m, got " +
                      std::to_string(options.release_opening));

@@ -145,8 +145,8 @@ TEST(HandoverSearch, EverySolutionPassesItsChecksAskedAgain) {
       width[ga] = G.width;
       width[ra] = R.width;
       EXPECT_TRUE(w.collision->handover_valid(s.q_handover, T_tcp_part, width));
-      EXPECT_TRUE(w.collision->held_valid(s.q_pregrasp, giving, T_tcp_part[ga], G.width,
-                                          p.open_width));
+      EXPECT_TRUE(
+          w.collision->held_valid(s.q_pregrasp, giving, T_tcp_part[ga], G.width, p.open_width));
       EXPECT_FALSE(w.collision
                        ->hand_vs_part(Arm(ra), pregrasp_pose(R.T_part_tcp, p.approach_distance),
                                       p.open_width)

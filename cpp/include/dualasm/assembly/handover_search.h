@@ -108,7 +108,7 @@ struct HandoverResult {
   /// Stages in the order applied; arm "right" / "left" for per-grasp stages, "both" else.
   std::vector<FunnelStage> funnel;
   int candidates_examined = 0;
-  double wall_time = 0.0;  ///< s
+  double wall_time = 0.0;                                   ///< s
   double time_ik = 0.0, time_hand = 0.0, time_state = 0.0;  ///< s
   std::int64_t ik_calls = 0;
 };

@@ -4,7 +4,12 @@ task measured in the same run.
     python bench/handover.py [--runs 7] [--parts flat_block/block,peg_hole/block,hex_nut/nut]
                              [--full] [--quick]
 
-Per part (its planned grasps, all of them on each side; the search on one thread):
+First the issue's case: flat_block lying bore up (its first stable placement) has no direct
+solution, and none of the grasps that pick it from the table (from above) is one the assembly
+uses; the handover search from those to the block's grasps in the direct solutions of its
+flipped placement, each arm giving, next to the direct search's time on the bore-up block.
+
+Then per part (its planned grasps, all of them on each side; the search on one thread):
 
   first 10   search_handover(max_solutions=10), both sides all grasps, right arm giving: the
              default use (stop at the first 10 solutions in search order);
@@ -32,7 +37,7 @@ import trimesh
 
 import dualasm
 from dualasm._paths import data_dir
-from dualasm.handover import HandoverSearch
+from dualasm.handover import HandoverSearch, search_handover
 
 PARTS = data_dir() / "meshes" / "parts"
 TARGET = 5.0  # s, the issue's regrasp search target (warm, one core)
@@ -48,13 +53,12 @@ def median_time(fn, runs: int):
     return statistics.median(times), last
 
 
-def assembly_baseline(robot, runs: int):
-    """The bundled peg_hole task's assembly search, as pipeline._search runs it."""
+def direct_search(task, world):
+    """A function running the task's assembly-pose search on ``world`` as pipeline._search
+    does (the engine built on the first call)."""
     from dualasm.assembly import AssemblyTask, CandidateSettings, search_assembly
     from dualasm.assembly_motion import AssemblyMotionTask
 
-    task = dualasm.load_task(PARTS / "peg_hole" / "task.toml")
-    world = dualasm.World.from_task(task, robot=robot)
     a = task.assembly
     grasps = {n: dualasm.plan_grasps(world.parts[n].mesh) for n in (a.base, a.other)}
     search_task = AssemblyTask(
@@ -83,7 +87,47 @@ def assembly_baseline(robot, runs: int):
             lift_height=AssemblyMotionTask.lift_height,
         )
 
-    return median_time(run, runs)
+    return run
+
+
+def assembly_baseline(robot, runs: int):
+    """The bundled peg_hole task's assembly search, as pipeline._search runs it."""
+    task = dualasm.load_task(PARTS / "peg_hole" / "task.toml")
+    return median_time(direct_search(task, dualasm.World.from_task(task, robot=robot)), runs)
+
+
+def issue_case(robot, runs: int, t_asm: float) -> float:
+    """flat_block lying bore up (its first stable placement): no direct solution, the grasps
+    that pick it (from above) are none of those the assembly uses. Receiving grasps: the
+    block's grasps in the direct solutions of the placement that plans (flipped)."""
+    task = dualasm.load_task(PARTS / "flat_block" / "task.toml")
+    world = dualasm.World.from_task(task, robot=robot)
+    base = task.assembly.base
+    t_direct, direct = median_time(direct_search(task, world.placed({base: 0})), runs)
+    usable: list[int] = []
+    for k in range(1, len(world.placements[base])):
+        res = direct_search(task, world.placed({base: k}))()
+        usable = sorted({s.grasp_id[a] for s in res.solutions for a in s.part if s.part[a] == "A"})
+        if usable:
+            break
+    grasps = dualasm.plan_grasps(world.parts[base].mesh)
+    top = from_above(grasps, world.placed({base: 0}).T_world_part[base])
+    print(
+        f"flat_block bore up: direct search {1e3 * t_direct:.1f} ms median, "
+        f"{direct.status.name}; {len(top)} grasps pick it from above, {len(usable)} serve the "
+        f"assembly, {len(set(top) & set(usable))} both"
+    )
+    worst = 0.0
+    for giving in ("right", "left"):
+        t, r = median_time(
+            lambda g=giving: search_handover(
+                world, base, grasps, grasps, g, giving_indices=top, receiving_indices=usable
+            ),
+            runs,
+        )
+        print(row(f"flat_block {giving} gives", "issue case", t, r, t_asm))
+        worst = max(worst, t)
+    return worst
 
 
 def from_above(grasps, T_world_part: np.ndarray, cos_max: float = -np.cos(np.pi / 4)):
@@ -143,7 +187,7 @@ def main() -> None:
         f"{1e3 * t_asm:.1f} ms median, {asm.status.name}, {len(asm.solutions)} solutions"
     )
     print(f"{'part':<26} {'scenario':<11} {'median':>12}  {'status':<10}")
-    worst = 0.0
+    worst = issue_case(robot, runs, t_asm)
     for spec in parts:
         worst = max(worst, bench_part(robot, table, spec, runs, t_asm, args.full))
     verdict = "meets" if worst <= TARGET else "misses"

@@ -86,6 +86,8 @@ EXPECTED = {
         rf"^assembly baseline \(peg_hole task, exhaustive, \d+ candidates\): {NUM} ms median",
         rf"^flat_block/block \(\d+g\)\s+first 10\s+{NUM} ms\s+success .* {NUM}x assembly",
         rf"^flat_block/block \(\d+g top\)\s+from top\s+{NUM} ms",
+        rf"^flat_block bore up: direct search {NUM} ms median, infeasible",
+        rf"^flat_block left gives\s+issue case\s+{NUM} ms\s+success",
         r"^slowest handover row .* the 5 s target",
     ],
     "funnel_overhead.py": [

@@ -280,3 +280,60 @@ def test_bad_where_part_and_grasps(robot, hand):
         search_handover(robot, mesh, (grasps.poses, grasps.widths[:3], grasps.scores))
     with pytest.raises(_core.InputError, match="receiving_grasps"):
         search_handover(robot, mesh, grasps, "grasps")
+
+
+# ---------------------------------------------------------------------- the issue's case
+def _direct(task, world):
+    """The task's assembly search on ``world`` (as the pipeline runs it)."""
+    from dualasm.assembly import CandidateSettings, search_assembly
+
+    a = task.assembly
+    grasps = {n: dualasm.plan_grasps(world.parts[n].mesh) for n in (a.base, a.other)}
+    search_task = AssemblyTask(
+        world.mesh_arrays(a.base),
+        world.mesh_arrays(a.other),
+        grasps[a.base],
+        grasps[a.other],
+        a.T_base_other,
+        direction=a.direction,
+        retreat=a.retreat,
+        T_world_A_table=world.T_world_part[a.base],
+        T_world_B_table=world.T_world_part[a.other],
+        table=world.table,
+        arms="right",
+        candidates=CandidateSettings(level=task.search.level, spins=task.search.spins),
+        robot=world.robot,
+        hand=world.hand,
+    )
+    return search_assembly(search_task, "exhaustive", seed=task.seed, max_solutions=200)
+
+
+def test_flat_block_bore_up_is_handed_into_an_assembly_grasp(robot):
+    """The issue's example: flat_block lying bore up has no direct solution and none of the
+    grasps that pick it from above serves the assembly; a handover takes it from such a grasp
+    into one the assembly uses (a block grasp of a direct solution of its flipped placement)."""
+    task = dualasm.load_task(PARTS / "flat_block" / "task.toml")
+    world = dualasm.World.from_task(task, robot=robot)
+    base = task.assembly.base
+    bore_up = world.placed({base: 0})
+    assert np.allclose(bore_up.T_world_part[base][:3, 2], [0, 0, 1])  # the bore points up
+    assert _direct(task, bore_up).status == dualasm.Status.infeasible
+    usable = []
+    for k in range(1, len(world.placements[base])):
+        sols = _direct(task, world.placed({base: k})).solutions
+        usable = sorted({s.grasp_id[a] for s in sols for a in s.part if s.part[a] == "A"})
+        if usable:
+            break
+    grasps = dualasm.plan_grasps(world.parts[base].mesh)
+    z = np.einsum("ij,njk->nik", bore_up.T_world_part[base][:3, :3], grasps.poses[:, :3, :3])
+    top = [int(i) for i in np.flatnonzero(z[:, 2, 2] <= -np.cos(np.pi / 4))]
+    assert usable and top and not set(usable) & set(top)
+    r = search_handover(
+        bore_up, base, grasps, grasps, "left", giving_indices=top, receiving_indices=usable
+    )
+    assert r.ok
+    for s in r.solutions:
+        assert s.giving_grasp in top and s.receiving_grasp in usable
+        q = s.q["handover"][6:]  # the left arm gives
+        dp, dr = _pose_error(robot.fk("left", q), s.T_world_part @ grasps.poses[s.giving_grasp])
+        assert dp < 1e-4 and dr < 1e-3

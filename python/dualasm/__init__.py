@@ -70,6 +70,7 @@ _LAZY = {
             "search_assembly",
         )
     },
+    **{n: ("handover", n) for n in ("HandoverResult", "HandoverSearch", "search_handover")},
     "SegmentName": ("plan", "SegmentName"),
     "Table": ("world", "Table"),
     "World": ("world", "World"),

@@ -145,7 +145,8 @@ void bind_handover_search(py::module_& m) {
              double symmetry_margin, const py::handle& q_home, std::uint64_t seed,
              int max_solutions, const std::optional<Termination>& termination, double time_budget,
              int ik_max_attempts, bool symmetry_filter, bool workspace_test, bool approach_line,
-             bool reasons, double release_opening, const std::array<double, 4>& weights) {
+             bool reasons, double release_opening, double retreat_distance,
+             const std::array<double, 4>& weights) {
             HandoverProblem p;
             p.giving_grasps = grasps_of(giving_grasps, "giving_grasps");
             p.receiving_grasps = grasps_of(receiving_grasps, "receiving_grasps");
@@ -166,6 +167,7 @@ void bind_handover_search(py::module_& m) {
             o.approach_line = approach_line;
             o.reasons = reasons;
             o.release_opening = release_opening;
+            o.retreat_distance = retreat_distance;
             o.weights = {weights[0], weights[1], weights[2], weights[3]};
             if (!(time_budget >= 0) || std::isnan(time_budget))
               throw InputError("time_budget must be ≥ 0 s (0 = none), got " +
@@ -187,7 +189,7 @@ void bind_handover_search(py::module_& m) {
           py::arg("time_budget") = 0.0, py::arg("ik_max_attempts") = 7,
           py::arg("symmetry_filter") = true, py::arg("workspace_test") = true,
           py::arg("approach_line") = true, py::arg("reasons") = true,
-          py::arg("release_opening") = 0.0,
+          py::arg("release_opening") = 0.0, py::arg("retreat_distance") = 0.05,
           py::arg("weights") = std::array<double, 4>{1.0, 1.0, 1.0, 0.5},
           "Run one search without the GIL. *_grasps: (poses (N,4,4) T_part_tcp, widths (N,) m,\n"
           "scores (N,)); *_ids: grasp indices to try, in order; giving_arm 'right' | 'left';\n"

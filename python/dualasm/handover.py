@@ -252,6 +252,7 @@ class HandoverSearch:
         symmetry_filter: bool = True,
         approach_line: bool = True,
         release_opening: float = 0.0,
+        retreat_distance: float = 0.05,
         reasons: bool = True,
     ) -> HandoverResult:
         """Search handover poses; see :func:`search_handover` for the arguments."""
@@ -296,6 +297,7 @@ class HandoverSearch:
             symmetry_filter=bool(symmetry_filter),
             approach_line=bool(approach_line),
             release_opening=_number(release_opening, "release_opening"),
+            retreat_distance=_number(retreat_distance, "retreat_distance"),
             reasons=bool(reasons),
         )
         sols = [
@@ -406,7 +408,9 @@ def search_handover(
     most this far left of the left one; ``ik_max_attempts``; ``symmetry_filter``;
     ``approach_line``: the receiving arm's straight approach must stay in one IK branch;
     ``release_opening`` (m): the hands must also clear each other with the giving jaw opened
-    that much (it lets go); ``reasons``: record why each stage rejects.
+    that much (it lets go); ``retreat_distance`` (m, default 0.05, the cycle's; 0 = none):
+    the giving arm's straight retreat back along its TCP -z after it lets go must stay in one
+    IK branch; ``reasons``: record why each stage rejects.
 
     Deterministic for a seed. Empty grasp lists give an infeasible result with its funnel,
     not an exception; bad arguments raise :class:`dualasm.InputError` naming the argument.

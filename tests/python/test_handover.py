@@ -116,6 +116,36 @@ def _trans_z(d: float) -> np.ndarray:
     return T
 
 
+def _walk(robot, arm: str, q0: np.ndarray, T0: np.ndarray, T1: np.ndarray, step=0.002):
+    """Follow the straight TCP line T0 -> T1 (same orientation) by IK seeded with the last
+    answer (one start: the local solution); the largest joint change between samples."""
+    n = max(1, int(np.ceil(np.linalg.norm(T1[:3, 3] - T0[:3, 3]) / step)))
+    q, worst = q0, 0.0
+    for k in range(1, n + 1):
+        T = T0.copy()
+        T[:3, 3] = T0[:3, 3] + (T1[:3, 3] - T0[:3, 3]) * k / n
+        q_next = robot.ik(arm, T, q, max_attempts=1)
+        assert q_next is not None, f"{arm}: no IK {k}/{n} along the line"
+        worst = max(worst, float(np.abs(q_next - q).max()))
+        q = q_next
+    return worst
+
+
+def test_straight_lines_hold_in_one_branch(case, robot):
+    """The receiving approach (pre-grasp -> grasp) and the giving retreat (5 cm back along
+    its TCP -z) walked again by local IK: no sample without IK, no joint jump."""
+    _, _, _, _, result, _ = case
+    for s in result.solutions:
+        recv, give = s.receiving_arm, s.giving_arm
+        part = {"right": slice(0, 6), "left": slice(6, 12)}
+        q_pre = s.q["pregrasp"][part[recv]]
+        assert _walk(robot, recv, q_pre, s.T_world_pregrasp, s.T_world_tcp[recv]) < 0.2
+        T = s.T_world_tcp[give]
+        T_back = T.copy()
+        T_back[:3, 3] -= 0.05 * T[:3, 2]
+        assert _walk(robot, give, s.q["handover"][part[give]], T, T_back) < 0.2
+
+
 def test_hands_do_not_collide_by_fcl(case, hand):
     mesh, grasps, _, _, result, _ = case
     for s in result.solutions:
@@ -256,6 +286,7 @@ def test_termination(robot, hand):
         ({"open_width": 0.5}, "open_width"),
         ({"approach_distance": float("nan")}, "approach_distance"),
         ({"max_solutions": -2}, "max_solutions"),
+        ({"retreat_distance": 0.9}, "retreat_distance"),
         ({"seed": -1}, "seed"),
         ({"termination": 3.0}, "termination"),
     ],

@@ -220,7 +220,7 @@ const char* const kArmStageNames[kArmStages] = {"table_hand", "reach", "ik"};
 struct Eval {
   std::int8_t pose = -1;  ///< table hand and reach
   std::int8_t ik = -1;
-  std::int8_t line = -1;  ///< receiving: the approach line
+  std::int8_t line = -1;  ///< receiving: the approach line; giving: the retreat line
   Vector6 q = Vector6::Zero(), q_pre = Vector6::Zero();
 };
 
@@ -410,9 +410,11 @@ class Run {
     return true;
   }
 
-  /// The receiving arm's straight approach, pre-grasp → grasp (kinematics only); "" when it
-  /// holds, "stopped" when the termination fired.
-  std::string approach_line(int arm, Eval& e, const Eigen::Isometry3d& T_goal) {
+  /// A straight TCP line of `arm` from q_start to T_goal (kinematics only, the other arm at
+  /// home): "" when it holds (q_end gets its last configuration), "stopped" when the
+  /// termination fired, else why it failed on the `name` line.
+  std::string line(int arm, const Vector6& q_start, const Eigen::Isometry3d& T_goal,
+                   const std::string& name, Vector6& q_end) {
     static const FunctionValidator kAnyState([](const Vector12&) { return true; });
     StraightLineOptions so;
     so.step = 0.001;
@@ -421,7 +423,7 @@ class Run {
     so.resolution = kMaxResolution;  // no collision checks between the samples
     so.ik = o_.ik;
     Vector12 q = p_.q_home;
-    q.segment<kArmDof>(6 * arm) = e.q_pre;
+    q.segment<kArmDof>(6 * arm) = q_start;
     std::array<Eigen::Isometry3d, 2> goal = {model_.fk(Arm::Right, q.head<kArmDof>()),
                                              model_.fk(Arm::Left, q.tail<kArmDof>())};
     goal[arm] = T_goal;
@@ -432,12 +434,12 @@ class Run {
       return "stopped";
     }
     if (r.status == Status::Success) {
-      e.q = r.path.back().segment<kArmDof>(6 * arm);  // the grasp the motion will reach
+      q_end = r.path.back().segment<kArmDof>(6 * arm);
       return "";
     }
-    return r.failure == StraightLineResult::Failure::JointJump ? "joint jump on the approach line"
-           : r.failure == StraightLineResult::Failure::OffLine ? "TCP off the approach line"
-                                                               : "no IK on the approach line";
+    return r.failure == StraightLineResult::Failure::JointJump ? "joint jump on the " + name
+           : r.failure == StraightLineResult::Failure::OffLine ? "TCP off the " + name
+                                                               : "no IK on the " + name;
   }
 
   std::array<double, 4> terms(const HandoverSolution& s, const Eigen::Isometry3d& Tg,
@@ -495,14 +497,26 @@ class Run {
         const PartGrasp& R = p_.receiving_grasps[r];
         const Eigen::Isometry3d Tg = T_world_part * G.T_part_tcp;
         const Eigen::Isometry3d Tr = T_world_part * R.T_part_tcp;
-        if (o_.approach_line) {
+        if (o_.approach_line) {  // receiving: pre-grasp → grasp, the line the motion takes
           if (er.line < 0) {
-            const std::string why = approach_line(recv_, er, Tr);
+            const std::string why = line(recv_, er.q_pre, Tr, "approach line", er.q);
             if (stop_) return false;
             er.line = why.empty();
             cand_.line.add(why.empty(), why, o_.reasons);
           }
           if (!er.line) continue;
+        }
+        Eval& eg = ev_give[g];
+        if (o_.retreat_distance > 0) {  // giving: back along its TCP −z once it let go
+          if (eg.line < 0) {
+            Vector6 q_end;
+            const std::string why =
+                line(give_, eg.q, pregrasp_pose(Tg, o_.retreat_distance), "retreat line", q_end);
+            if (stop_) return false;
+            eg.line = why.empty();
+            cand_.retreat.add(why.empty(), why, o_.reasons);
+          }
+          if (!eg.line) break;  // no receiving grasp helps
         }
         Vector12 q;
         q.segment<6>(6 * give_) = ev_give[g].q;
@@ -546,7 +560,7 @@ class Run {
 
   // ------------------------------------------------------------------ funnel
   struct Pending {
-    Count symmetry, line, state_handover, state_pregrasp;
+    Count symmetry, line, retreat, state_handover, state_pregrasp;
   };
   /// Adds the finished candidate's counts to the totals.
   void commit() {
@@ -557,6 +571,7 @@ class Run {
     };
     add(tot_.symmetry, cand_.symmetry);
     add(tot_.line, cand_.line);
+    add(tot_.retreat, cand_.retreat);
     add(tot_.state_handover, cand_.state_handover);
     add(tot_.state_pregrasp, cand_.state_pregrasp);
     for (int a = 0; a < 2; ++a)
@@ -579,6 +594,7 @@ class Run {
     for (int a : {give_, recv_})
       f.push_back(tot_arm_[a][kIk].stage("ik", a == give_ ? give : recv));
     if (o_.approach_line) f.push_back(tot_.line.stage("approach_line", recv));
+    if (o_.retreat_distance > 0) f.push_back(tot_.retreat.stage("retreat_line", give));
     f.push_back(tot_.state_handover.stage("state_handover", "both"));
     f.push_back(tot_.state_pregrasp.stage("state_pregrasp", "both"));
     f.push_back({"solutions", "both", solutions, solutions, {}});
@@ -630,6 +646,9 @@ HandoverResult HandoverSearch::search(const HandoverProblem& problem,
                      std::to_string(options.max_solutions));
   if (options.ik.max_attempts < 1)
     throw InputError("ik max_attempts must be ≥ 1, got " + std::to_string(options.ik.max_attempts));
+  if (!(options.retreat_distance >= 0) || !(options.retreat_distance <= 0.5))
+    throw InputError("retreat_distance must be in 0..0.5 m, got " +
+                     std::to_string(options.retreat_distance));
   if (!(options.release_opening >= 0) || !(options.release_opening <= 0.5))
     throw InputError("release_opening must be in 0..0.5 m, got " +
                      std::to_string(options.release_opening));

@@ -14,8 +14,9 @@
 //     (giving: at the handover from home; receiving: pre-grasp from home, grasp from there);
 //   per (candidate, pair): the whole robot at the handover (both hands on the part, each hand's
 //     contact with the part is its grasp's own business), at the receiving pre-grasp (the
-//     giving arm holding the part, the receiving hand open and clear of it), and the receiving
-//     arm's straight approach from pre-grasp to grasp in one IK branch.
+//     giving arm holding the part, the receiving hand open and clear of it); per (candidate,
+//     grasp) before those: the receiving arm's straight approach from pre-grasp to grasp and
+//     the giving arm's straight retreat once it lets go, each in one IK branch.
 // Each hand's own contact with the part at its grasp is not re-checked: the grasp planner made
 // the grasp, with the pads touching the part by design.
 //
@@ -78,6 +79,9 @@ struct HandoverOptions {
   /// The receiving arm's approach pre-grasp → grasp as one IK branch (1 mm samples, no joint
   /// changing more than 0.1 rad between them; kinematics only).
   bool approach_line = true;
+  /// m: the giving arm's retreat after it lets go, back along its TCP −z, as one IK branch
+  /// (checked as approach_line; 0 = not checked). The cycle's retreat distance by default.
+  double retreat_distance = 0.05;
   bool reasons = true;  ///< record why each stage rejects
   /// m: the receiving pre-grasp is also checked at the giving hand's grasp (always) and the
   /// handover with the giving hand opened by this much past its width (it lets go; 0 = no).

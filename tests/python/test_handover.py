@@ -7,6 +7,11 @@ bad arguments (InputError naming the argument)."""
 
 from __future__ import annotations
 
+import _thread
+import signal
+import threading
+import time
+
 import fcl
 import numpy as np
 import pytest
@@ -269,6 +274,44 @@ def test_termination(robot, hand):
     r = search_handover(robot, mesh, grasps, hand=hand, time_budget=0.05, max_solutions=0)
     assert r.status == dualasm.Status.timeout
     assert r.timings["wall"] < 1.0
+
+
+def _long_search(robot, hand):
+    """A search that runs for minutes: every pair of the peg_hole block's grasps."""
+    mesh = _block("peg_hole")
+    grasps = dualasm.plan_grasps(mesh)
+    engine = HandoverSearch(robot, mesh, hand=hand, table=TABLE)
+    return lambda **kw: engine.search(grasps, grasps, "right", max_solutions=0, **kw)
+
+
+def test_cancel_from_another_thread(robot, hand):
+    run = _long_search(robot, hand)
+    stop = dualasm.Termination()
+    timer = threading.Timer(0.3, stop.cancel)
+    timer.start()
+    try:
+        t0 = time.monotonic()
+        r = run(termination=stop)
+    finally:
+        timer.cancel()
+    assert r.status == dualasm.Status.cancelled
+    assert time.monotonic() - t0 < 3.0
+
+
+def test_ctrl_c_raises_keyboard_interrupt(robot, hand):
+    run = _long_search(robot, hand)
+    # Python's own SIGINT handler, as at a terminal (see test_assembly's test of the same).
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    timer = threading.Timer(0.3, _thread.interrupt_main)
+    t0 = time.monotonic()
+    try:
+        timer.start()
+        with pytest.raises(KeyboardInterrupt):
+            run()
+    finally:
+        timer.cancel()
+        signal.signal(signal.SIGINT, previous)
+    assert time.monotonic() - t0 < 3.0
 
 
 # ---------------------------------------------------------------------- bad input

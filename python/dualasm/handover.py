@@ -33,7 +33,6 @@ from .assembly import (
     _grasp_arrays,
     _icosphere_rotations,
     _mesh_arrays,
-    check_candidate_count,
 )
 from .hand import Hand, as_hand
 from .plan import FunnelStage
@@ -60,9 +59,8 @@ def handover_candidates(vertices, point=DEFAULT_HANDOVER_POINT, level: int = 1, 
     (:func:`dualasm.assembly.icosphere_rotations`) about the part's bounding-box centre, which
     sits at ``point`` (3,) m. ``vertices`` (n, 3) m in the part frame."""
     V = np.asarray(vertices, dtype=float)
-    check_candidate_count(level, spins)
     p = _point(point)
-    R = _icosphere_rotations(level, spins, None)
+    R = _icosphere_rotations(level, spins, None)  # checks level, then spins
     centre = 0.5 * (V.min(axis=0) + V.max(axis=0))
     T = np.tile(np.eye(4), (len(R), 1, 1))
     T[:, :3, :3] = R

@@ -325,6 +325,7 @@ def test_ctrl_c_raises_keyboard_interrupt(robot, hand):
         ({"time_budget": -1.0}, "time_budget"),
         ({"spins": 0}, "spins"),
         ({"level": 9}, "level"),
+        ({"level": "one"}, "level"),
         ({"point": (1.0, 2.0)}, "point"),
         ({"open_width": 0.5}, "open_width"),
         ({"approach_distance": float("nan")}, "approach_distance"),

@@ -5,7 +5,6 @@
 #include <chrono>
 #include <cmath>
 #include <map>
-#include <sstream>
 
 #include "dualasm/core/errors.h"
 #include "dualasm/planning/joint_path.h"

@@ -233,22 +233,39 @@ def test_direct_task_unchanged_with_regrasp_allowed(robot, db):
     assert "regrasp" not in after.timings
 
 
-def test_infeasible_with_regrasp_allowed_has_regrasp_funnel(robot, db):
-    """flat_block's block lying +z up (placement given): only grasps from straight above
-    clear the table, and they cover the bore's mouth. Turned to any other placement, such a
-    grasp would come from the side or from below, into the table: no place-and-regrasp
-    helps (a handover would). Infeasible, with every option and its reason in the funnel."""
-    path = TASKS["flat_block"]
-    raw = raw_of(path)
+def flat_block_bore_up(regrasp: dict) -> dict:
+    """flat_block's block lying +z up at (0.40, -0.18) (placement given): only grasps from
+    straight above clear the table there, and they cover the bore's mouth."""
+    raw = raw_of(TASKS["flat_block"])
     del raw["parts"]["block"]["placement"]
     raw["parts"]["block"]["pose"] = {"xyz": [0.40, -0.18, -0.19], "quat_xyzw": [0, 0, 0, 1]}
-    raw["regrasp"] = {"allow": ["place"]}
+    raw["regrasp"] = regrasp
+    return raw
+
+
+def test_flat_block_bore_up_plans_by_moving_it(robot, db):
+    """The block bore up has no direct solution where it lies; moved to the middle of the
+    table (same placement) it is picked with a grasp the assembly can use."""
+    path = TASKS["flat_block"]
+    direct = plan_raw(flat_block_bore_up({"allow": "none"}), path, robot, db)
+    assert direct.status is Status.infeasible, direct.message
+    p = plan_raw(flat_block_bore_up({"allow": ["place"]}), path, robot, db)
+    assert p.ok, p.message
+    (r,) = p.regrasps
+    assert r["kind"] == "place" and r["part"] == "block"
+    assert verify(p, robot, world=p.world) == []
+
+
+def test_infeasible_with_regrasp_allowed_has_regrasp_funnel(robot, db):
+    """The assembly point out of both arms' reach: no option plans either. Infeasible, with
+    the options tried and their reasons in the funnel, no regrasp recorded."""
+    path = TASKS["flat_block"]
+    raw = flat_block_bore_up({"allow": ["place"]})
+    raw.setdefault("search", {})["position"] = [1.2, 0.0, 0.3]
     p = plan_raw(raw, path, robot, db)
     assert p.status is Status.infeasible, p.message
     stage = next(s for s in p.funnel if s.stage.startswith("regrasp place ("))
-    assert stage.count == 0 and sum(stage.reasons.values()) >= 3
-    turned = [k for k in stage.reasons if k.startswith("place block turned")]
-    assert turned and all("no grasp picks it where it lies" in k for k in turned), turned
+    assert stage.count == 0 and sum(stage.reasons.values()) >= 1, stage
     assert "place-and-regrasp" in p.message
     assert p.regrasps == []
 

@@ -666,24 +666,47 @@ def _placeable_first(task: Task, world: World, solutions, product, limit: int) -
 
     rise = AssemblyCycle.preplace_height
     good, bad, known = [], [], {}
+    scene = product.scene(world)  # the product held, as to_preplace and place_down see it
     for solution in solutions[: 10 * limit]:
         arm = _arms_of(task, solution)[1]
         T_tcp_product = np.asarray(solution.T_tcp_part[arm], float)
-        key = (arm, T_tcp_product.round(9).tobytes())
+        key = (arm, T_tcp_product.round(9).tobytes(), float(solution.jaw_width[arm]))
         if key not in known:
-            known[key] = _reaches_a_place_pose(world.robot, arm, T_tcp_product, product, rise)
+            known[key] = _reaches_a_place_pose(
+                world.robot, arm, T_tcp_product, product, rise,
+                _place_validator(scene, arm, T_tcp_product, solution),
+            )  # fmt: skip
         (good if known[key] else bad).append(solution)
         if len(good) >= limit:
             break
     return (good + bad)[:limit] if good else bad[:1]
 
 
-def _reaches_a_place_pose(robot, arm, T_tcp_product, product, rise: float) -> bool:
+def _place_validator(scene, arm: str, T_tcp_product, solution):
+    """The state check at a place pose: the product in the placing hand (closed on it),
+    touching the table allowed, the other hand open."""
+    from .assembly_motion import PRODUCT
+    from .motion import as_validator
+
+    widths = np.full(2, float(solution.open_width))
+    widths[ARMS.index(arm)] = float(solution.jaw_width[arm])
+    held = {arm: (PRODUCT, T_tcp_product)}
+    return as_validator(scene, held, jaw_width=tuple(widths), allowed=[(PRODUCT, "table")])
+
+
+def _reaches_a_place_pose(robot, arm, T_tcp_product, product, rise: float, validator) -> bool:
+    """Whether the placing arm has IK at a place candidate and above it, collision-free there
+    with the other arm home (as to_preplace ends)."""
     T_product_tcp = np.linalg.inv(T_tcp_product)
+    k = ARMS.index(arm)
     for T_world_product in product.candidates:
         T_place = T_world_product @ T_product_tcp
         q = robot.ik(arm, T_place)
         if q is None:
+            continue
+        q12 = np.array(robot.initial_pose, float)
+        q12[6 * k : 6 * k + 6] = q
+        if not validator.is_valid(q12):
             continue
         T_pre = T_place.copy()
         T_pre[2, 3] += rise

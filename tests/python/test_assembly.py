@@ -478,3 +478,42 @@ def test_icosphere_directions_are_trimesh_icosphere_vertices(level):
     # every vertex of one is a vertex of the other (to 1e-9)
     d = np.linalg.norm(ours[:, None, :] - ref[None, :, :], axis=2)
     assert d.min(axis=1).max() < 1e-9 and d.min(axis=0).max() < 1e-9
+
+
+def test_hands_clear_the_other_part_all_along_the_insertion():
+    """The hand checks at pre-assembly and assembly miss a hand that the moving part sweeps
+    through on the way in (the bracket onto the block, 3 of its first 4 motions once failed
+    at insert). Every solution's hands clear the other part at 14 poses along the insertion
+    (python-fcl, the hand pieces at the grasp width), and the funnel names the rejections."""
+    fcl = pytest.importorskip("fcl")
+    task = AssemblyTask.from_sample("bracket_block")
+    r = search_assembly(task, "exhaustive", workers=2)
+    assert r.solutions
+    reasons = {k for s in r.funnel for k in s.reasons}
+    assert any("mid-insertion" in k for k in reasons), reasons
+
+    def bvh(v, f):
+        m = fcl.BVHModel()
+        m.beginModel(len(v), len(f))
+        m.addSubModel(np.asarray(v, float), np.asarray(f, np.int64))
+        m.endModel()
+        return m
+
+    def obj(geom, T):
+        return fcl.CollisionObject(geom, fcl.Transform(T[:3, :3], T[:3, 3]))
+
+    meshes = {"A": bvh(*task.mesh_A), "B": bvh(*task.mesh_B)}
+    pieces = [bvh(p.vertices, p.faces) for p in task.hand.pieces]
+    req = fcl.CollisionRequest()
+    for s in list(r.solutions)[:60]:
+        for f in np.linspace(0.0, 1.0, 14):
+            T_B = s.T_world_B.copy()
+            T_B[:3, 3] -= (1.0 - f) * task.retreat * s.insertion_world
+            T = {"A": s.T_world_A, "B": T_B}
+            for arm in ARMS:
+                mine, other = s.part[arm], "B" if s.part[arm] == "A" else "A"
+                T_tcp = T[mine] @ np.linalg.inv(s.T_tcp_part[arm])
+                target = obj(meshes[other], T[other])
+                for g, Tp in zip(pieces, task.hand.piece_poses(s.jaw_width[arm])):
+                    hit = fcl.collide(obj(g, T_tcp @ Tp), target, req, fcl.CollisionResult())
+                    assert hit == 0, (s.candidate, arm, f)

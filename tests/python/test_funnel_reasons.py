@@ -65,6 +65,7 @@ def test_side_grasps_of_a_flat_plate_are_rejected_for_fingers_below_the_table_to
         robot=t.robot,
         hand=t.hand,
         allowed=t.allowed,
+        retreat=0.005,  # no hand check along the insertion: the plate sits in the block
     )
     r = search_assembly(task, "method2")  # Method 2 checks every grasp of both arms
     assert r.status == dualasm.Status.infeasible

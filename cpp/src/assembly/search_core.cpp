@@ -68,7 +68,10 @@ bool once(std::int8_t& memo, Cand& k, int arm, ArmStage stage, Check&& check) {
   return memo > 0;
 }
 
-const char* const kPoseNames[kPoseCount] = {"grasp", "pre-grasp", "assembly", "pre-assembly"};
+const char* const kPoseNames[kPoseCount] = {"grasp", "pre-grasp", "assembly", "pre-assembly",
+                                            "mid-insertion"};
+/// m between the hand checks along the insertion (pre-assembly and assembly excluded).
+constexpr double kInsertionCheckStep = 0.01;
 
 int other_index(int part) { return 1 - part; }
 
@@ -343,12 +346,33 @@ const TableEntry& SearchCore::other_part_entry(Worker& w, int arm, int part, int
       t.preasm_other_why = contact_why(
           col_.hand_hit(Arm(arm), rel_.T_world_preassembly[part] * gr.T_part_tcp, gr.width, at_pre),
           part, kAtPreassembly);
+      if (t.asm_other_why == kPass && t.preasm_other_why == kPass)
+        t.preasm_other_why = inserting_other_why(arm, part, gr, o);
       t.asm_other_ok = t.asm_other_why == kPass;
       t.preasm_other_ok = t.preasm_other_why == kPass;
       return 0;
     });
   });
   return t;
+}
+
+Why SearchCore::inserting_other_why(int arm, int part, const PartGrasp& grasp, int o) const {
+  // The checks at both ends miss a hand that the moving part sweeps through on the way in.
+  const Eigen::Vector3d back =
+      rel_.T_world_preassembly[1].translation() - rel_.T_world_assembly[1].translation();
+  const int steps = static_cast<int>(std::ceil(back.norm() / kInsertionCheckStep));
+  for (int i = 1; i < steps; ++i) {
+    std::array<Eigen::Isometry3d, 2> T = rel_.T_world_assembly;
+    T[1].translation() += (static_cast<double>(i) / steps) * back;
+    HandObstacles obs;
+    obs.parts[o] = &T[static_cast<std::size_t>(o)];
+    const Why why =
+        contact_why(col_.hand_hit(Arm(arm), T[static_cast<std::size_t>(part)] * grasp.T_part_tcp,
+                                  grasp.width, obs),
+                    part, kInserting);
+    if (why != kPass) return why;
+  }
+  return kPass;
 }
 
 // ---------------------------------------------------------------------------------- per grasp
@@ -724,7 +748,8 @@ const char* touch(const std::string& label) {
 std::string SearchCore::reason_name(Why why) const {
   static const char* const kStateAt[kPoseCount] = {
       "robot collides at grasp (parts on the table)", "robot collides at pre-grasp",
-      "robot collides at assembly", "robot collides at pre-assembly"};
+      "robot collides at assembly", "robot collides at pre-assembly",
+      "robot collides mid-insertion"};
   if (why >= kReachBase && why < kIkBase) {
     const int pose = (why - kReachBase) / 2;
     return std::string((why - kReachBase) % 2 ? "wrist" : "TCP") + " beyond the arm's reach at " +

@@ -59,7 +59,7 @@ enum LineFailure { kLineIk, kLineJump, kLineOff, kLineFailureCount };
 /// contact (SearchCore::contact_why / pair_why), decoded by SearchCore::reason_name.
 using Why = std::uint16_t;
 /// The poses a per-grasp reason is about.
-enum Pose { kAtGrasp, kAtPregrasp, kAtAssembly, kAtPreassembly, kPoseCount };
+enum Pose { kAtGrasp, kAtPregrasp, kAtAssembly, kAtPreassembly, kInserting, kPoseCount };
 constexpr Why kPass = 0;
 constexpr Why kReachBase = 1;                             // + 2·pose + (wrist ? 1 : 0)
 constexpr Why kIkBase = kReachBase + 2 * kPoseCount;      // + pose
@@ -206,6 +206,9 @@ class SearchCore {
   const TableEntry& table_hand_entry(Worker& w, int arm, int part, int g);
   const TableEntry& table_ik_entry(Worker& w, int arm, int part, int g);
   const TableEntry& other_part_entry(Worker& w, int arm, int part, int g);
+  /// The hand of `part`'s grasp vs the other part `o` at poses along the insertion (A
+  /// still, B between pre-assembly and assembly): kPass, or what touched.
+  Why inserting_other_why(int arm, int part, const PartGrasp& grasp, int o) const;
   /// kPass, or why the grasp's table pose or its pre-grasp is out of reach.
   Why table_unreachable(int arm, int part, int g) const;
 

@@ -135,13 +135,20 @@ def inside_other_shell(mesh, points: np.ndarray, faces: np.ndarray, normals: np.
     for k, g in enumerate(groups):
         owner[g] = k
     probe = points + OUTSIDE_PROBE * normals
+    verts = np.asarray(mesh.vertices, dtype=np.float64)
+    tri = np.asarray(mesh.faces, dtype=np.int64)
     for k, g in enumerate(groups):
-        body = mesh.submesh([g], append=True)
-        if not body.is_watertight:
+        box = verts[tri[g].ravel()]
+        lo, hi = box.min(axis=0), box.max(axis=0)
+        # Only probes of other shells within this shell's bounding box can be inside it.
+        near = np.flatnonzero(
+            (owner[faces] != k) & (probe >= lo).all(axis=1) & (probe <= hi).all(axis=1)
+        )
+        if near.size == 0:
             continue
-        other = owner[faces] != k
-        if other.any():
-            out[other] |= np.asarray(body.contains(probe[other]), dtype=bool)
+        body = mesh.submesh([g], append=True)
+        if body.is_watertight:
+            out[near] |= np.asarray(body.contains(probe[near]), dtype=bool)
     return out
 
 

@@ -57,14 +57,7 @@ import numpy as np
 
 from .._core import InputError, Termination
 from ..hand import Hand, HandPiece, as_hand
-from .antipodal import (
-    antipodal_contacts,
-    cone_cos,
-    inside_other_shell,
-    interior_faces,
-    sharp_edges,
-    shells,
-)
+from .antipodal import antipodal_contacts, cone_cos, interior_faces, sharp_edges
 from .facets import (
     Facets,
     cast_along,
@@ -541,13 +534,10 @@ def _plan(part: Part, hand: Hand, s: GraspPlannerSettings, workers: int, done, t
     plain = np.setdiff1d(covered, curved_facets(mesh, facets, s.sharp_cos))
     source = np.flatnonzero(~np.isin(facets.labels, plain))
     a_stats: dict = {}
-    interior = interior_faces(mesh)  # overlapping shells: faces inside the solid
+    # Overlapping shells: faces inside the solid get no surface contacts. (A facet contact
+    # there puts a finger inside the other shell: the hand check rejects it.)
+    interior = interior_faces(mesh)
     stats["faces_interior"] = int(interior.sum())
-    if len(c["p"]) and len(shells(mesh)) > 1:
-        inside = _contacts_inside(mesh, c)
-        stats["contacts_inside"] = int(inside.sum())
-        c = {k: v[~inside] for k, v in c.items()}
-        stats["contacts_facet"] = int(len(c["p"]))
     if s.antipodal_samples > 0 and len(source):
         a = antipodal_contacts(
             mesh, source, _antipodal_budget(s, len(mesh.faces)), rng, friction=s.friction,
@@ -668,18 +658,6 @@ def _antipodal_budget(s: GraspPlannerSettings, n_faces: int) -> int:
     """The antipodal sample count: ``antipodal_samples``, capped by RAY_BUDGET."""
     cap = max(RAY_FLOOR, RAY_BUDGET // max(n_faces, 1))
     return min(s.antipodal_samples, cap)
-
-
-def _contacts_inside(mesh, c: dict) -> np.ndarray:
-    """Mask of the facet contact pairs with a contact inside another shell of the mesh."""
-    import trimesh
-
-    def faces_of(points):
-        return trimesh.proximity.closest_point(mesh, points)[2]
-
-    p_in = inside_other_shell(mesh, c["p"], faces_of(c["p"]), c["n_p"])
-    q_in = inside_other_shell(mesh, c["q"], faces_of(c["q"]), c["n_q"])
-    return p_in | q_in
 
 
 def curved_facets(mesh, facets: Facets, sharp_cos: float) -> np.ndarray:

@@ -57,7 +57,13 @@ import numpy as np
 
 from .._core import InputError, Termination
 from ..hand import Hand, HandPiece, as_hand
-from .antipodal import antipodal_contacts, cone_cos, interior_faces, sharp_edges
+from .antipodal import (
+    antipodal_contacts,
+    cone_cos,
+    inside_other_shell,
+    interior_faces,
+    sharp_edges,
+)
 from .facets import (
     Facets,
     cast_along,
@@ -534,10 +540,15 @@ def _plan(part: Part, hand: Hand, s: GraspPlannerSettings, workers: int, done, t
     plain = np.setdiff1d(covered, curved_facets(mesh, facets, s.sharp_cos))
     source = np.flatnonzero(~np.isin(facets.labels, plain))
     a_stats: dict = {}
-    # Overlapping shells: faces inside the solid get no surface contacts. (A facet contact
-    # there puts a finger inside the other shell: the hand check rejects it.)
+    # Overlapping shells: no contact inside the solid. (The hand check would reject such a
+    # grasp, but only after the pose-space thinning may have kept it over a valid neighbour.)
     interior = interior_faces(mesh)
     stats["faces_interior"] = int(interior.sum())
+    if interior.any() and len(c["p"]):
+        inside = _facet_contacts_inside(mesh, facets, c)
+        stats["contacts_inside"] = int(inside.sum())
+        c = {k: v[~inside] for k, v in c.items()}
+        stats["contacts_facet"] = int(len(c["p"]))
     if s.antipodal_samples > 0 and len(source):
         a = antipodal_contacts(
             mesh, source, _antipodal_budget(s, len(mesh.faces)), rng, friction=s.friction,
@@ -658,6 +669,17 @@ def _antipodal_budget(s: GraspPlannerSettings, n_faces: int) -> int:
     """The antipodal sample count: ``antipodal_samples``, capped by RAY_BUDGET."""
     cap = max(RAY_FLOOR, RAY_BUDGET // max(n_faces, 1))
     return min(s.antipodal_samples, cap)
+
+
+def _facet_contacts_inside(mesh, facets: Facets, c: dict) -> np.ndarray:
+    """Mask of the facet contact pairs with a contact inside another shell of the mesh (a
+    facet lies in one shell: any of its faces names the contact's own shell)."""
+    labels = np.asarray(facets.labels, dtype=np.int64)
+    face_of = np.zeros(labels.max() + 1, dtype=np.int64)
+    face_of[labels[::-1]] = np.arange(len(labels))[::-1]
+    p_in = inside_other_shell(mesh, c["p"], face_of[c["fa"]], c["n_p"])
+    q_in = inside_other_shell(mesh, c["q"], face_of[c["fb"]], c["n_q"])
+    return p_in | q_in
 
 
 def curved_facets(mesh, facets: Facets, sharp_cos: float) -> np.ndarray:

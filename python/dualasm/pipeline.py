@@ -886,7 +886,7 @@ def verify(
     scene = _verify_scene(p, robot, hand, world)
     base, other = p.assembly.base, p.assembly.other
     all_poses = p.part_poses(robot)
-    problems += _regrasp_problems(p, world, all_poses, tol_pos, tol_rot)
+    problems += _regrasp_problems(p, world, all_poses, tol_pos, tol_rot, robot)
     rel = [np.linalg.inv(A) @ B for A, B in zip(all_poses[base], all_poses[other])]
     on_table, mated = {(base, "table"), (other, "table")}, {(base, other)}
     allowed_in = {
@@ -1006,7 +1006,7 @@ def _colliding_pairs_along(
         h = _core.HeldParts()
         held_names = set()
         for k, arm, g in _holds_at(p, i, holds):
-            if traj.attached[i, k]:
+            if traj.attached[i, k] and g.part not in held_names:  # a handover: both hold it
                 h.hold(arm, g.part, np.linalg.inv(g.T_part_tcp))
                 held_names.add(g.part)
         for k, arm in enumerate(ARMS):
@@ -1053,7 +1053,8 @@ def _angle(R: np.ndarray) -> float:
 
 #: Gripper segments in which a hand lets go of its part: its pads leave the part (from up to
 #: the grasp's penetration tolerance inside it) as the jaw opens.
-_RELEASING = (SegmentName.RELEASE_INSERT, SegmentName.PLACE_RELEASE, SegmentName.REGRASP_RELEASE)
+_RELEASING = (SegmentName.RELEASE_INSERT, SegmentName.PLACE_RELEASE, SegmentName.REGRASP_RELEASE,
+              SegmentName.HANDOVER_RELEASE)  # fmt: skip
 
 
 def _hand_holds(p: Plan, a: str, b: str, traj, i: int, seg: SegmentName) -> bool:
@@ -1081,11 +1082,15 @@ def _holds_at(p: Plan, i: int, holds: list) -> list:
         s, e = r["samples"]
         if s <= i <= e:
             g = Grasp(r["arm"], r["part"], r["grasp"]["T_part_tcp"], r["grasp"]["width"])
-            return [(ARMS.index(r["arm"]), r["arm"], g)]
+            out = [(ARMS.index(r["arm"]), r["arm"], g)]
+            if r.get("kind") == "handover":  # the receiving hand takes it on the way
+                b, gb = r["receiving_arm"], r["receiving_grasp"]
+                out.append((ARMS.index(b), b, Grasp(b, r["part"], gb["T_part_tcp"], gb["width"])))
+            return out
     return holds
 
 
-def _regrasp_problems(p: Plan, world, all_poses: dict, tol_pos, tol_rot) -> list[str]:
+def _regrasp_problems(p: Plan, world, all_poses: dict, tol_pos, tol_rot, robot=None) -> list[str]:
     """Each regrasp's prefix: the part taken where it lay (its pose when the hand closes
     within tol of where it was), its hand open at the end of the prefix, the part then at
     its planned put-down pose and resting on the table top (lowest point within tol_pos m),
@@ -1111,6 +1116,9 @@ def _regrasp_problems(p: Plan, world, all_poses: dict, tol_pos, tol_rot) -> list
             tol_rot,
             f"regrasp {j}: {name!r} jumps when the {r['arm']} hand closes on it",
         )
+        if r.get("kind") == "handover":
+            out += _handover_problems(p, robot or p.make_robot(), r, j, P, i, tol_pos, tol_rot)
+            continue
         if traj.attached[e].any():
             out.append(f"regrasp {j}: a hand still holds a part at the end of the regrasp")
         out += _pose_off(
@@ -1135,6 +1143,35 @@ def _regrasp_problems(p: Plan, world, all_poses: dict, tol_pos, tol_rot) -> list
                 out += _pose_off(P[i - 1], P[i], tol_pos, tol_rot,
                                  f"{name!r} jumps when the {ARMS[arm_k]} hand picks it up after "
                                  "the regrasp")  # fmt: skip
+    return out
+
+
+def _handover_problems(p: Plan, robot, r: dict, j: int, P, grabbed: int, tol_pos, tol_rot):
+    """A handover's prefix: the receiving hand closes on the part where it is (no jump), the
+    two hands agree on the part's pose at every sample both hold it (each TCP at
+    T_world_part @ T_part_tcp of its grasp), the giving hand lets go of it before the prefix
+    ends, at the planned handover pose, and the receiving hand holds it from there on."""
+    traj, out = p.trajectory, []
+    s, e = r["samples"]
+    kg, kr = ARMS.index(r["arm"]), ARMS.index(r["receiving_arm"])
+    Tg = np.linalg.inv(np.asarray(r["grasp"]["T_part_tcp"], float))
+    Tr = np.linalg.inv(np.asarray(r["receiving_grasp"]["T_part_tcp"], float))
+    tip_g, tip_r = robot.tcp_link(r["arm"]), robot.tcp_link(r["receiving_arm"])
+    both = [i for i in range(grabbed, e + 1) if traj.attached[i, kg] and traj.attached[i, kr]]
+    if not both:
+        return [f"regrasp {j}: the two hands never hold {r['part']!r} together"]
+    for i in both:
+        Ta = robot.link_pose(tip_g, traj.q[i]) @ Tg
+        Tb = robot.link_pose(tip_r, traj.q[i]) @ Tr
+        bad = _pose_off(Ta, Tb, tol_pos, tol_rot, f"regrasp {j}: the hands disagree on "
+                        f"{r['part']!r}'s pose at sample {i}")  # fmt: skip
+        if bad:
+            return out + bad
+    out += _pose_off(np.asarray(r["T_world_part"]), P[both[0]], tol_pos, tol_rot,
+                     f"regrasp {j}: {r['part']!r} is handed over off its planned pose")  # fmt: skip
+    if traj.attached[e, kg] or not traj.attached[e, kr]:
+        out.append(f"regrasp {j}: the {r['receiving_arm']} hand does not hold {r['part']!r} "
+                   f"alone from the end of the handover on")  # fmt: skip
     return out
 
 

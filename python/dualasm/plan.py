@@ -198,6 +198,13 @@ class SegmentName(str, enum.Enum):
     REGRASP_RELEASE = "regrasp_release"  #: the hand opens
     REGRASP_RETREAT = "regrasp_retreat"  #: it backs off along its approach axis
     REGRASP_TO_HOME = "regrasp_to_home"  #: 12-D plan: back home, the part left on the table
+    # Handover (after regrasp_lift, before the rest of the assembly): one arm passes a part to
+    # the other in the air.
+    HANDOVER_CARRY = "handover_carry"  #: 12-D plan: the part to the handover, receiver opposite
+    HANDOVER_APPROACH = "handover_approach"  #: the receiving hand's straight approach
+    HANDOVER_CLOSE = "handover_close"  #: the receiving hand closes: both hold the part
+    HANDOVER_RELEASE = "handover_release"  #: the giving hand opens
+    HANDOVER_RETREAT = "handover_retreat"  #: it backs off along its TCP -z
 
     def __str__(self) -> str:
         return self.value
@@ -783,6 +790,10 @@ def _regrasp_from_dict(r, i: int) -> dict:
     out["grasp"]["T_part_tcp"] = _pose(out["grasp"]["T_part_tcp"], f"{where}.grasp.T_part_tcp")
     for key in ("T_world_part_from", "T_world_part"):
         out[key] = _pose(out[key], f"{where}.{key}")
+    if out.get("kind") == "handover":  # the receiving hand and its grasp
+        _arm(out["receiving_arm"], f"{where}.receiving_arm")
+        g = out["receiving_grasp"] = dict(out["receiving_grasp"])
+        g["T_part_tcp"] = _pose(g["T_part_tcp"], f"{where}.receiving_grasp.T_part_tcp")
     s, e = (int(v) for v in out["samples"])
     if not 0 <= s <= e:
         raise InputError(f"{where}.samples [{s}, {e}] is not a sample range")

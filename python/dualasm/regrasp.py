@@ -38,7 +38,7 @@ from .plan import FunnelStage, Plan, Segment, SegmentName, Status, Trajectory
 from .robot import ARMS
 
 #: The regrasp kinds planned here; :data:`PLANNERS` maps each kind to its planner.
-KINDS = ("place",)
+KINDS = ("place", "handover")
 #: m, how far the part is lifted after the pick and the pre-place pose lies above the put-down.
 LIFT_HEIGHT = 0.05
 #: m, the pre-grasp distance along the TCP -z (the assembly search's approach distance).
@@ -442,7 +442,10 @@ def join(pieces, k: int) -> Trajectory:
         qd.append(np.zeros((m - skip, 12)) if tr.qd is None else tr.qd[skip:])
         qdd.append(np.zeros((m - skip, 12)) if tr.qdd is None else tr.qdd[skip:])
         a = np.zeros((m - skip, 2), bool)
-        a[:, k] = holding
+        if isinstance(holding, tuple):  # (right, left): which hands hold (a handover)
+            a[:] = holding
+        else:
+            a[:, k] = holding
         att.append(a)
         end = start + m - 1
         segs.append(Segment(name, start, end))
@@ -708,7 +711,14 @@ def _funnel(plan_task, plan: Plan, direct: Plan, tried, n_options: int, ok: bool
 #: kind -> planner(task, world, grasp_sets, direct, progress, max_motion_attempts,
 #: termination) -> Plan: the regrasp kinds :func:`plan_regrasp` can try. A kind the task
 #: allows but no planner is registered for is reported in the funnel, not planned.
-PLANNERS = {"place": plan_place_regrasp}
+def _plan_handover(*args) -> Plan:
+    """:func:`dualasm.regrasp_handover.plan_handover_regrasp` (imported on first use)."""
+    from .regrasp_handover import plan_handover_regrasp
+
+    return plan_handover_regrasp(*args)
+
+
+PLANNERS = {"place": plan_place_regrasp, "handover": _plan_handover}
 
 
 def plan_regrasp(task, world, grasp_sets, direct: Plan, progress, max_motion_attempts,

@@ -1,0 +1,198 @@
+"""Handover as a regrasp kind (issue 16): the bundled task flat_block_handover (flat_block
+lying bore up, no direct plan) plans with one handover and verifies; both hands hold the
+part at the handover where their grasps say (FK, not the plan's pose code); the part follows
+the giving hand, then the receiving one; plan.json round trip; determinism; direct tasks
+unchanged with handover allowed; an infeasible handover is a result with its funnel."""
+
+from __future__ import annotations
+
+import copy
+import json
+
+import numpy as np
+import pytest
+
+from dualasm import Robot
+from dualasm.grasps import GraspDB
+from dualasm.pipeline import plan, verify
+from dualasm.plan import Plan, SegmentName, Status
+from dualasm.task import bundled_tasks, load_task, task_from_dict
+from dualasm.world import World
+
+TASKS = bundled_tasks()
+ARMS = ("right", "left")
+S = SegmentName
+#: The handover plan's segments, in order: the giving arm's pick, the handover, the rest.
+SEGMENTS = [
+    S.REGRASP_TO_PREGRASP, S.REGRASP_APPROACH, S.REGRASP_CLOSE, S.REGRASP_LIFT,
+    S.HANDOVER_CARRY, S.HANDOVER_APPROACH, S.HANDOVER_CLOSE, S.HANDOVER_RELEASE,
+    S.HANDOVER_RETREAT, S.RELEASE, S.TO_PREGRASP, S.APPROACH, S.CLOSE, S.LIFT, S.TRANSFER,
+    S.INSERT,
+]  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return Robot.nextage()
+
+
+@pytest.fixture(scope="module")
+def db(tmp_path_factory):
+    with GraspDB(tmp_path_factory.mktemp("grasps") / "grasps.sqlite") as d:
+        yield d
+
+
+def raw_of(path) -> dict:
+    return json.loads(json.dumps(load_task(path).raw))  # a deep copy
+
+
+def plan_raw(raw, path, robot, db):
+    task = task_from_dict(raw, path)
+    return plan(task, grasp_db=db, world=World.from_task(task, robot=robot))
+
+
+@pytest.fixture(scope="module")
+def handed(robot, db):
+    task = load_task(TASKS["flat_block_handover"])
+    return plan(task, grasp_db=db, world=World.from_task(task, robot=robot))
+
+
+def _pose_error(A, B) -> tuple[float, float]:
+    R = A[:3, :3].T @ B[:3, :3]
+    return float(np.linalg.norm(A[:3, 3] - B[:3, 3])), float(
+        np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1))
+    )
+
+
+def test_without_regrasp_there_is_no_direct_plan(robot, db):
+    raw = raw_of(TASKS["flat_block_handover"])
+    del raw["regrasp"]
+    direct = plan_raw(raw, TASKS["flat_block_handover"], robot, db)
+    assert direct.status is Status.infeasible, direct.message
+    # Turned bore down (the same positions), it plans directly: the bore up is the obstacle.
+    raw["parts"]["block"]["pose"] = {"xyz": [0.40, -0.18, -0.176], "quat_xyzw": [1, 0, 0, 0]}
+    assert plan_raw(raw, TASKS["flat_block_handover"], robot, db).ok
+
+
+def test_plans_with_one_handover_and_verifies(handed, robot):
+    p = handed
+    assert p.status is Status.success, p.message
+    assert [s.name for s in p.trajectory.segments] == SEGMENTS
+    assert len(p.regrasps) == 1
+    r = p.regrasps[0]
+    assert r["kind"] == "handover" and r["part"] == "block"
+    assert (r["arm"], r["receiving_arm"]) == ("right", "left")
+    retreat = next(s for s in p.trajectory.segments if s.name == S.HANDOVER_RETREAT)
+    assert r["samples"] == [0, retreat.end]
+    # The assembly uses the receiving grasp; the giving arm then holds the peg.
+    assert p.grasps["left"].part == "block" and p.grasps["right"].part == "peg"
+    assert np.allclose(p.grasps["left"].T_part_tcp, r["receiving_grasp"]["T_part_tcp"])
+    # The giving grasp comes from above where the block lies; the receiving one does not.
+    T0 = load_task(TASKS["flat_block_handover"]).parts["block"].T_world_part
+    assert (T0 @ r["grasp"]["T_part_tcp"])[2, 2] < -0.7  # TCP +z (approach) points down
+    assert verify(p, robot, world=p.world) == []
+    assert verify(p, robot) == []  # with the plan's own mesh files
+    stages = [s.stage for s in p.funnel]
+    assert "direct assembly" in stages and any(s.startswith("regrasp handover (") for s in stages)
+
+
+def test_both_hands_hold_the_part_at_the_handover_by_fk(handed, robot):
+    """Independent of Plan.part_poses: at every sample both hands hold the block, FK of each
+    arm equals T_world_part(handover) @ T_part_tcp of its grasp."""
+    p = handed
+    r = p.regrasps[0]
+    traj = p.trajectory
+    kg, kr = ARMS.index(r["arm"]), ARMS.index(r["receiving_arm"])
+    e = r["samples"][1]
+    both = np.flatnonzero(traj.attached[: e + 1, kg] & traj.attached[: e + 1, kr])
+    close = next(s for s in traj.segments if s.name == S.HANDOVER_CLOSE)
+    assert len(both) > 10 and both[0] == close.start + 1
+    T = r["T_world_part"]
+    for i in both:
+        for arm, k, g in ((r["arm"], kg, r["grasp"]), (r["receiving_arm"], kr, r["receiving_grasp"])):
+            dp, dr = _pose_error(robot.fk(arm, traj.q[i, 6 * k : 6 * k + 6]), T @ g["T_part_tcp"])
+            assert dp < 1e-4 and dr < 1e-3, (i, arm, dp, dr)
+    # The receiving hand holds it alone from the giving hand's release to the end.
+    release = next(s for s in traj.segments if s.name == S.HANDOVER_RELEASE)
+    assert traj.attached[release.start + 1 :, kr].all()
+    assert not traj.attached[release.start + 1 : r["samples"][1] + 1, kg].any()
+
+
+def test_part_follows_the_giving_then_the_receiving_hand(handed, robot):
+    p = handed
+    r = p.regrasps[0]
+    traj = p.trajectory
+    P = p.part_poses(robot)["block"]
+    T0 = load_task(TASKS["flat_block_handover"]).parts["block"].T_world_part
+    kg, kr = ARMS.index(r["arm"]), ARMS.index(r["receiving_arm"])
+    picked = int(np.flatnonzero(traj.attached[:, kg])[0])
+    assert np.allclose(P[:picked], T0, atol=1e-9)
+    assert np.linalg.norm(P[picked][:3, 3] - T0[:3, 3]) < 1e-3  # taken where it lay
+    tcp_part = {k: np.linalg.inv(g["T_part_tcp"]) for k, g in ((kg, r["grasp"]),
+                                                                (kr, r["receiving_grasp"]))}  # fmt: skip
+    for i in range(picked, len(traj.times), 7):
+        k = kg if traj.attached[i, kg] and i <= r["samples"][1] else kr
+        assert traj.attached[i, k]
+        T = robot.fk(ARMS[k], traj.q[i, 6 * k : 6 * k + 6]) @ tcp_part[k]
+        dp, dr = _pose_error(P[i], T)
+        assert dp < 1e-6 and dr < 1e-6, i
+    # At the end the peg sits in the block as assembled.
+    Q = p.part_poses(robot)["peg"][-1]
+    want = np.linalg.inv(p.assembly.T_world_A) @ p.assembly.T_world_B
+    dp, dr = _pose_error(np.linalg.inv(P[-1]) @ Q, want)
+    assert dp < 1e-3 and dr < 1e-3
+
+
+def test_verify_catches_hands_that_disagree(handed, robot):
+    p = copy.copy(handed)
+    p.regrasps = [copy.deepcopy(handed.regrasps[0])]
+    T = np.array(p.regrasps[0]["receiving_grasp"]["T_part_tcp"])
+    T[:3, 3] += T[:3, 0] * 0.005  # 5 mm along the jaw
+    p.regrasps[0]["receiving_grasp"]["T_part_tcp"] = T
+    problems = verify(p, robot, world=handed.world)
+    assert any("hands disagree" in m for m in problems), problems
+
+
+def test_round_trips_plan_json(handed, tmp_path):
+    files = handed.save(tmp_path / "out", pictures=False)
+    back = Plan.load(files["plan"])
+    assert back.to_json(include_timings=False) == handed.to_json(include_timings=False)
+    r, r2 = handed.regrasps[0], back.regrasps[0]
+    assert r2["kind"] == "handover" and r2["receiving_arm"] == r["receiving_arm"]
+    assert np.allclose(r2["receiving_grasp"]["T_part_tcp"], r["receiving_grasp"]["T_part_tcp"])
+    poses, again = handed.part_poses(), back.part_poses()
+    for name in poses:
+        assert np.allclose(poses[name], again[name], atol=1e-8)
+
+
+def test_deterministic_by_seed(handed, robot, db):
+    task = load_task(TASKS["flat_block_handover"])
+    again = plan(task, grasp_db=db, world=World.from_task(task, robot=robot))
+    assert again.to_json(include_timings=False) == handed.to_json(include_timings=False)
+
+
+def test_direct_task_unchanged_with_handover_allowed(robot, db):
+    path = TASKS["peg_hole"]
+    raw = raw_of(path)
+    before = plan_raw(raw, path, robot, db)
+    raw["regrasp"] = {"allow": ["handover", "place"]}
+    after = plan_raw(raw, path, robot, db)
+    assert before.status is after.status is Status.success
+    assert after.regrasps == [] and "regrasp" not in after.timings
+    assert np.array_equal(before.trajectory.q, after.trajectory.q)
+
+
+def test_infeasible_handover_is_a_result_with_its_funnel(robot, db):
+    """flat_block bore up with the right arm holding the block in the assembly: the left arm
+    would have to give it, and no pick of it from above with the left arm is free of the
+    right arm at home. Infeasible, the funnel says which handover was tried and why."""
+    path = TASKS["flat_block_handover"]
+    raw = raw_of(path)
+    raw["assembly"]["arm_for_base"] = "right"
+    raw["parts"]["peg"]["pose"]["xyz"] = [0.40, 0.18, -0.19]
+    p = plan_raw(raw, path, robot, db)
+    assert p.status is Status.infeasible, p.message
+    stage = next(s for s in p.funnel if s.stage.startswith("regrasp handover ("))
+    assert stage.count == 0
+    assert any(k.startswith("handover block from the left arm: ") for k in stage.reasons)
+    assert "handover: " in p.message and p.regrasps == []

@@ -1,15 +1,18 @@
-"""Place-and-regrasp (issue 16), warm (world and grasp sets loaded once, the grasp DB filled
+"""Place-and-regrasp and handover (issue 16), warm (world and grasp sets loaded once, the grasp DB filled
 by a first run): median of --repeats runs of
 
 - the regrasp tasks (peg_hole_regrasp: the peg moved within the other arm's reach;
-  bracket_block_regrasp: the block turned onto a side face): the whole ``dualasm.plan``,
+  bracket_block_regrasp: the block turned onto a side face; flat_block_handover: the block
+  handed from the right arm to the left): the whole ``dualasm.plan``,
   and of it the regrasp stage (options, their searches and motions, the transfer prefix),
   the options' searches, and the direct search that failed before them;
-- every bundled task that plans directly, with ``[regrasp] allow = ["place"]`` and without:
+- every bundled task that plans directly, with ``[regrasp] allow = ["handover", "place"]``
+  and without:
   ``dualasm.plan`` time of each and their ratio (target: within 10 %), the runs alternating.
 
 Targets (issue 16): regrasp search <= 5 s warm on one core; direct tasks no slower (<= 1.10x).
-Usage: python bench/regrasp.py [--repeats 3] [--quick]
+Usage: python bench/regrasp.py [--repeats 3] [--quick] (--quick: 1 cold run of
+peg_hole_regrasp and flat_block_handover, the direct peg_hole)
 """
 
 from __future__ import annotations
@@ -43,8 +46,8 @@ def run(task, world, db):
     return p, wall, searches
 
 
-#: The bundled tasks that plan only with a place-and-regrasp.
-REGRASP_TASKS = ("peg_hole_regrasp", "bracket_block_regrasp")
+#: The bundled tasks that plan only with a regrasp (place-and-regrasp, handover).
+REGRASP_TASKS = ("peg_hole_regrasp", "bracket_block_regrasp", "flat_block_handover")
 
 
 def regrasp_runs(name, path, robot, db, repeats: int, warm: bool) -> None:
@@ -64,7 +67,12 @@ def regrasp_runs(name, path, robot, db, repeats: int, warm: bool) -> None:
         direct_search.append(searches[0] if searches else float("nan"))
         option_search.append(sum(searches[1:]))
     r = p.regrasps[0] if p.regrasps else None
-    how = "-" if r is None else f"{r['kind']}, {'turned' if r['turned'] else 'moved'} {r['part']}"
+    if r is None:
+        how = "-"
+    elif r["kind"] == "handover":
+        how = f"handover, {r['part']} {r['arm']} -> {r['receiving_arm']}"
+    else:
+        how = f"{r['kind']}, {'turned' if r['turned'] else 'moved'} {r['part']}"
     print(
         f"{name}: {p.status.label}, {len(p.regrasps)} regrasp(s) ({how}), trajectory "
         f"{p.trajectory.duration if p.trajectory else 0:.2f} s; {repeats} "
@@ -97,10 +105,11 @@ def main(argv=None) -> int:
     tasks = bundled_tasks()
     robot = Robot.nextage()
     with tempfile.TemporaryDirectory() as tmp, GraspDB(Path(tmp) / "grasps.sqlite") as db:
-        names = ["peg_hole_regrasp"] if args.quick else list(REGRASP_TASKS)
+        names = ["peg_hole_regrasp", "flat_block_handover"] if args.quick else list(REGRASP_TASKS)
         for name in names:
             regrasp_runs(name, tasks[name], robot, db, repeats, warm=not args.quick)
-        print("direct tasks, dualasm.plan warm, with [regrasp] allow = ['place'] vs without:")
+        print("direct tasks, dualasm.plan warm, with [regrasp] allow = ['handover', 'place'] vs "
+              "without:")  # fmt: skip
         names = [n for n in sorted(tasks) if n not in REGRASP_TASKS]
         if args.quick:  # the same meshes as the regrasp task's: their grasps are in the DB
             names = ["peg_hole"]
@@ -108,7 +117,7 @@ def main(argv=None) -> int:
         for name in names:
             base = load_task(tasks[name])
             raw = json.loads(json.dumps(base.raw))
-            raw["regrasp"] = {"allow": ["place"]}
+            raw["regrasp"] = {"allow": ["handover", "place"]}
             with_r = task_from_dict(raw, tasks[name])
             w = World.from_task(base, robot=robot)
             p0 = run(base, w, db)[0] if not args.quick else None  # warm-up (grasp sets)

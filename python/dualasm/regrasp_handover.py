@@ -143,7 +143,8 @@ def _in_air(world, part: str, T_world_part: np.ndarray, point) -> np.ndarray:
     return T
 
 
-def usable_receiving(task, world, grasp_sets, part, receiving_arm, termination=None):
+def usable_receiving(task, world, grasp_sets, part, receiving_arm, termination=None,
+                     progress=None):  # fmt: skip
     """Step 1: the grasps of ``part`` (indices, best first) the assembly can use with
     ``receiving_arm`` holding it, from the direct search with the part in the air at the
     handover point (as it lies, then as in each other stable placement). Returns (indices,
@@ -161,8 +162,10 @@ def usable_receiving(task, world, grasp_sets, part, receiving_arm, termination=N
         if termination is not None and termination.should_stop():
             break
         T_air = _in_air(world, part, T, DEFAULT_HANDOVER_POINT)
+        _start(progress, f"assembly with {part} in the air, {name}, held by the {receiving_arm} arm")
         sols, idx = _search_rest(task, world, grasp_sets, part, T_air, receiving_arm,
                                  termination=termination)  # fmt: skip
+        _done(progress, f"{len(sols)} solutions")
         scores = {}
         for s in sols:
             g = int(idx[s.grasp_id[ARMS[k]]])
@@ -213,7 +216,17 @@ def _picks(world, grasp_set, part: str, arm: str, indices) -> dict:
     return out
 
 
-def find_handovers(task, world, grasp_sets, part, giving_arm, termination=None):
+def _start(progress, detail: str) -> None:
+    if progress is not None:
+        progress.start("search", detail)
+
+
+def _done(progress, summary: str) -> None:
+    if progress is not None:
+        progress.done("search", summary)
+
+
+def find_handovers(task, world, grasp_sets, part, giving_arm, termination=None, progress=None):
     """Steps 1-3: the handovers of ``part`` from ``giving_arm`` the rest can follow, best
     first (a generator of :class:`HandoverChoice`), and a dict ``why`` filled with the
     reasons when there are none (read it after the generator ends)."""
@@ -224,7 +237,7 @@ def find_handovers(task, world, grasp_sets, part, giving_arm, termination=None):
 
         receiving_arm = _other_arm(giving_arm)
         receiving, _ = usable_receiving(task, world, grasp_sets, part, receiving_arm,
-                                        termination)  # fmt: skip
+                                        termination, progress)  # fmt: skip
         if not receiving:
             why["no grasp the assembly can use with the receiving arm, even in the air"] = 1
             return
@@ -239,6 +252,8 @@ def find_handovers(task, world, grasp_sets, part, giving_arm, termination=None):
             return
         from .assembly_motion import RELEASE_OPENING
 
+        _start(progress, f"handover of {part}: {len(giving)} giving x {len(receiving)} "
+               "receiving grasps")
         r = search_handover(
             world, part, grasp_sets[part], grasp_sets[part], giving_arm,
             giving_indices=giving, receiving_indices=receiving, seed=task.seed,
@@ -246,6 +261,7 @@ def find_handovers(task, world, grasp_sets, part, giving_arm, termination=None):
                                                          HANDOVER_RELEASE_OPENING),
             max_solutions=2 * MAX_HANDOVERS,
         )  # fmt: skip
+        _done(progress, f"{len(r.solutions)} handover(s), status {r.status.label}")
         if not r.solutions:
             top = next((s for s in r.funnel if s.count == 0), None)
             why[f"handover search {r.status.label}"
@@ -253,10 +269,12 @@ def find_handovers(task, world, grasp_sets, part, giving_arm, termination=None):
             return
         for s in r.solutions[:MAX_HANDOVERS]:
             q_pre, q_pick = picks[s.giving_grasp]
+            _start(progress, f"assembly after handover candidate {s.candidate}")
             sols, idx = _search_rest(task, world, grasp_sets, part, s.T_world_part,
                                      receiving_arm, only=[s.receiving_grasp],
                                      max_solutions=MAX_REST_SOLUTIONS,
                                      termination=termination)  # fmt: skip
+            _done(progress, f"{len(sols)} solutions")
             if not sols:
                 key = "no assembly pose after the handover"
                 why[key] = why.get(key, 0) + 1
@@ -448,7 +466,8 @@ def plan_handover_regrasp(task, world, grasp_sets, direct: Plan, progress, max_m
         for giving in givers:
             label = f"handover {part} from the {giving} arm"
             progress.start("option", label)
-            choices, why = find_handovers(task, world, grasp_sets, part, giving, termination)
+            choices, why = find_handovers(task, world, grasp_sets, part, giving, termination,
+                                          progress)  # fmt: skip
             failures = []
             for choice in choices:
                 for sol in choice.solutions[:max_motion_attempts]:

@@ -148,6 +148,7 @@ EXPECTED = {
     ),
     "regrasp.py": [
         r"^peg_hole_regrasp: success, 1 regrasp\(s\) \(place, moved peg\)",
+        r"^flat_block_handover: success, 1 regrasp\(s\) \(handover, block right -> left\)",
         rf"^  regrasp searches\s+{NUM} s median",
         rf"^  direct search \(failed\)\s+{NUM} s median",
         rf"^  regrasp stage\s+{NUM} s median",

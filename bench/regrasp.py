@@ -1,5 +1,5 @@
-"""Place-and-regrasp and handover (issue 16), warm (world and grasp sets loaded once, the grasp DB filled
-by a first run): median of --repeats runs of
+"""Place-and-regrasp and handover (issue 16), warm (world and grasp sets loaded once, the
+grasp DB filled by a first run): median of --repeats runs of
 
 - the regrasp tasks (peg_hole_regrasp: the peg moved within the other arm's reach;
   bracket_block_regrasp: the block turned onto a side face; flat_block_handover: the block

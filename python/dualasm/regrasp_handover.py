@@ -162,7 +162,9 @@ def usable_receiving(task, world, grasp_sets, part, receiving_arm, termination=N
         if termination is not None and termination.should_stop():
             break
         T_air = _in_air(world, part, T, DEFAULT_HANDOVER_POINT)
-        _start(progress, f"assembly with {part} in the air, {name}, held by the {receiving_arm} arm")
+        _start(
+            progress, f"assembly with {part} in the air, {name}, held by the {receiving_arm} arm"
+        )
         sols, idx = _search_rest(task, world, grasp_sets, part, T_air, receiving_arm,
                                  termination=termination)  # fmt: skip
         _done(progress, f"{len(sols)} solutions")
@@ -252,8 +254,10 @@ def find_handovers(task, world, grasp_sets, part, giving_arm, termination=None, 
             return
         from .assembly_motion import RELEASE_OPENING
 
-        _start(progress, f"handover of {part}: {len(giving)} giving x {len(receiving)} "
-               "receiving grasps")
+        _start(
+            progress,
+            f"handover of {part}: {len(giving)} giving x {len(receiving)} receiving grasps",
+        )
         r = search_handover(
             world, part, grasp_sets[part], grasp_sets[part], giving_arm,
             giving_indices=giving, receiving_indices=receiving, seed=task.seed,
@@ -486,8 +490,10 @@ def plan_handover_regrasp(task, world, grasp_sets, direct: Plan, progress, max_m
                         continue
                     _funnel(task, plan, direct, tried, n, ok=True)
                     plan.timings["regrasp"] = progress.done(
-                        "regrasp", f"planned with {label} (handover candidate "
-                        f"{choice.handover.candidate}, {len(failures)} motion(s) failed before)")
+                        "regrasp",
+                        f"planned with {label} (handover candidate "
+                        f"{choice.handover.candidate}, {len(failures)} motion(s) failed before)",
+                    )
                     progress.done("option", "planned")
                     return plan
                 if termination.should_stop():
@@ -542,4 +548,3 @@ def _funnel(task, plan: Plan, direct: Plan, tried: dict, n: int, ok: bool) -> No
         plan.funnel.insert(at + 1, stage)
     else:
         plan.funnel.append(stage)
-

@@ -109,7 +109,10 @@ def test_both_hands_hold_the_part_at_the_handover_by_fk(handed, robot):
     assert len(both) > 10 and both[0] == close.start + 1
     T = r["T_world_part"]
     for i in both:
-        for arm, k, g in ((r["arm"], kg, r["grasp"]), (r["receiving_arm"], kr, r["receiving_grasp"])):
+        for arm, k, g in (
+            (r["arm"], kg, r["grasp"]),
+            (r["receiving_arm"], kr, r["receiving_grasp"]),
+        ):
             dp, dr = _pose_error(robot.fk(arm, traj.q[i, 6 * k : 6 * k + 6]), T @ g["T_part_tcp"])
             assert dp < 1e-4 and dr < 1e-3, (i, arm, dp, dr)
     # The receiving hand holds it alone from the giving hand's release to the end.
@@ -128,8 +131,8 @@ def test_part_follows_the_giving_then_the_receiving_hand(handed, robot):
     picked = int(np.flatnonzero(traj.attached[:, kg])[0])
     assert np.allclose(P[:picked], T0, atol=1e-9)
     assert np.linalg.norm(P[picked][:3, 3] - T0[:3, 3]) < 1e-3  # taken where it lay
-    tcp_part = {k: np.linalg.inv(g["T_part_tcp"]) for k, g in ((kg, r["grasp"]),
-                                                                (kr, r["receiving_grasp"]))}  # fmt: skip
+    grasps = ((kg, r["grasp"]), (kr, r["receiving_grasp"]))
+    tcp_part = {k: np.linalg.inv(g["T_part_tcp"]) for k, g in grasps}
     for i in range(picked, len(traj.times), 7):
         k = kg if traj.attached[i, kg] and i <= r["samples"][1] else kr
         assert traj.attached[i, k]

@@ -405,7 +405,10 @@ class Plan:
     #: ``{"kind": "place", "part", "arm", "grasp": {"T_part_tcp" (4, 4), "width" m, "index"},
     #: "T_world_part_from" (4, 4) where it lay, "T_world_part" (4, 4) its planned put-down
     #: pose, "placement": {"index", "probability"}, "xy": [x, y] m, "samples": [first, last]
-    #: the trajectory samples of its prefix, "options": regrasp options there were}``.
+    #: the trajectory samples of its prefix, "options": regrasp options there were}``, or a
+    #: handover ``{"kind": "handover", "part", "arm" (giving), "grasp" (giving),
+    #: "receiving_arm", "receiving_grasp", "T_world_part_from", "T_world_part" (4, 4) the
+    #: part at the handover, "samples"}`` (:mod:`dualasm.regrasp_handover`).
     regrasps: list = field(default_factory=list)
     #: The :class:`dualasm.World` the plan was made in (robot, hand, part meshes), or None
     #: for a plan read from a file; not stored. :meth:`save` draws the pictures from it.

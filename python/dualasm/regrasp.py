@@ -18,8 +18,9 @@ motion planner, the straight-line planner, TOPP-RA timing checked against the se
 validator) and the segments join as in the assembly motion: consecutive ones share their
 boundary sample, at rest.
 
-A second kind (``"handover"``) plugs in through :data:`PLANNERS` (kind -> planner with the
-signature of :func:`plan_place_regrasp`); :func:`plan_regrasp` tries the task's kinds in its
+The second kind, ``"handover"`` (:mod:`dualasm.regrasp_handover`: one arm hands the part to
+the other in the air), plugs in through :data:`PLANNERS` (kind -> planner with the signature
+of :func:`plan_place_regrasp`); :func:`plan_regrasp` tries the task's kinds in its
 ``[regrasp] allow`` order. Its :attr:`Plan.regrasps` entries carry their own ``kind``.
 Frames: world = robot base (WAIST); metres, radians, seconds.
 """

@@ -199,3 +199,33 @@ def test_infeasible_handover_is_a_result_with_its_funnel(robot, db):
     assert stage.count == 0
     assert any(k.startswith("handover block from the left arm: ") for k in stage.reasons)
     assert "handover: " in p.message and p.regrasps == []
+
+
+def test_handover_is_tried_before_place_in_allow_order(handed, robot, db):
+    raw = raw_of(TASKS["flat_block_handover"])
+    raw["regrasp"] = {"allow": ["handover", "place"]}
+    p = plan_raw(raw, TASKS["flat_block_handover"], robot, db)
+    assert p.ok and [r["kind"] for r in p.regrasps] == ["handover"]
+    assert np.array_equal(p.trajectory.q, handed.trajectory.q)
+
+
+def test_cancel_during_the_handover_is_a_result(robot, db):
+    """The plan's termination cancelled once the handover option starts: status cancelled,
+    the handover stage in the funnel, no regrasp recorded; not an exception."""
+    from dualasm import Termination
+    from dualasm.pipeline import Progress
+
+    stop = Termination()
+
+    class CancelAtOption(Progress):
+        def start(self, stage, detail=""):
+            super().start(stage, detail)
+            if stage == "option":
+                stop.cancel()
+
+    task = load_task(TASKS["flat_block_handover"])
+    p = plan(task, grasp_db=db, world=World.from_task(task, robot=robot),
+             progress=CancelAtOption("quiet"), termination=stop)  # fmt: skip
+    assert p.status is Status.cancelled, (p.status, p.message)
+    assert p.regrasps == []
+    assert any(s.stage.startswith("regrasp handover (") for s in p.funnel)

@@ -489,12 +489,12 @@ def plan_handover_regrasp(task, world, grasp_sets, direct: Plan, progress, max_m
                         failures.append(f"verify: {problems[0]}")
                         continue
                     _funnel(task, plan, direct, tried, n, ok=True)
+                    progress.done("option", "planned")
                     plan.timings["regrasp"] = progress.done(
                         "regrasp",
-                        f"planned with {label} (handover candidate "
+                        f"planned with {label}, ending at insert (handover candidate "
                         f"{choice.handover.candidate}, {len(failures)} motion(s) failed before)",
                     )
-                    progress.done("option", "planned")
                     return plan
                 if termination.should_stop():
                     break

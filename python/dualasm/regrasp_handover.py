@@ -70,12 +70,14 @@ HANDOVER_RELEASE_OPENING = 0.01
 class HandoverChoice:
     """One handover the rest of the assembly can follow: the :class:`HandoverSolution`
     ``handover``, the giving arm's pick where P lies (``q_pre_pick``, ``q_pick`` (6,) rad),
-    and the assembly ``solutions`` (with P's grasp mapped back to its index in the set)."""
+    the assembly ``solutions`` (P's grasp in them indexes the receiving grasp alone), and
+    ``T_part_tcp`` {arm: (4, 4)}: the giving and the receiving grasp of P."""
 
     handover: object
     q_pre_pick: np.ndarray
     q_pick: np.ndarray
     solutions: list
+    T_part_tcp: dict
 
 
 # ----------------------------------------------------------------------------- search
@@ -283,7 +285,10 @@ def find_handovers(task, world, grasp_sets, part, giving_arm, termination=None, 
                 key = "no assembly pose after the handover"
                 why[key] = why.get(key, 0) + 1
                 continue
-            yield HandoverChoice(s, q_pre, q_pick, sols[:MAX_REST_SOLUTIONS])
+            poses = grasp_sets[part].poses
+            T = {giving_arm: np.asarray(poses[s.giving_grasp], float),
+                 receiving_arm: np.asarray(poses[s.receiving_grasp], float)}  # fmt: skip
+            yield HandoverChoice(s, q_pre, q_pick, sols[:MAX_REST_SOLUTIONS], T)
 
     return gen(), why
 
@@ -292,7 +297,8 @@ def find_handovers(task, world, grasp_sets, part, giving_arm, termination=None, 
 def plan_handover_motion(task, world, part, choice: HandoverChoice, solution,
                          settings: TransferSettings, termination=None):  # fmt: skip
     """The whole trajectory of one handover and the rest (see the module doc). Returns
-    (Trajectory or None, the end sample of the prefix, the failed segment, message)."""
+    (Trajectory or None, the end sample of the prefix, the failed segment, message, the
+    :class:`Status` of the failed segment or success)."""
     from .assembly_motion import AssemblyMotionTask
     from .motion import tcp_poses
 
@@ -303,8 +309,8 @@ def plan_handover_motion(task, world, part, choice: HandoverChoice, solution,
     q_home = np.asarray(robot.initial_pose, float)
     open_w = float(world.hand.max_width)
     w_g, w_r = float(s.jaw_width[giving]), float(s.jaw_width[receiving])
-    T_tcp_part_g = np.linalg.inv(np.linalg.inv(s.T_world_part) @ s.T_world_tcp[giving])
-    T_tcp_part_r = np.linalg.inv(np.linalg.inv(s.T_world_part) @ s.T_world_tcp[receiving])
+    T_tcp_part_g = np.linalg.inv(choice.T_part_tcp[giving])
+    T_tcp_part_r = np.linalg.inv(choice.T_part_tcp[receiving])
     T_tcp_q = solution.T_tcp_part[giving]
     w_q = float(solution.jaw_width[giving])
 

@@ -88,6 +88,7 @@ def _search_rest(task, world, grasp_sets, part, T_world_part, receiving_arm, onl
     (indices; None = all). Returns (solutions, the grasp indices of ``only`` they map to)."""
     from .assembly import AssemblyTask, CandidateSettings, search_assembly
     from .assembly_motion import AssemblyMotionTask
+    from .pipeline import _within
 
     a = task.assembly
     gs = grasp_sets[part]
@@ -120,7 +121,7 @@ def _search_rest(task, world, grasp_sets, part, T_world_part, receiving_arm, onl
         "exhaustive",
         seed=task.seed,
         max_solutions=max_solutions,
-        termination=termination,
+        termination=_within(termination, task.search.time_budget),  # the task's search budget
         lift_height=AssemblyMotionTask.lift_height,
     )
     return list(r.solutions), idx
@@ -255,6 +256,7 @@ def find_handovers(task, world, grasp_sets, part, giving_arm, termination=None, 
                 "table where it lies (no IK, or the other arm at home in the way)"] = 1  # fmt: skip
             return
         from .assembly_motion import RELEASE_OPENING
+        from .pipeline import _within
 
         _start(
             progress,
@@ -263,8 +265,8 @@ def find_handovers(task, world, grasp_sets, part, giving_arm, termination=None, 
         r = search_handover(
             world, part, grasp_sets[part], grasp_sets[part], giving_arm,
             giving_indices=giving, receiving_indices=receiving, seed=task.seed,
-            termination=termination, release_opening=max(RELEASE_OPENING,
-                                                         HANDOVER_RELEASE_OPENING),
+            termination=_within(termination, task.search.time_budget),
+            release_opening=max(RELEASE_OPENING, HANDOVER_RELEASE_OPENING),
             max_solutions=2 * MAX_HANDOVERS,
         )  # fmt: skip
         _done(progress, f"{len(r.solutions)} handover(s), status {r.status.label}")

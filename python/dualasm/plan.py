@@ -410,6 +410,12 @@ class Plan:
     #: "receiving_arm", "receiving_grasp", "T_world_part_from", "T_world_part" (4, 4) the
     #: part at the handover, "samples"}`` (:mod:`dualasm.regrasp_handover`).
     regrasps: list = field(default_factory=list)
+    #: The regrasp options planned before choosing (issue 16; [] = no regrasp tried or none
+    #: planned), in ``[regrasp] allow`` order: ``{"kind", "status": the kind's status label,
+    #: "regrasps": how many (None unless planned), "duration": trajectory s (None unless
+    #: planned), "chosen": bool}``; the chosen one has the fewest regrasps, then the shortest
+    #: trajectory (:func:`dualasm.regrasp.plan_regrasp`).
+    regrasp_options: list = field(default_factory=list)
     #: The :class:`dualasm.World` the plan was made in (robot, hand, part meshes), or None
     #: for a plan read from a file; not stored. :meth:`save` draws the pictures from it.
     world: Any = field(default=None, repr=False, compare=False)
@@ -504,6 +510,8 @@ class Plan:
             d["cycle"] = self.cycle
         if self.regrasps:  # only then: direct plans read and write as before
             d["regrasps"] = list(self.regrasps)
+        if self.regrasp_options:
+            d["regrasp_options"] = [dict(o) for o in self.regrasp_options]
         if include_timings:
             d["timings"] = {k: float(v) for k, v in self.timings.items()}
         return _jsonable(d, "plan")
@@ -569,6 +577,9 @@ class Plan:
             cycle = _cycle_from_dict(d.get("cycle"))
             field_name = "regrasps"
             regrasps = [_regrasp_from_dict(r, i) for i, r in enumerate(d.get("regrasps") or [])]
+            field_name = "regrasp_options"
+            regrasp_options = [_regrasp_option_from_dict(o, i)
+                               for i, o in enumerate(d.get("regrasp_options") or [])]  # fmt: skip
             field_name = "status"
             return cls(
                 status=d["status"],
@@ -589,6 +600,7 @@ class Plan:
                 versions=d.get("versions") or {},
                 cycle=cycle,
                 regrasps=regrasps,
+                regrasp_options=regrasp_options,
             )
         except InputError as e:
             raise InputError(f"{where}: {e}") from None
@@ -782,6 +794,18 @@ class Plan:
             T_Y_X = np.linalg.inv(Y[r]) @ X[r]
             for i in range(r + 1, len(traj.times)):
                 X[i] = Y[i] @ T_Y_X if traj.attached[i, 1 - k] else X[i - 1]
+
+
+def _regrasp_option_from_dict(o, i: int) -> dict:
+    """One entry of plan.json's ``regrasp_options``, checked."""
+    where = f"regrasp_options[{i}]"
+    out = {"kind": str(o["kind"]), "status": str(o["status"]), "chosen": bool(o["chosen"])}
+    for key in ("regrasps", "duration"):
+        v = o.get(key)
+        if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+            raise InputError(f"{where}.{key} is {v!r}, expected a number >= 0 or null")
+        out[key] = v
+    return out
 
 
 def _regrasp_from_dict(r, i: int) -> dict:

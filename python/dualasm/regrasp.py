@@ -20,8 +20,10 @@ boundary sample, at rest.
 
 The second kind, ``"handover"`` (:mod:`dualasm.regrasp_handover`: one arm hands the part to
 the other in the air), plugs in through :data:`PLANNERS` (kind -> planner with the signature
-of :func:`plan_place_regrasp`); :func:`plan_regrasp` tries the task's kinds in its
-``[regrasp] allow`` order. Its :attr:`Plan.regrasps` entries carry their own ``kind``.
+of :func:`plan_place_regrasp`); :func:`plan_regrasp` plans each of the task's kinds in its
+``[regrasp] allow`` order (each up to its first option that plans) and takes the plan with
+the fewest regrasps, then the shortest trajectory. Its :attr:`Plan.regrasps` entries carry
+their own ``kind``.
 Frames: world = robot base (WAIST); metres, radians, seconds.
 """
 
@@ -310,8 +312,9 @@ class _Sequence:
         self.pieces.append((name, tr, holding))
         return True
 
-    def plan(self, name, a, b, scene, held, widths) -> bool:
-        """A 12-D plan from ``a`` to ``b``; the k-th such segment plans with seed + k."""
+    def plan(self, name, a, b, scene, held, widths, allowed=()) -> bool:
+        """A 12-D plan from ``a`` to ``b``; the k-th such segment plans with seed + k.
+        ``allowed``: body pairs whose contact is intended (a placed part on the table)."""
         from .motion import as_validator, plan_motion
 
         if self._stopped(name):
@@ -319,14 +322,14 @@ class _Sequence:
         s, t = self.settings, self.termination
         budget = Termination(s.segment_time_budget) if t is None else t.within(
             s.segment_time_budget)  # fmt: skip
-        r = plan_motion(self.robot, scene, a, b, planner=s.planner, termination=budget,
-                        seed=s.seed + self.plans, held=held, jaw_width=tuple(widths),
-                        range=s.range, goal_bias=s.goal_bias, resolution=s.resolution,
+        v = as_validator(scene, held, jaw_width=tuple(widths), allowed=allowed)
+        r = plan_motion(self.robot, v, a, b, planner=s.planner, termination=budget,
+                        seed=s.seed + self.plans, range=s.range, goal_bias=s.goal_bias,
+                        resolution=s.resolution,
                         shortcut_attempts=s.shortcut_attempts)  # fmt: skip
         self.plans += 1
         if r.status != Status.success:
             return self._fail(name, r.status, r.message or str(r.status))
-        v = as_validator(scene, held, jaw_width=tuple(widths))
         return self._timed(name, np.asarray(r.path), v, widths, bool(held))
 
     def line(self, name, T_goal, scene, held, widths, allowed=()) -> bool:
@@ -724,19 +727,79 @@ PLANNERS = {"place": plan_place_regrasp, "handover": _plan_handover}
 
 def plan_regrasp(task, world, grasp_sets, direct: Plan, progress, max_motion_attempts,
                  termination) -> Plan:  # fmt: skip
-    """After ``direct`` came out infeasible: each kind of ``task.regrasp.allow`` in turn
-    (:data:`PLANNERS`) until one plans, or the plan's termination fires. Returns that plan,
-    else the infeasible one with every kind's funnel stage."""
-    result = direct
+    """After ``direct`` came out infeasible: every kind of ``task.regrasp.allow``
+    (:data:`PLANNERS`), in that order, each planning its options until its first that plans
+    and verifies (at most one plan per kind: the cost is bounded by the number of kinds, not
+    of options); of those that planned, the one with the fewest regrasps, then the shortest
+    trajectory (ties: ``allow`` order). Returns it, with :attr:`Plan.regrasp_options` (each
+    kind's outcome and trajectory duration) and a ``regrasp choice`` funnel stage; else the
+    infeasible plan with every kind's funnel stage. When the plan's termination fires, the
+    kinds not yet planned are skipped and the best of those that planned is returned."""
+    t0 = time.perf_counter()
+    message = direct.message  # the direct plan's own failure (the planners extend it)
+    planned: list[tuple[str, Plan]] = []
+    outcomes: list[dict] = []
+    stages: dict[str, FunnelStage] = {}  # each kind's own funnel stage
+    seconds: dict[str, float] = {}
     for kind in task.regrasp.allow:
         planner = PLANNERS.get(kind)
         if planner is None:
             why = f"regrasp kind {kind!r} is not planned by this version of dualasm"
-            result.funnel.append(FunnelStage(f"regrasp {kind}", 0, {why: 1}))
-            result.message = f"{result.message}; {why}"
+            stages[kind] = FunnelStage(f"regrasp {kind}", 0, {why: 1})
+            direct.funnel.append(stages[kind])
+            direct.message = f"{direct.message}; {why}"
+            outcomes.append(_outcome(kind, "not planned"))
             continue
-        result = planner(task, world, grasp_sets, result, progress, max_motion_attempts,
+        if termination.should_stop():
+            outcomes.append(_outcome(kind, f"not tried ({termination.reason.label})"))
+            continue
+        t = time.perf_counter()
+        n = len(direct.funnel)
+        result = planner(task, world, grasp_sets, direct, progress, max_motion_attempts,
                          termination)  # fmt: skip
-        if result.status is not Status.infeasible:
-            break
-    return result
+        seconds[kind] = time.perf_counter() - t
+        if result.ok:
+            planned.append((kind, result))
+            stages[kind] = next(
+                st for st in result.funnel if st.stage.startswith(f"regrasp {kind}")
+            )
+            outcomes.append(_outcome(kind, "success", result))
+        else:
+            stages[kind] = direct.funnel[n] if len(direct.funnel) > n else None
+            outcomes.append(_outcome(kind, result.status.label))
+    if not planned:
+        if "regrasp" in direct.timings:
+            direct.timings["regrasp"] = time.perf_counter() - t0
+        return direct
+    best_kind, best = min(planned, key=lambda kp: (len(kp[1].regrasps), kp[1].trajectory.duration))
+    for o in outcomes:
+        o["chosen"] = o["kind"] == best_kind
+    best.regrasp_options = outcomes
+    at = next(i for i, st in enumerate(best.funnel) if st.stage == "direct assembly")
+    best.funnel[at] = FunnelStage("direct assembly", 0, {message[:200]: 1})
+    del best.funnel[at + 1]  # its own kind's stage, put back in allow order below
+    reasons = {}
+    for o in outcomes:
+        how = (f"{o['regrasps']} regrasp(s), trajectory {o['duration']:.2f} s"
+               if o["status"] == "success" else o["status"])  # fmt: skip
+        reasons[f"{o['kind']}: {how}{', chosen' if o['chosen'] else ''}"] = 1
+    choice = FunnelStage(f"regrasp choice ({len(planned)} of {len(outcomes)} kinds planned)", 1,
+                         reasons)  # fmt: skip
+    best.funnel[at + 1 : at + 1] = [st for st in stages.values() if st is not None] + [choice]
+    best.timings = dict(best.timings)
+    for kind, sec in seconds.items():
+        best.timings[f"regrasp {kind}"] = sec
+    best.timings["regrasp"] = time.perf_counter() - t0
+    return best
+
+
+def _outcome(kind: str, status: str, plan: Plan | None = None) -> dict:
+    """One entry of :attr:`Plan.regrasp_options`."""
+    ok = plan is not None
+    return {
+        "kind": kind,
+        "status": status,
+        "regrasps": len(plan.regrasps) if ok else None,
+        "duration": float(plan.trajectory.duration) if ok else None,
+        "chosen": False,
+    }

@@ -28,9 +28,12 @@ of place-and-regrasp, :class:`dualasm.regrasp._Sequence`):
   ``handover_retreat`` (line back along the giving TCP's -z);
 - the *rest*: ``to_pregrasp`` (12-D plan: the giving arm above Q, the receiving arm holding
   P still), ``approach``, ``close``, ``lift`` (Q held), ``transfer`` (12-D plan to the
-  pre-assembly pose), ``insert``. The plan ends at ``insert`` with both hands holding (as
-  ``[cycle] release = false``): the cycle after the insertion is not planned after a
-  handover yet.
+  pre-assembly pose), ``insert``;
+- the task's ``[cycle]`` (:func:`_plan_cycle`, the segments of the direct plan's cycle):
+  ``release_insert``, ``retreat_insert`` (the inserting hand lets go, backs off),
+  ``to_preplace``, ``place_down``, ``place_release``, ``place_retreat`` (the other hand puts
+  the product down), ``to_home``; with ``[cycle] release = false`` the plan ends at
+  ``insert``, both hands holding.
 
 Frames: world = robot base (WAIST); metres, radians, seconds.
 """
@@ -42,6 +45,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .motion import as_validator
 from .plan import FunnelStage, Plan, SegmentName, Status, Trajectory
 from .regrasp import (
     APPROACH_DISTANCE,
@@ -64,6 +68,9 @@ MAX_HANDOVERS = 6
 MAX_REST_SOLUTIONS = 3
 #: m, the giving jaw opens this much beyond its grasp width to let go.
 HANDOVER_RELEASE_OPENING = 0.01
+#: The cycle's segments that put the product down: their failures say why no place planned.
+_PLACING = (SegmentName.TO_PREPLACE, SegmentName.PLACE_DOWN, SegmentName.PLACE_RETREAT,
+            SegmentName.TO_HOME)  # fmt: skip
 
 
 @dataclass
@@ -87,7 +94,7 @@ def _search_rest(task, world, grasp_sets, part, T_world_part, receiving_arm, onl
     stages pass trivially there) held by ``receiving_arm``, its grasps restricted to ``only``
     (indices; None = all). Returns (solutions, the grasp indices of ``only`` they map to)."""
     from .assembly import AssemblyTask, CandidateSettings, search_assembly
-    from .assembly_motion import AssemblyMotionTask
+    from .assembly_motion import RELEASE_OPENING, AssemblyMotionTask
     from .pipeline import _within
 
     a = task.assembly
@@ -123,6 +130,10 @@ def _search_rest(task, world, grasp_sets, part, T_world_part, receiving_arm, onl
         max_solutions=max_solutions,
         termination=_within(termination, task.search.time_budget),  # the task's search budget
         lift_height=AssemblyMotionTask.lift_height,
+        # With the cycle, the inserting hand's retreat after it lets go (as the direct search).
+        retreat_distance=AssemblyMotionTask.retreat_distance if task.cycle.release else 0.0,
+        retreat_arms="insert",
+        release_opening=RELEASE_OPENING if task.cycle.release else 0.0,
     )
     return list(r.solutions), idx
 
@@ -297,10 +308,14 @@ def find_handovers(task, world, grasp_sets, part, giving_arm, termination=None, 
 
 # ----------------------------------------------------------------------------- motion
 def plan_handover_motion(task, world, part, choice: HandoverChoice, solution,
-                         settings: TransferSettings, termination=None):  # fmt: skip
-    """The whole trajectory of one handover and the rest (see the module doc). Returns
-    (Trajectory or None, the end sample of the prefix, the failed segment, message, the
-    :class:`Status` of the failed segment or success)."""
+                         settings: TransferSettings, termination=None,
+                         product=None):  # fmt: skip
+    """The whole trajectory of one handover and the rest (see the module doc), with the
+    task's ``[cycle]`` after the insertion (``product``: the pipeline's
+    :class:`dualasm.pipeline.Product` when the cycle places it). Returns (Trajectory or
+    None, the end sample of the prefix, the failed segment, message, the :class:`Status` of
+    the failed segment or success, the place candidate used ({"index", "T_world_product"})
+    or None)."""
     from .assembly_motion import AssemblyMotionTask
     from .motion import tcp_poses
 
@@ -382,9 +397,101 @@ def plan_handover_motion(task, world, part, choice: HandoverChoice, solution,
             and seq.line(S.INSERT, q_ins, scene, both, w(w_q, w_r),
                          held_flags(giving, receiving), [(part, other)])
         )  # fmt: skip
+    placed = None
+    if ok and task.cycle.release:
+        ok, placed = _plan_cycle(seq, task, world, solution, product, w(w_q, w_r))
     if not ok:
-        return None, None, seq.failed, seq.message, seq.status
-    return join(seq.pieces, kg), end_prefix, None, "", Status.success
+        return None, None, seq.failed, seq.message, seq.status, None
+    return join(seq.pieces, kg), end_prefix, None, "", Status.success, placed
+
+
+def _plan_cycle(seq, task, world, solution, product, closed: np.ndarray):
+    """The task's cycle after the insertion (as the C++ assembly motion's ``cycle``, with the
+    same segments, validators and place candidates: :func:`dualasm.pipeline._cycle`): the
+    inserting hand lets go (``release_insert``) and backs off (``retreat_insert``); with
+    ``place``, the first place candidate the placing arm reaches (IK there and
+    ``preplace_height`` above, collision-free there) whose segments all plan: ``to_preplace``
+    (the inserting arm home), ``place_down``, ``place_release``, ``place_retreat``, with
+    ``home`` ``to_home``; without ``place``, ``to_home`` holding the product. ``closed``
+    (2,) m: the jaws at the insertion. Returns (ok, {"index", "T_world_product"} or None);
+    on failure ``seq`` names the segment (a place candidate's failure its last)."""
+    from .assembly_motion import PRODUCT, AssemblyMotionTask, _release_width
+    from .motion import tcp_poses
+    from .pipeline import _arms_of, _cycle
+
+    robot = world.robot
+    cyc = _cycle(task, world, solution, product)
+    insert_arm, place_arm = _arms_of(task, solution)
+    ia, pa = ARMS.index(insert_arm), ARMS.index(place_arm)
+    T_tcp_product = np.asarray(cyc.T_tcp_product, float)
+    held = {place_arm: (PRODUCT, T_tcp_product)}
+    open_w = np.full(2, float(world.hand.max_width))
+    carry_w = np.array(closed, float)
+    carry_w[ia] = _release_width(cyc, held, ia, open_w, closed, seq.last_q())
+    flags = tuple(k == pa for k in range(2))
+    back = AssemblyMotionTask.retreat_distance
+    S = SegmentName
+    if not (seq.gripper(S.RELEASE_INSERT, closed, carry_w, flags)
+            and seq.line(S.RETREAT_INSERT, _backed_off(robot, seq.last_q(), ia, back),
+                         cyc.carry_scene, held, carry_w, flags)):  # fmt: skip
+        return False, None
+    if not cyc.place:
+        if cyc.home:
+            q_home = np.asarray(robot.initial_pose, float)
+            return seq.plan(S.TO_HOME, seq.last_q(), q_home, cyc.carry_scene, held, carry_w,
+                            flags), None  # fmt: skip
+        return True, None
+    on_table = [(PRODUCT, "table")]
+    down_v = as_validator(cyc.carry_scene, held, jaw_width=tuple(carry_w), allowed=on_table)
+    q0, mark = seq.last_q(), len(seq.pieces)
+    unreachable = colliding = 0
+    failure = None
+    for i, T in enumerate(cyc.place_candidates):
+        if seq.termination is not None and seq.termination.should_stop():
+            break
+        T_place = np.asarray(T, float) @ np.linalg.inv(T_tcp_product)
+        T_pre = T_place.copy()
+        T_pre[2, 3] += cyc.preplace_height
+        q_place = robot.ik(place_arm, T_place, q0[6 * pa : 6 * pa + 6])
+        q_pre = None if q_place is None else robot.ik(place_arm, T_pre, q_place)
+        if q_pre is None:
+            unreachable += 1
+            continue
+        q_down = np.asarray(robot.initial_pose, float).copy()  # the inserting arm home
+        q_down[6 * pa : 6 * pa + 6] = q_place
+        q_up = q_down.copy()
+        q_up[6 * pa : 6 * pa + 6] = q_pre
+        placed_scene = cyc.placed_scene(np.asarray(T, float))
+        placed_v = as_validator(placed_scene, {}, jaw_width=tuple(open_w), allowed=on_table)
+        if not (down_v.is_valid(q_down) and placed_v.is_valid(q_down)):
+            colliding += 1
+            continue
+        ok = (
+            seq.plan(S.TO_PREPLACE, q0, q_up, cyc.carry_scene, held, carry_w, flags)
+            and seq.line(S.PLACE_DOWN, tcp_poses(robot, q_down), cyc.carry_scene, held,
+                         carry_w, flags, on_table)
+            and seq.gripper(S.PLACE_RELEASE, carry_w, open_w, (False, False))
+            and seq.line(S.PLACE_RETREAT, _backed_off(robot, seq.last_q(), pa, back),
+                         placed_scene, {}, open_w, (), on_table)
+            and (not cyc.home or seq.plan(S.TO_HOME, seq.last_q(),
+                                          np.asarray(robot.initial_pose, float), placed_scene,
+                                          {}, open_w, (), on_table))
+        )  # fmt: skip
+        if ok:
+            return True, {"index": i, "T_world_product": np.asarray(T, float)}
+        failure = (seq.failed, seq.status, f"place candidate {i}: {seq.message}")
+        del seq.pieces[mark:]
+        seq.failed, seq.status, seq.message = None, Status.success, ""
+    counts = (f"{len(cyc.place_candidates)} place candidates: {unreachable} out of the placing "
+              f"arm's reach, {colliding} in collision")  # fmt: skip
+    if failure is not None:
+        seq.failed, seq.status, seq.message = failure[0], failure[1], f"{failure[2]} ({counts})"
+    else:
+        stop = seq.termination is not None and seq.termination.should_stop()
+        status = getattr(Status, seq.termination.reason.label) if stop else Status.infeasible
+        seq.failed, seq.status = S.TO_PREPLACE, status
+        seq.message = f"no place pose planned of {counts}"
+    return False, None
 
 
 class _HandoverSequence(_Sequence):
@@ -398,8 +505,8 @@ class _HandoverSequence(_Sequence):
         T[self.k if k is None else k] = T_arm
         return T
 
-    def plan(self, name, a, b, scene, held, widths, holding=()):
-        if not super().plan(name, a, b, scene, held, widths):
+    def plan(self, name, a, b, scene, held, widths, holding=(), allowed=()):
+        if not super().plan(name, a, b, scene, held, widths, allowed):
             return False
         self._flags(holding)
         return True
@@ -467,6 +574,7 @@ def plan_handover_regrasp(task, world, grasp_sets, direct: Plan, progress, max_m
     )  # fmt: skip
     tried: dict[str, int] = {}
     n = 0
+    product = _product(task, world)
     for part in (a.base, a.other):
         if part in world.fixtured:
             continue
@@ -482,16 +590,20 @@ def plan_handover_regrasp(task, world, grasp_sets, direct: Plan, progress, max_m
                                           progress)  # fmt: skip
             failures = []
             for choice in choices:
-                for sol in choice.solutions[:max_motion_attempts]:
+                sols = _placeable_first(task, world, choice.solutions, product,
+                                        max_motion_attempts)  # fmt: skip
+                for sol in sols:
                     n += 1
                     if termination.should_stop():
                         break
-                    traj, end, failed, msg, status = plan_handover_motion(
-                        task, world, part, choice, sol, settings, termination)  # fmt: skip
+                    traj, end, failed, msg, status, placed = plan_handover_motion(
+                        task, world, part, choice, sol, settings, termination, product)  # fmt: skip
                     if traj is None:
-                        failures.append(f"'{failed}' {status.label}")
+                        failures.append(f"'{failed}' {status.label}"
+                                        + (f" ({msg})" if failed in _PLACING else ""))  # fmt: skip
                         continue
-                    plan = _assemble(task, world, direct, part, choice, sol, traj, end, grasp_sets)
+                    plan = _assemble(task, world, direct, part, choice, sol, traj, end, grasp_sets,
+                                     product, placed)  # fmt: skip
                     problems = pipeline.verify(plan, world.robot, hand=world.hand, world=world)
                     if problems:
                         failures.append(f"verify: {problems[0]}")
@@ -500,7 +612,8 @@ def plan_handover_regrasp(task, world, grasp_sets, direct: Plan, progress, max_m
                     progress.done("option", "planned")
                     plan.timings["regrasp"] = progress.done(
                         "regrasp",
-                        f"planned with {label}, ending at insert (handover candidate "
+                        f"planned with {label}{'' if plan.cycle else ', ending at insert'} "
+                        f"(handover candidate "
                         f"{choice.handover.candidate}, {len(failures)} motion(s) failed before)",
                     )
                     return plan
@@ -525,10 +638,36 @@ def plan_handover_regrasp(task, world, grasp_sets, direct: Plan, progress, max_m
     return direct
 
 
+def _product(task, world):
+    """The pipeline's :class:`dualasm.pipeline.Product` when the cycle places it, else None;
+    a ``cycle.place_xy`` whose every resting pose reaches over the table's edge is the
+    pipeline's TaskError."""
+    from .pipeline import Product
+    from .task import TaskError
+
+    if not (task.cycle.release and task.cycle.place):
+        return None
+    product = Product.of(task, world)
+    if not product.candidates:
+        raise TaskError(f"{task.path or '<task>'}: cycle.place_xy: the assembled product at "
+                        f"[{product.xy[0]:g}, {product.xy[1]:g}] m reaches over the table's "
+                        "edge in every resting pose")  # fmt: skip
+    return product
+
+
+def _placeable_first(task, world, solutions, product, limit: int) -> list:
+    """The pipeline's order of the solutions to plan the motion of (those whose placing hand
+    reaches a place pose first): :func:`dualasm.pipeline._placeable_first`."""
+    from .pipeline import _placeable_first as order
+
+    return order(task, world, solutions, product, limit)
+
+
 def _assemble(task, world, direct, part, choice, solution, traj: Trajectory, end: int,
-              grasp_sets) -> Plan:  # fmt: skip
+              grasp_sets, product=None, placed=None) -> Plan:  # fmt: skip
     """The plan of one handover and its rest: the assembly of ``solution`` (P's grasp
-    index mapped back), the trajectory, the regrasp record."""
+    index mapped back), the trajectory with the cycle (``placed``: the place candidate
+    used), the regrasp record."""
     from . import pipeline
 
     plan = pipeline._base_plan(task, world, direct.funnel[: _grasp_stages(task, direct)],
@@ -538,8 +677,8 @@ def _assemble(task, world, direct, part, choice, solution, traj: Trajectory, end
     class _Motion:
         trajectory = traj
 
-    pipeline._fill(plan, task, world.robot, solution, _Motion, None)
-    plan.cycle = None  # the plan ends at insert, both hands holding
+    _Motion.placed = placed
+    pipeline._fill(plan, task, world.robot, solution, _Motion, product)
     for name, q in choice.handover.q.items():
         plan.key_configurations[f"handover_{name}"] = np.asarray(q, float)
     plan.regrasps = [record(choice, grasp_sets[part], part, world.T_world_part[part], end)]

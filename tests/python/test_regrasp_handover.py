@@ -27,7 +27,8 @@ SEGMENTS = [
     S.REGRASP_TO_PREGRASP, S.REGRASP_APPROACH, S.REGRASP_CLOSE, S.REGRASP_LIFT,
     S.HANDOVER_CARRY, S.HANDOVER_APPROACH, S.HANDOVER_CLOSE, S.HANDOVER_RELEASE,
     S.HANDOVER_RETREAT, S.RELEASE, S.TO_PREGRASP, S.APPROACH, S.CLOSE, S.LIFT, S.TRANSFER,
-    S.INSERT,
+    S.INSERT, S.RELEASE_INSERT, S.RETREAT_INSERT, S.TO_PREPLACE, S.PLACE_DOWN, S.PLACE_RELEASE,
+    S.PLACE_RETREAT, S.TO_HOME,
 ]  # fmt: skip
 
 
@@ -69,8 +70,12 @@ def test_without_regrasp_there_is_no_direct_plan(robot, db):
     del raw["regrasp"]
     direct = plan_raw(raw, TASKS["flat_block_handover"], robot, db)
     assert direct.status is Status.infeasible, direct.message
-    # Turned bore down (the same positions), it plans directly: the bore up is the obstacle.
+    assert direct.message.startswith("no assembly pose"), direct.message  # the search fails
+    # Turned bore down (the same positions), its assembly plans directly: the bore up is the
+    # obstacle (the cycle's place is left out: there the left arm, holding the block from
+    # above, reaches no resting pose of the product).
     raw["parts"]["block"]["pose"] = {"xyz": [0.40, -0.18, -0.176], "quat_xyzw": [1, 0, 0, 0]}
+    raw["cycle"] = {"release": False}
     assert plan_raw(raw, TASKS["flat_block_handover"], robot, db).ok
 
 
@@ -115,9 +120,11 @@ def test_both_hands_hold_the_part_at_the_handover_by_fk(handed, robot):
         ):
             dp, dr = _pose_error(robot.fk(arm, traj.q[i, 6 * k : 6 * k + 6]), T @ g["T_part_tcp"])
             assert dp < 1e-4 and dr < 1e-3, (i, arm, dp, dr)
-    # The receiving hand holds it alone from the giving hand's release to the end.
+    # The receiving hand holds it alone from the giving hand's release until it puts the
+    # product down.
     release = next(s for s in traj.segments if s.name == S.HANDOVER_RELEASE)
-    assert traj.attached[release.start + 1 :, kr].all()
+    put = next(s for s in traj.segments if s.name == S.PLACE_RELEASE)
+    assert traj.attached[release.start + 1 : put.start + 1, kr].all()
     assert not traj.attached[release.start + 1 : r["samples"][1] + 1, kg].any()
 
 
@@ -133,7 +140,8 @@ def test_part_follows_the_giving_then_the_receiving_hand(handed, robot):
     assert np.linalg.norm(P[picked][:3, 3] - T0[:3, 3]) < 1e-3  # taken where it lay
     grasps = ((kg, r["grasp"]), (kr, r["receiving_grasp"]))
     tcp_part = {k: np.linalg.inv(g["T_part_tcp"]) for k, g in grasps}
-    for i in range(picked, len(traj.times), 7):
+    released = next(s for s in traj.segments if s.name == S.PLACE_RELEASE).start
+    for i in range(picked, released + 1, 7):
         k = kg if traj.attached[i, kg] and i <= r["samples"][1] else kr
         assert traj.attached[i, k]
         T = robot.fk(ARMS[k], traj.q[i, 6 * k : 6 * k + 6]) @ tcp_part[k]
@@ -201,12 +209,96 @@ def test_infeasible_handover_is_a_result_with_its_funnel(robot, db):
     assert "handover: " in p.message and p.regrasps == []
 
 
-def test_handover_is_tried_before_place_in_allow_order(handed, robot, db):
+def test_the_cycle_after_the_handover_puts_the_product_down(handed, robot):
+    """After the insertion the giving (inserting) hand lets go and backs off, the receiving
+    hand puts the product down at its planned place pose and lets go, both arms go home:
+    checked by FK and the meshes (trimesh), not by the plan's pose code."""
+    import trimesh
+
+    p = handed
+    r = p.regrasps[0]
+    traj = p.trajectory
+    seg = {s.name: s for s in traj.segments}
+    kg, kr = ARMS.index(r["arm"]), ARMS.index(r["receiving_arm"])
+    assert p.cycle["release"] and p.cycle["place"] and p.cycle["home"]
+    assert p.cycle["insert_arm"] == r["arm"]  # the giving arm inserted the peg
+    # The giving hand holds nothing from release_insert on; the receiving one until it lets go.
+    assert not traj.attached[seg[S.RELEASE_INSERT].start + 1 :, kg].any()
+    assert traj.attached[seg[S.RELEASE_INSERT].start + 1 : seg[S.PLACE_RELEASE].start + 1, kr].all()
+    assert not traj.attached[seg[S.PLACE_RELEASE].start + 1 :].any()
+    # The block where the receiving hand let go of it (FK), at the planned resting pose.
+    i = seg[S.PLACE_RELEASE].start
+    T_block = robot.fk(ARMS[kr], traj.q[i, 6 * kr : 6 * kr + 6]) @ np.linalg.inv(
+        r["receiving_grasp"]["T_part_tcp"])  # fmt: skip
+    placed = np.asarray(p.cycle["placed"]["T_world_product"])
+    dp, dr = _pose_error(T_block, placed)
+    assert dp < 1e-3 and dr < 1e-3, (dp, dr)
+    # The product (block and the peg in it as assembled) rests on the table top.
+    task = load_task(TASKS["flat_block_handover"])
+    T_block_peg = task.assembly.T_base_other
+    low = np.inf
+    for name, T in (("block", T_block), ("peg", T_block @ T_block_peg)):
+        V = np.asarray(trimesh.load(task.parts[name].mesh, force="mesh").vertices)
+        low = min(low, float((V @ T[:3, :3].T + T[:3, 3])[:, 2].min()))
+    assert abs(low - p.table.height) < 1e-3, low - p.table.height
+    # Both arms end at home, at rest.
+    assert np.allclose(traj.q[-1], robot.initial_pose, atol=1e-6)
+    assert np.allclose(traj.qd[-1], 0.0, atol=1e-6)
+
+
+def test_verify_catches_a_product_off_its_place_pose(handed, robot):
+    p = copy.copy(handed)
+    p.cycle = copy.deepcopy(handed.cycle)
+    T = np.array(p.cycle["placed"]["T_world_product"])
+    T[0, 3] += 0.005
+    p.cycle["placed"]["T_world_product"] = T
+    problems = verify(p, robot, world=handed.world)
+    assert any("off its planned place pose" in m for m in problems), problems
+
+
+def test_ends_at_insert_when_the_task_says_so(robot, db):
+    """`[cycle] release = false`: the handover plan ends at insert, both hands holding."""
     raw = raw_of(TASKS["flat_block_handover"])
-    raw["regrasp"] = {"allow": ["handover", "place"]}
+    raw["cycle"] = {"release": False}
     p = plan_raw(raw, TASKS["flat_block_handover"], robot, db)
-    assert p.ok and [r["kind"] for r in p.regrasps] == ["handover"]
-    assert np.array_equal(p.trajectory.q, handed.trajectory.q)
+    assert p.ok, p.message
+    assert p.trajectory.segments[-1].name == S.INSERT and p.cycle is None
+    assert p.trajectory.attached[-1].all()
+    assert verify(p, robot, world=p.world) == []
+
+
+def test_the_shorter_of_handover_and_place_is_taken(handed, robot, db):
+    """allow = ["handover", "place"]: both kinds plan (each its first option that does), and
+    the plan is the one with the shorter trajectory, the same as that kind planned alone;
+    plan.json records both outcomes and their durations."""
+    path = TASKS["flat_block_handover"]
+    raw = raw_of(path)
+    raw["regrasp"] = {"allow": ["place"]}
+    placed = plan_raw(raw, path, robot, db)
+    assert placed.ok and [r["kind"] for r in placed.regrasps] == ["place"], placed.message
+    raw["regrasp"] = {"allow": ["handover", "place"]}
+    p = plan_raw(raw, path, robot, db)
+    assert p.ok, p.message
+    alone = {"handover": handed, "place": placed}
+    want = min(alone, key=lambda k: alone[k].trajectory.duration)
+    assert [r["kind"] for r in p.regrasps] == [want]
+    assert np.array_equal(p.trajectory.q, alone[want].trajectory.q)
+    opts = {o["kind"]: o for o in p.regrasp_options}
+    assert [o["kind"] for o in p.regrasp_options] == ["handover", "place"]
+    for kind, q in alone.items():
+        assert opts[kind]["status"] == "success" and opts[kind]["regrasps"] == 1
+        assert opts[kind]["duration"] == pytest.approx(q.trajectory.duration, abs=1e-9)
+        assert opts[kind]["chosen"] is (kind == want)
+    stages = [s.stage for s in p.funnel]
+    assert stages.index("direct assembly") < stages.index("regrasp choice (2 of 2 kinds planned)")
+    assert any(s.startswith("regrasp handover (") for s in stages)
+    assert any(s.startswith("regrasp place (") for s in stages)
+    assert verify(p, robot, world=p.world) == []
+    assert p.timings["regrasp"] >= p.timings["regrasp handover"] + p.timings["regrasp place"]
+    back = Plan.from_dict(json.loads(p.to_json()))
+    for a, b in zip(back.regrasp_options, p.regrasp_options, strict=True):
+        assert {**a, "duration": 0} == {**b, "duration": 0}
+        assert a["duration"] == pytest.approx(b["duration"], abs=1e-8)
 
 
 def test_cancel_during_the_handover_is_a_result(robot, db):

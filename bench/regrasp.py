@@ -6,6 +6,8 @@ grasp DB filled by a first run): median of --repeats runs of
   handed from the right arm to the left): the whole ``dualasm.plan``,
   and of it the regrasp stage (options, their searches and motions, the transfer prefix),
   the options' searches, and the direct search that failed before them;
+- flat_block_handover with ``allow = ["handover", "place"]``: both kinds planned, the shorter
+  trajectory taken (the options' durations and planning times printed);
 - every bundled task that plans directly, with ``[regrasp] allow = ["handover", "place"]``
   and without:
   ``dualasm.plan`` time of each and their ratio (target: within 10 %), the runs alternating.
@@ -50,12 +52,18 @@ def run(task, world, db):
 REGRASP_TASKS = ("peg_hole_regrasp", "bracket_block_regrasp", "flat_block_handover")
 
 
-def regrasp_runs(name, path, robot, db, repeats: int, warm: bool) -> None:
-    """Print the median times of ``repeats`` runs of a regrasp task."""
-    from dualasm.task import load_task
+def regrasp_runs(name, path, robot, db, repeats: int, warm: bool, allow=None) -> None:
+    """Print the median times of ``repeats`` runs of a regrasp task (``allow``: its
+    ``[regrasp] allow`` replaced)."""
+    from dualasm.task import load_task, task_from_dict
     from dualasm.world import World
 
     task = load_task(path)
+    if allow is not None:
+        raw = json.loads(json.dumps(task.raw))
+        raw["regrasp"] = {"allow": list(allow)}
+        task = task_from_dict(raw, path)
+        name = f"{name} allow={list(allow)}"
     world = World.from_task(task, robot=robot)
     if warm:
         run(task, world, db)  # fills the grasp DB
@@ -89,6 +97,16 @@ def regrasp_runs(name, path, robot, db, repeats: int, warm: bool) -> None:
         f"  whole plan               {med(walls):7.2f} s median "
         f"({min(walls):.2f}..{max(walls):.2f})"
     )
+    if len(p.regrasp_options) > 1:  # the choice among the kinds that planned
+        shown = ", ".join(
+            f"{o['kind']} {o['status']}"
+            + (f" {o['duration']:.2f} s" if o["duration"] is not None else "")
+            + (" (chosen)" if o["chosen"] else "")
+            for o in p.regrasp_options
+        )
+        kinds = ", ".join(f"{k[len('regrasp ') :]} {v:.2f} s" for k, v in p.timings.items()
+                          if k.startswith("regrasp "))  # fmt: skip
+        print(f"  options (trajectory)     {shown}; planning (last run) {kinds}")
 
 
 def main(argv=None) -> int:
@@ -108,6 +126,9 @@ def main(argv=None) -> int:
         names = ["peg_hole_regrasp", "flat_block_handover"] if args.quick else list(REGRASP_TASKS)
         for name in names:
             regrasp_runs(name, tasks[name], robot, db, repeats, warm=not args.quick)
+        # The choice among kinds (issue 16 item 3): both plan, the shorter is taken.
+        regrasp_runs("flat_block_handover", tasks["flat_block_handover"], robot, db, repeats,
+                     warm=not args.quick, allow=("handover", "place"))  # fmt: skip
         print("direct tasks, dualasm.plan warm, with [regrasp] allow = ['handover', 'place'] vs "
               "without:")  # fmt: skip
         names = [n for n in sorted(tasks) if n not in REGRASP_TASKS]

@@ -321,3 +321,16 @@ def test_cancel_during_the_handover_is_a_result(robot, db):
     assert p.status is Status.cancelled, (p.status, p.message)
     assert p.regrasps == []
     assert any(s.stage.startswith("regrasp handover (") for s in p.funnel)
+
+
+def test_bad_regrasp_options_in_plan_json_name_the_field(handed):
+    from dualasm import InputError
+
+    d = json.loads(handed.to_json())
+    d["regrasp_options"] = [{"kind": "handover", "status": "success", "regrasps": 1,
+                             "duration": -1.0, "chosen": True}]  # fmt: skip
+    with pytest.raises(InputError, match=r"regrasp_options\[0\]\.duration"):
+        Plan.from_dict(d)
+    d["regrasp_options"] = [{"kind": "handover", "status": "success"}]
+    with pytest.raises(InputError, match="regrasp_options"):
+        Plan.from_dict(d)

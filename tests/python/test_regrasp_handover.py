@@ -267,6 +267,22 @@ def test_ends_at_insert_when_the_task_says_so(robot, db):
     assert verify(p, robot, world=p.world) == []
 
 
+def test_goes_home_holding_the_product_without_place(robot, db):
+    """`[cycle] place = false`: the inserting hand lets go and backs off, both arms go home,
+    the receiving hand holding the product."""
+    raw = raw_of(TASKS["flat_block_handover"])
+    raw["cycle"] = {"place": False}
+    p = plan_raw(raw, TASKS["flat_block_handover"], robot, db)
+    assert p.ok, p.message
+    names = [s.name for s in p.trajectory.segments]
+    assert names[-4:] == [S.INSERT, S.RELEASE_INSERT, S.RETREAT_INSERT, S.TO_HOME]
+    kr = ARMS.index(p.regrasps[0]["receiving_arm"])
+    assert p.trajectory.attached[-1, kr] and not p.trajectory.attached[-1, 1 - kr]
+    assert np.allclose(p.trajectory.q[-1], robot.initial_pose, atol=1e-6)
+    assert p.cycle["placed"] is None
+    assert verify(p, robot, world=p.world) == []
+
+
 def test_the_shorter_of_handover_and_place_is_taken(handed, robot, db):
     """allow = ["handover", "place"]: both kinds plan (each its first option that does), and
     the plan is the one with the shorter trajectory, the same as that kind planned alone;

@@ -261,7 +261,11 @@ def antipodal_contacts(
         n_samples = min(n_samples, int(np.ceil(DENSITY * area / (PRE_THIN * spacing) ** 2)))
     pts, fp = sample_surface(mesh, faces, n_samples, rng)
     stats["antipodal_samples"] = len(pts)
-    far = segment_distance(pts, edges) >= edge_margin if len(edges) else np.ones(len(pts), bool)
+    far = (
+        segment_distance(pts, edges, edge_margin) >= edge_margin
+        if len(edges)
+        else np.ones(len(pts), bool)
+    )
     stats["antipodal_near_edge"] = int((~far).sum())
     pts, fp = pts[far], fp[far]
     keep = thin_points(pts, spacing * PRE_THIN)
@@ -288,7 +292,7 @@ def antipodal_contacts(
     pts, fp, n_p, fq, t, n_q, y = (a[fit] for a in (pts, fp, n_p, fq, t, n_q, y))
     q = pts - t[:, None] * y
     if len(edges):
-        off = segment_distance(q, edges) >= edge_margin
+        off = segment_distance(q, edges, edge_margin) >= edge_margin
         stats["antipodal_near_edge"] += int((~off).sum())
         pts, fp, n_p, fq, t, n_q, q, y = (a[off] for a in (pts, fp, n_p, fq, t, n_q, q, y))
     keep = np.arange(len(pts))

@@ -138,11 +138,45 @@ def _facet_data(mesh, labels: np.ndarray, seeds: np.ndarray) -> Facets:
     )
 
 
-def segment_distance(points: np.ndarray, segments: np.ndarray) -> np.ndarray:
-    """Distance (M,) m from each point (M, 3) to the nearest of the segments (S, 2, 3)."""
+def segment_distance(
+    points: np.ndarray, segments: np.ndarray, within: float | None = None
+) -> np.ndarray:
+    """Distance (M,) m from each point (M, 3) to the nearest of the segments (S, 2, 3).
+
+    ``within`` (m): only distances below it are needed; a point farther than ``within``
+    from every segment gets inf (so ``segment_distance(p, s, r) >= r`` is
+    ``segment_distance(p, s) >= r``). Only the (point, segment) pairs a k-d tree finds
+    within ``within`` plus the half-length of the segment of their midpoints are computed."""
     out = np.full(len(points), np.inf)
     if len(segments) == 0 or len(points) == 0:
         return out
+    if within is None or len(points) * len(segments) <= 20_000:
+        return _segment_distance_all(points, segments)
+    from scipy.spatial import cKDTree
+
+    mid = segments.mean(axis=1)
+    half = np.linalg.norm(segments[:, 1] - segments[:, 0], axis=1) / 2
+    # |p - seg| >= |p - mid| - half: pairs beyond within + half cannot be nearer than within.
+    r = within + half + 1e-9 * (1.0 + float(np.abs(segments).max()))
+    near = cKDTree(points).query_ball_point(mid, r, return_sorted=False)
+    cnt = np.fromiter((len(n) for n in near), dtype=np.int64, count=len(near))
+    if cnt.sum() == 0:
+        return out
+    si = np.repeat(np.arange(len(segments)), cnt)
+    pi = np.fromiter((i for n in near for i in n), dtype=np.int64, count=int(cnt.sum()))
+    a = segments[si, 0]
+    ab = segments[si, 1] - a
+    ab2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)
+    ap = points[pi] - a
+    t = np.clip(np.einsum("ij,ij->i", ap, ab) / ab2, 0.0, 1.0)
+    d = ap - t[:, None] * ab
+    np.minimum.at(out, pi, np.sqrt(np.einsum("ij,ij->i", d, d)))
+    out[out >= within] = np.inf
+    return out
+
+
+def _segment_distance_all(points: np.ndarray, segments: np.ndarray) -> np.ndarray:
+    out = np.full(len(points), np.inf)
     a = segments[:, 0]
     ab = segments[:, 1] - a
     ab2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)

@@ -892,7 +892,9 @@ def find_contacts(part, facets, pa, pb, axis, s, hand, max_fit, rng, stats) -> d
         idx = np.flatnonzero(lab == k)
         if idx.size == 0:
             continue
-        ok = segment_distance(pts[idx], facets.border_of(int(k))) >= s.border_margin
+        ok = (
+            segment_distance(pts[idx], facets.border_of(int(k)), s.border_margin) >= s.border_margin
+        )
         idx = idx[ok]
         n_off_border += idx.size
         kept_idx.append(idx[thin_points(pts[idx], s.spacing)])
@@ -918,7 +920,7 @@ def find_contacts(part, facets, pa, pb, axis, s, hand, max_fit, rng, stats) -> d
             continue
         idx, hit, t = idx[ok], hit[ok], t[ok]
         q = pts[idx] - t[:, None] * y
-        ok = segment_distance(q, facets.border_of(int(b))) >= s.border_margin
+        ok = segment_distance(q, facets.border_of(int(b)), s.border_margin) >= s.border_margin
         if not ok.any():
             continue
         idx, hit, t, q = idx[ok], hit[ok], t[ok], q[ok]
@@ -1066,8 +1068,9 @@ def _filter_collisions(
     open_w = np.minimum(widths + s.open_clearance, hand.max_width)
     hit_open = hand_collides(part, hand, open_w, poses, workers=workers, scene=scenes.all)
     idx = np.flatnonzero(hit_open)
-    for p in hand.pieces:
-        stats[f"hit_open_{p.name}"] = scenes.count_hits(p.name, open_w[idx], poses[idx], workers)
+    names = [p.name for p in hand.pieces]
+    stats.update(zip((f"hit_open_{n}" for n in names),
+                     scenes.piece_hits(names, open_w[idx], poses[idx], workers)))  # fmt: skip
     rest = np.flatnonzero(~hit_open)
     hit_closed = np.zeros(len(poses), dtype=bool)
     fingers = [p for p in hand.pieces if p.moves != 0]
@@ -1090,9 +1093,9 @@ def _filter_collisions(
             round_up=False,
         )  # fmt: skip
         idx = rest[hit_closed[rest]]
-        for p in fingers:
-            n = scenes.count_hits(p.name, closed_w[idx], poses[idx], workers, round_up=False)
-            stats[f"hit_grasp_{p.name}"] = n
+        names = [p.name for p in fingers]
+        counts = scenes.piece_hits(names, closed_w[idx], poses[idx], workers, round_up=False)
+        stats.update(zip((f"hit_grasp_{n}" for n in names), counts))
     else:
         for p in fingers:
             stats[f"hit_grasp_{p.name}"] = 0
@@ -1123,6 +1126,35 @@ class _Scenes:
             round_up=round_up,
         )  # fmt: skip
         return int(hit.sum())
+
+    def piece_hits(self, names, widths, poses, workers: int, round_up: bool = True) -> list:
+        """Per piece of ``names``, how many of ``poses`` (all hit by those pieces together)
+        it hits. A pose no earlier piece hits is hit by the last one: the last piece is
+        only checked where an earlier one hit."""
+        n = len(poses)
+        if n == 0:
+            return [0] * len(names)
+        some = np.zeros(n, dtype=bool)
+        out = []
+        for k, name in enumerate(names):
+            if k == len(names) - 1 and k > 0:
+                idx = np.flatnonzero(some)
+                hit = self.count_hits(name, widths[idx], poses[idx], workers, round_up)
+                out.append(int(n - idx.size) + hit)
+                break
+            mask = self.hit_mask(name, widths, poses, workers, round_up)
+            some |= mask
+            out.append(int(mask.sum()))
+        return out
+
+    def hit_mask(self, piece: str, widths, poses, workers: int, round_up: bool = True):
+        if piece not in self._one:
+            pieces = tuple(p for p in self.hand.pieces if p.name == piece)
+            self._one[piece] = _part_scene(self.part, _sub_hand(self.hand, pieces))
+        return hand_collides(
+            self.part, self.hand, widths, poses, workers=workers, scene=self._one[piece],
+            round_up=round_up,
+        )  # fmt: skip
 
     def swept(self, depths: np.ndarray):
         """A scene with the fingers swept from TCP z offset ``-depths.min()`` to

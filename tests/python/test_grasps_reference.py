@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from _grasp_reference import REFERENCE, grasp_sets
 
 pytest.importorskip("trimesh")

@@ -343,6 +343,51 @@ def cast_along(
     return tri_out, t_out
 
 
+def lines_hit(origins: np.ndarray, direction: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """Mask (M,): the lines ``origins`` (M, 3) m ``+ t direction`` (3,) that cross one of
+    ``triangles`` (K, 3, 3) m, in either direction: ``cast_along(..., forward=False)[0] >=
+    0`` with the same inside test (barycentric, 1e-9 tolerance) on the (line, triangle)
+    pairs whose projected 2-D bounding boxes meet, no nearest hit sorted out."""
+    m = len(origins)
+    out = np.zeros(m, dtype=bool)
+    if m == 0 or len(triangles) == 0:
+        return out
+    d = direction / np.linalg.norm(direction)
+    u, v = plane_basis(d)
+    B = np.stack([u, v], axis=1)  # (3, 2)
+    T2 = triangles @ B  # (K, 3, 2)
+    P2 = origins @ B  # (M, 2)
+    e1 = T2[:, 1] - T2[:, 0]
+    e2 = T2[:, 2] - T2[:, 0]
+    det = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+    scale = np.maximum(np.abs(e1).max(axis=1), np.abs(e2).max(axis=1))
+    ok_tri = np.abs(det) > 1e-12 * np.maximum(scale * scale, 1e-300)
+    inv_det = np.where(ok_tri, 1.0 / np.where(ok_tri, det, 1.0), 0.0)
+    # A point inside a triangle (to 1e-9 in barycentric terms) lies in its bounding box
+    # grown by 1e-9 of twice its edge extent: only those pairs are tested.
+    grow = 4e-9 * np.maximum(scale, 1e-300)[:, None] + 1e-15
+    lo, hi = T2.min(axis=1) - grow, T2.max(axis=1) + grow
+    chunk = max(1, 2_000_000 // len(T2))
+    for s in range(0, m, chunk):
+        p = P2[s : s + chunk]
+        near = (
+            ok_tri[None]
+            & (p[:, None, 0] >= lo[None, :, 0]) & (p[:, None, 0] <= hi[None, :, 0])
+            & (p[:, None, 1] >= lo[None, :, 1]) & (p[:, None, 1] <= hi[None, :, 1])
+        )  # fmt: skip
+        pi, ti = np.nonzero(near)
+        if pi.size == 0:
+            continue
+        r = p[pi] - T2[ti, 0]
+        b1 = (r[:, 0] * e2[ti, 1] - r[:, 1] * e2[ti, 0]) * inv_det[ti]
+        b2 = (e1[ti, 0] * r[:, 1] - e1[ti, 1] * r[:, 0]) * inv_det[ti]
+        b0 = 1.0 - b1 - b2
+        eps = -1e-9
+        inside = (b0 >= eps) & (b1 >= eps) & (b2 >= eps)
+        out[s + pi[inside]] = True
+    return out
+
+
 def small_convex_hull(points: np.ndarray, tol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
     """The convex hull of a few points (P, 3) (brute force over all point triples, for P up
     to a few dozen): ``(vertices (V, 3), faces (F, 3))``, outward-wound, each planar hull

@@ -67,6 +67,7 @@ from .antipodal import (
 from .facets import (
     Facets,
     cast_along,
+    lines_hit,
     segment_distance,
     segment_facets,
     small_convex_hull,
@@ -1285,8 +1286,8 @@ def _score_terms(part: Part, facets: Facets, g: dict, s: GraspPlannerSettings, h
         ).reshape(-1, 3)  # (B, Gx, L) lines
         both = np.ones(len(pts), dtype=bool)
         for fk in g["facets"][i0]:
-            hit, _ = cast_along(pts, y[i0], tris[facets.faces_of(int(fk))], forward=False)
-            both &= hit >= 0
+            live = np.flatnonzero(both)  # lines that missed the first facet are done
+            both[live] = lines_hit(pts[live], y[i0], tris[facets.faces_of(int(fk))])
         both = both.reshape(len(b), len(gx), len(levels))
         per = both[b_of.ravel()[:, None, None], np.arange(len(gx))[None, :, None], lev_of[:, None]]
         area[idx] = per.reshape(len(idx), -1).mean(axis=1)

@@ -1,6 +1,6 @@
 """Grasp planner CPU time against a baseline revision, in one run (issue 13, speed).
 
-    python bench/grasps_speed.py [--ref main] [--repeats 3] [--objects mug,soccerball]
+    python bench/grasps_speed.py [--quick] [--ref main] [--repeats 3] [--objects mug,...]
 
 The baseline is ``python/dualasm/grasps`` at git revision ``--ref``, extracted to a temporary
 directory and imported as the package ``dualasm.grasps_ref`` (the rest of dualasm, the C++
@@ -8,7 +8,8 @@ core included, is shared: the comparison is of the grasp planner's Python alone)
 object the two planners run alternately ``--repeats`` times on one core; the script prints
 the median CPU time of each, their ratio, and whether the two grasp sets are equal (poses
 and widths to 1e-9). Objects: the slowest ones of ``bench/grasps_suite.py`` (its
-pybullet_data meshes need the ``pybullet`` package).
+pybullet_data meshes need the ``pybullet`` package). ``--quick``: two small generated
+objects, one repeat, against ``HEAD`` (a smoke test whose figures mean little).
 """
 
 from __future__ import annotations
@@ -53,6 +54,7 @@ def load_ref(rev: str, tmp: str):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="two small objects, one repeat")
     ap.add_argument("--ref", default="main", help="baseline git revision (default main)")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--objects", default=DEFAULT, help="comma-separated grasps_suite names")
@@ -64,8 +66,13 @@ def main(argv=None) -> int:
 
     import dualasm.grasps as cur
 
-    names = args.objects.split(",")
-    objs = [o for o in S.generated(False) + S.pybullet_objects()[0] if o.name in names]
+    if args.quick:
+        args.ref, args.repeats, names = "HEAD", 1, ["box 20", "cyl d20 h40 n64"]
+        objs = [o for o in S.generated(True) if o.name in names]
+    else:
+        names = args.objects.split(",")
+        objs = [o for o in S.generated(False) + S.pybullet_objects()[0] if o.name in names]
+    print(f"{len(objs)} objects; baseline: python/dualasm/grasps at {args.ref}")
     with tempfile.TemporaryDirectory() as tmp:
         ref = load_ref(args.ref, tmp)
         hand = cur.Hand.robotiq_2f85()

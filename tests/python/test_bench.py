@@ -109,6 +109,11 @@ EXPECTED = {
         rf"^    stages ms: .*collision {NUM}",
         r"^\(python .*, 1 repeats, one core\)",
     ],
+    "grasps_speed.py": [
+        r"^2 objects; baseline: python/dualasm/grasps at HEAD",
+        rf"^box 20\s+\d+\s+\d+\s+{NUM}\s+{NUM}\s+{NUM}  yes",
+        rf"^total\s+{NUM}\s+{NUM}\s+{NUM}",
+    ],
     "grasps_suite.py": [
         rf"^box 20\s+\d+\s+\d+\s+{NUM}\s+{NUM}  \d+ \({NUM}, \d+\)",
         rf"^cyl d20 h40 n256\s+\d+\s+\d+\s+{NUM}\s+{NUM}",

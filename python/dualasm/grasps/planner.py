@@ -602,6 +602,7 @@ def _plan(part: Part, hand: Hand, s: GraspPlannerSettings, workers: int, done, t
     order = np.lexsort((np.arange(len(cheap)), -cheap))
     g = {k: v[order] for k, v in g.items()}
     ptr, nb = _pose_neighbours(g["poses"], s.spacing, s.pose_angle, hand)
+    ptr, nb = ptr.tolist(), nb.tolist()  # the greedy pass is repeated
     alive = np.ones(len(order), dtype=bool)
     checked = np.zeros(len(order), dtype=bool)
     scenes = _Scenes(part, hand)
@@ -731,12 +732,15 @@ def _pose_neighbours(poses, spacing: float, angle: float, hand: Hand):
     return np.searchsorted(a, np.arange(n + 1)), b
 
 
-def _greedy(ptr: np.ndarray, nb: np.ndarray, alive: np.ndarray) -> np.ndarray:
+def _greedy(ptr, nb, alive: np.ndarray) -> np.ndarray:
     """Keep mask (N,): in index order, an ``alive`` pose not near an earlier kept one is
-    kept (and makes its later neighbours near one)."""
+    kept (and makes its later neighbours near one). ``ptr`` / ``nb`` may be given as lists
+    (``.tolist()``) when the pass is repeated."""
     n = len(alive)
     # Plain lists: this loop is the one per-pose Python loop, list indexing is the fast one.
-    al, pl, nbl = alive.tolist(), ptr.tolist(), nb.tolist()
+    al = alive.tolist()
+    pl = ptr if isinstance(ptr, list) else ptr.tolist()
+    nbl = nb if isinstance(nb, list) else nb.tolist()
     dom, kp = [False] * n, [False] * n
     for i in range(n):
         if al[i] and not dom[i]:

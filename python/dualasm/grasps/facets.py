@@ -138,11 +138,45 @@ def _facet_data(mesh, labels: np.ndarray, seeds: np.ndarray) -> Facets:
     )
 
 
-def segment_distance(points: np.ndarray, segments: np.ndarray) -> np.ndarray:
-    """Distance (M,) m from each point (M, 3) to the nearest of the segments (S, 2, 3)."""
+def segment_distance(
+    points: np.ndarray, segments: np.ndarray, within: float | None = None
+) -> np.ndarray:
+    """Distance (M,) m from each point (M, 3) to the nearest of the segments (S, 2, 3).
+
+    ``within`` (m): only distances below it are needed; a point farther than ``within``
+    from every segment gets inf (so ``segment_distance(p, s, r) >= r`` is
+    ``segment_distance(p, s) >= r``). Only the (point, segment) pairs a k-d tree finds
+    within ``within`` plus the half-length of the segment of their midpoints are computed."""
     out = np.full(len(points), np.inf)
     if len(segments) == 0 or len(points) == 0:
         return out
+    if within is None or len(points) * len(segments) <= 20_000:
+        return _segment_distance_all(points, segments)
+    from scipy.spatial import cKDTree
+
+    mid = segments.mean(axis=1)
+    half = np.linalg.norm(segments[:, 1] - segments[:, 0], axis=1) / 2
+    # |p - seg| >= |p - mid| - half: pairs beyond within + half cannot be nearer than within.
+    r = within + half + 1e-9 * (1.0 + float(np.abs(segments).max()))
+    near = cKDTree(points).query_ball_point(mid, r, return_sorted=False)
+    cnt = np.fromiter((len(n) for n in near), dtype=np.int64, count=len(near))
+    if cnt.sum() == 0:
+        return out
+    si = np.repeat(np.arange(len(segments)), cnt)
+    pi = np.fromiter((i for n in near for i in n), dtype=np.int64, count=int(cnt.sum()))
+    a = segments[si, 0]
+    ab = segments[si, 1] - a
+    ab2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)
+    ap = points[pi] - a
+    t = np.clip(np.einsum("ij,ij->i", ap, ab) / ab2, 0.0, 1.0)
+    d = ap - t[:, None] * ab
+    np.minimum.at(out, pi, np.sqrt(np.einsum("ij,ij->i", d, d)))
+    out[out >= within] = np.inf
+    return out
+
+
+def _segment_distance_all(points: np.ndarray, segments: np.ndarray) -> np.ndarray:
+    out = np.full(len(points), np.inf)
     a = segments[:, 0]
     ab = segments[:, 1] - a
     ab2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)
@@ -307,6 +341,51 @@ def cast_along(
         test(pi, ti)
         s = e
     return tri_out, t_out
+
+
+def lines_hit(origins: np.ndarray, direction: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """Mask (M,): the lines ``origins`` (M, 3) m ``+ t direction`` (3,) that cross one of
+    ``triangles`` (K, 3, 3) m, in either direction: ``cast_along(..., forward=False)[0] >=
+    0`` with the same inside test (barycentric, 1e-9 tolerance) on the (line, triangle)
+    pairs whose projected 2-D bounding boxes meet, no nearest hit sorted out."""
+    m = len(origins)
+    out = np.zeros(m, dtype=bool)
+    if m == 0 or len(triangles) == 0:
+        return out
+    d = direction / np.linalg.norm(direction)
+    u, v = plane_basis(d)
+    B = np.stack([u, v], axis=1)  # (3, 2)
+    T2 = triangles @ B  # (K, 3, 2)
+    P2 = origins @ B  # (M, 2)
+    e1 = T2[:, 1] - T2[:, 0]
+    e2 = T2[:, 2] - T2[:, 0]
+    det = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+    scale = np.maximum(np.abs(e1).max(axis=1), np.abs(e2).max(axis=1))
+    ok_tri = np.abs(det) > 1e-12 * np.maximum(scale * scale, 1e-300)
+    inv_det = np.where(ok_tri, 1.0 / np.where(ok_tri, det, 1.0), 0.0)
+    # A point inside a triangle (to 1e-9 in barycentric terms) lies in its bounding box
+    # grown by 1e-9 of twice its edge extent: only those pairs are tested.
+    grow = 4e-9 * np.maximum(scale, 1e-300)[:, None] + 1e-15
+    lo, hi = T2.min(axis=1) - grow, T2.max(axis=1) + grow
+    chunk = max(1, 2_000_000 // len(T2))
+    for s in range(0, m, chunk):
+        p = P2[s : s + chunk]
+        near = (
+            ok_tri[None]
+            & (p[:, None, 0] >= lo[None, :, 0]) & (p[:, None, 0] <= hi[None, :, 0])
+            & (p[:, None, 1] >= lo[None, :, 1]) & (p[:, None, 1] <= hi[None, :, 1])
+        )  # fmt: skip
+        pi, ti = np.nonzero(near)
+        if pi.size == 0:
+            continue
+        r = p[pi] - T2[ti, 0]
+        b1 = (r[:, 0] * e2[ti, 1] - r[:, 1] * e2[ti, 0]) * inv_det[ti]
+        b2 = (e1[ti, 0] * r[:, 1] - e1[ti, 1] * r[:, 0]) * inv_det[ti]
+        b0 = 1.0 - b1 - b2
+        eps = -1e-9
+        inside = (b0 >= eps) & (b1 >= eps) & (b2 >= eps)
+        out[s + pi[inside]] = True
+    return out
 
 
 def small_convex_hull(points: np.ndarray, tol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:

@@ -67,6 +67,7 @@ from .antipodal import (
 from .facets import (
     Facets,
     cast_along,
+    lines_hit,
     segment_distance,
     segment_facets,
     small_convex_hull,
@@ -601,6 +602,7 @@ def _plan(part: Part, hand: Hand, s: GraspPlannerSettings, workers: int, done, t
     order = np.lexsort((np.arange(len(cheap)), -cheap))
     g = {k: v[order] for k, v in g.items()}
     ptr, nb = _pose_neighbours(g["poses"], s.spacing, s.pose_angle, hand)
+    ptr, nb = ptr.tolist(), nb.tolist()  # the greedy pass is repeated
     alive = np.ones(len(order), dtype=bool)
     checked = np.zeros(len(order), dtype=bool)
     scenes = _Scenes(part, hand)
@@ -730,12 +732,15 @@ def _pose_neighbours(poses, spacing: float, angle: float, hand: Hand):
     return np.searchsorted(a, np.arange(n + 1)), b
 
 
-def _greedy(ptr: np.ndarray, nb: np.ndarray, alive: np.ndarray) -> np.ndarray:
+def _greedy(ptr, nb, alive: np.ndarray) -> np.ndarray:
     """Keep mask (N,): in index order, an ``alive`` pose not near an earlier kept one is
-    kept (and makes its later neighbours near one)."""
+    kept (and makes its later neighbours near one). ``ptr`` / ``nb`` may be given as lists
+    (``.tolist()``) when the pass is repeated."""
     n = len(alive)
     # Plain lists: this loop is the one per-pose Python loop, list indexing is the fast one.
-    al, pl, nbl = alive.tolist(), ptr.tolist(), nb.tolist()
+    al = alive.tolist()
+    pl = ptr if isinstance(ptr, list) else ptr.tolist()
+    nbl = nb if isinstance(nb, list) else nb.tolist()
     dom, kp = [False] * n, [False] * n
     for i in range(n):
         if al[i] and not dom[i]:
@@ -892,7 +897,9 @@ def find_contacts(part, facets, pa, pb, axis, s, hand, max_fit, rng, stats) -> d
         idx = np.flatnonzero(lab == k)
         if idx.size == 0:
             continue
-        ok = segment_distance(pts[idx], facets.border_of(int(k))) >= s.border_margin
+        ok = (
+            segment_distance(pts[idx], facets.border_of(int(k)), s.border_margin) >= s.border_margin
+        )
         idx = idx[ok]
         n_off_border += idx.size
         kept_idx.append(idx[thin_points(pts[idx], s.spacing)])
@@ -918,7 +925,7 @@ def find_contacts(part, facets, pa, pb, axis, s, hand, max_fit, rng, stats) -> d
             continue
         idx, hit, t = idx[ok], hit[ok], t[ok]
         q = pts[idx] - t[:, None] * y
-        ok = segment_distance(q, facets.border_of(int(b))) >= s.border_margin
+        ok = segment_distance(q, facets.border_of(int(b)), s.border_margin) >= s.border_margin
         if not ok.any():
             continue
         idx, hit, t, q = idx[ok], hit[ok], t[ok], q[ok]
@@ -1066,8 +1073,9 @@ def _filter_collisions(
     open_w = np.minimum(widths + s.open_clearance, hand.max_width)
     hit_open = hand_collides(part, hand, open_w, poses, workers=workers, scene=scenes.all)
     idx = np.flatnonzero(hit_open)
-    for p in hand.pieces:
-        stats[f"hit_open_{p.name}"] = scenes.count_hits(p.name, open_w[idx], poses[idx], workers)
+    names = [p.name for p in hand.pieces]
+    stats.update(zip((f"hit_open_{n}" for n in names),
+                     scenes.piece_hits(names, open_w[idx], poses[idx], workers)))  # fmt: skip
     rest = np.flatnonzero(~hit_open)
     hit_closed = np.zeros(len(poses), dtype=bool)
     fingers = [p for p in hand.pieces if p.moves != 0]
@@ -1090,9 +1098,9 @@ def _filter_collisions(
             round_up=False,
         )  # fmt: skip
         idx = rest[hit_closed[rest]]
-        for p in fingers:
-            n = scenes.count_hits(p.name, closed_w[idx], poses[idx], workers, round_up=False)
-            stats[f"hit_grasp_{p.name}"] = n
+        names = [p.name for p in fingers]
+        counts = scenes.piece_hits(names, closed_w[idx], poses[idx], workers, round_up=False)
+        stats.update(zip((f"hit_grasp_{n}" for n in names), counts))
     else:
         for p in fingers:
             stats[f"hit_grasp_{p.name}"] = 0
@@ -1123,6 +1131,35 @@ class _Scenes:
             round_up=round_up,
         )  # fmt: skip
         return int(hit.sum())
+
+    def piece_hits(self, names, widths, poses, workers: int, round_up: bool = True) -> list:
+        """Per piece of ``names``, how many of ``poses`` (all hit by those pieces together)
+        it hits. A pose no earlier piece hits is hit by the last one: the last piece is
+        only checked where an earlier one hit."""
+        n = len(poses)
+        if n == 0:
+            return [0] * len(names)
+        some = np.zeros(n, dtype=bool)
+        out = []
+        for k, name in enumerate(names):
+            if k == len(names) - 1 and k > 0:
+                idx = np.flatnonzero(some)
+                hit = self.count_hits(name, widths[idx], poses[idx], workers, round_up)
+                out.append(int(n - idx.size) + hit)
+                break
+            mask = self.hit_mask(name, widths, poses, workers, round_up)
+            some |= mask
+            out.append(int(mask.sum()))
+        return out
+
+    def hit_mask(self, piece: str, widths, poses, workers: int, round_up: bool = True):
+        if piece not in self._one:
+            pieces = tuple(p for p in self.hand.pieces if p.name == piece)
+            self._one[piece] = _part_scene(self.part, _sub_hand(self.hand, pieces))
+        return hand_collides(
+            self.part, self.hand, widths, poses, workers=workers, scene=self._one[piece],
+            round_up=round_up,
+        )  # fmt: skip
 
     def swept(self, depths: np.ndarray):
         """A scene with the fingers swept from TCP z offset ``-depths.min()`` to
@@ -1253,8 +1290,8 @@ def _score_terms(part: Part, facets: Facets, g: dict, s: GraspPlannerSettings, h
         ).reshape(-1, 3)  # (B, Gx, L) lines
         both = np.ones(len(pts), dtype=bool)
         for fk in g["facets"][i0]:
-            hit, _ = cast_along(pts, y[i0], tris[facets.faces_of(int(fk))], forward=False)
-            both &= hit >= 0
+            live = np.flatnonzero(both)  # lines that missed the first facet are done
+            both[live] = lines_hit(pts[live], y[i0], tris[facets.faces_of(int(fk))])
         both = both.reshape(len(b), len(gx), len(levels))
         per = both[b_of.ravel()[:, None, None], np.arange(len(gx))[None, :, None], lev_of[:, None]]
         area[idx] = per.reshape(len(idx), -1).mean(axis=1)

@@ -652,7 +652,9 @@ def _arms_of(task: Task, solution) -> tuple[str, str]:
     return insert_arm, ARMS[1 - ARMS.index(insert_arm)]
 
 
-def _placeable_first(task: Task, world: World, solutions, product, limit: int) -> list:
+def _placeable_first(
+    task: Task, world: World, solutions, product, limit: int, state_ok=None
+) -> list:
     """The first ``limit`` search solutions to plan the motion of, those whose placing hand
     reaches a place pose (IK at a place candidate and above it) first, each group in search
     order. Without it a task whose best assembly poses grasp the product where no resting
@@ -666,7 +668,7 @@ def _placeable_first(task: Task, world: World, solutions, product, limit: int) -
 
     rise = AssemblyCycle.preplace_height
     good, bad, known = [], [], {}
-    scene = product.scene(world)  # the product held, as to_preplace and place_down see it
+    state_ok = state_ok or _place_state_check(world, product)
     for solution in solutions[: 10 * limit]:
         arm = _arms_of(task, solution)[1]
         T_tcp_product = np.asarray(solution.T_tcp_part[arm], float)
@@ -674,7 +676,7 @@ def _placeable_first(task: Task, world: World, solutions, product, limit: int) -
         if key not in known:
             known[key] = _reaches_a_place_pose(
                 world.robot, arm, T_tcp_product, product, rise,
-                _place_validator(scene, arm, T_tcp_product, solution),
+                lambda q, a=arm, T=T_tcp_product, s=solution: state_ok(a, T, s, q),
             )  # fmt: skip
         (good if known[key] else bad).append(solution)
         if len(good) >= limit:
@@ -682,31 +684,40 @@ def _placeable_first(task: Task, world: World, solutions, product, limit: int) -
     return (good + bad)[:limit] if good else bad[:1]
 
 
-def _place_validator(scene, arm: str, T_tcp_product, solution):
-    """The state check at a place pose: the product in the placing hand (closed on it),
-    touching the table allowed, the other hand open."""
+def _place_state_check(world: World, product):
+    """``ok(arm, T_tcp_product, solution, q (6,))``: whether the placing arm at q with the
+    product in its hand (closed on it, touching the table allowed) and the other arm home,
+    its hand open, is collision-free (the scene is built on first use)."""
     from .assembly_motion import PRODUCT
     from .motion import as_validator
 
-    widths = np.full(2, float(solution.open_width))
-    widths[ARMS.index(arm)] = float(solution.jaw_width[arm])
-    held = {arm: (PRODUCT, T_tcp_product)}
-    return as_validator(scene, held, jaw_width=tuple(widths), allowed=[(PRODUCT, "table")])
+    scene = []
+
+    def ok(arm: str, T_tcp_product, solution, q) -> bool:
+        if not scene:
+            scene.append(product.scene(world))
+        widths = np.full(2, float(solution.open_width))
+        k = ARMS.index(arm)
+        widths[k] = float(solution.jaw_width[arm])
+        held = {arm: (PRODUCT, T_tcp_product)}
+        v = as_validator(scene[0], held, jaw_width=tuple(widths), allowed=[(PRODUCT, "table")])
+        q12 = np.array(world.robot.initial_pose, float)
+        q12[6 * k : 6 * k + 6] = q
+        return bool(v.is_valid(q12))
+
+    return ok
 
 
-def _reaches_a_place_pose(robot, arm, T_tcp_product, product, rise: float, validator) -> bool:
-    """Whether the placing arm has IK at a place candidate and above it, collision-free there
-    with the other arm home (as to_preplace ends)."""
+def _reaches_a_place_pose(robot, arm, T_tcp_product, product, rise: float, state_ok) -> bool:
+    """Whether the placing arm has IK at a place candidate and above it, and ``state_ok``
+    (q (6,)) there (as to_preplace ends)."""
     T_product_tcp = np.linalg.inv(T_tcp_product)
-    k = ARMS.index(arm)
     for T_world_product in product.candidates:
         T_place = T_world_product @ T_product_tcp
         q = robot.ik(arm, T_place)
         if q is None:
             continue
-        q12 = np.array(robot.initial_pose, float)
-        q12[6 * k : 6 * k + 6] = q
-        if not validator.is_valid(q12):
+        if not state_ok(q):
             continue
         T_pre = T_place.copy()
         T_pre[2, 3] += rise

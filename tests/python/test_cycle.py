@@ -197,14 +197,25 @@ def test_solutions_whose_placing_hand_reaches_a_place_pose_are_planned_first():
     def sol(k: int, reach: bool):
         T = np.eye(4)
         T[0, 3] = 0.0 if reach else 1.0  # the placing (right) hand's grasp of the product
-        return SimpleNamespace(k=k, part={"right": "A", "left": "B"}, T_tcp_part={"right": T})
+        return SimpleNamespace(
+            k=k,
+            part={"right": "A", "left": "B"},
+            T_tcp_part={"right": T},
+            jaw_width={"right": 0.02},
+        )
 
     robot = SimpleNamespace(ik=lambda arm, T, q_seed=None: np.zeros(6) if T[0, 3] > -0.5 else None)
     world = SimpleNamespace(robot=robot)
     product = SimpleNamespace(candidates=[np.eye(4)])
+    free = lambda arm, T, s, q: True  # noqa: E731 (the place pose's collision check)
     sols = [sol(0, False), sol(1, True), sol(2, False), sol(3, True), sol(4, True)]
-    got = pipeline._placeable_first(task, world, sols, product, limit=4)
+    got = pipeline._placeable_first(task, world, sols, product, 4, free)
     assert [s.k for s in got] == [1, 3, 4, 0]
     none = [sol(k, False) for k in range(6)]
-    assert [s.k for s in pipeline._placeable_first(task, world, none, product, 4)] == [0]
-    assert [s.k for s in pipeline._placeable_first(task, world, sols, None, 2)] == [0, 1]
+    assert [s.k for s in pipeline._placeable_first(task, world, none, product, 4, free)] == [0]
+    assert [s.k for s in pipeline._placeable_first(task, world, sols, None, 2, free)] == [0, 1]
+    # Reachable but colliding there (solution 3's grasp): not placeable either.
+    sols[3].T_tcp_part["right"][1, 3] = 0.5
+    blocked = lambda arm, T, s, q: T[1, 3] == 0.0  # noqa: E731
+    got = pipeline._placeable_first(task, world, sols, product, 4, blocked)
+    assert [s.k for s in got] == [1, 4, 0, 2]

@@ -239,7 +239,9 @@ print("no KeyboardInterrupt", flush=True)
     )
     try:
         assert proc.stdout.readline().strip() == "planning"
-        time.sleep(1.0)
+        # Soon: on an idle machine the whole motion (a straight 1 rad, checked every 1e-5
+        # rad) takes about a second, and a plan that ends first never sees the Ctrl-C.
+        time.sleep(0.2)
         proc.send_signal(signal.SIGINT)
         t0 = time.monotonic()
         out, err = proc.communicate(timeout=30)

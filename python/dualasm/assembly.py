@@ -611,39 +611,16 @@ class Solutions(Sequence):
         return f"Solutions({len(self)})"
 
 
-@dataclass
-class SearchResult:
-    """The answer of :func:`search_assembly`.
-
-    ``status``: :class:`dualasm.Status` (success: at least one solution; infeasible: every
-    candidate examined, none feasible, see the funnel; timeout / cancelled: the termination
-    fired, the solutions so far are kept). ``solutions``: best score first (one for Method 1
-    / 2). ``funnel``: the filter stages in the order the method applies them, as
-    :class:`dualasm.plan.FunnelStage` records (stage name, ``count`` = passed, ``arm``
-    "right" / "left" / "both", ``tested``); a candidate is an orientation (arm "both",
-    stages "candidates", "side"), an (orientation, grasp) of one arm, or an (orientation,
-    right grasp, left grasp) pair. ``pairs_per_candidate``: [(candidate, arm_for_A, feasible
-    (right, left) grasp pairs found)] for each candidate examined. ``timings`` (s): ``wall``,
-    and thread time in ``hand`` checks, ``ik`` and full ``state`` checks.
-    """
-
-    status: _core.Status
-    method: str
-    solutions: Sequence[Solution]
-    funnel: list[FunnelStage]
-    pairs_per_candidate: list[tuple[int, str, int]]
-    candidates_examined: int
-    timings: dict[str, float]
-    ik_calls: int
-    num_candidates: int = 0
-    _raw: object = field(default=None, repr=False)
+class _FunnelResult:
+    """What a search result with ``status``, ``solutions`` (best first) and ``funnel``
+    offers (SearchResult, dualasm.handover.HandoverResult)."""
 
     @property
     def ok(self) -> bool:
         return self.status == _core.Status.success
 
     @property
-    def solution(self) -> Solution | None:
+    def solution(self):
         """The best solution, or None."""
         return self.solutions[0] if self.solutions else None
 
@@ -669,6 +646,34 @@ class SearchResult:
             top = s.reasons_text(1)
             lines.append(f"{s.name:<18} {s.arm:<6} {s.tested:>9} {s.passed:>9}  {top}".rstrip())
         return "\n".join(lines)
+
+
+@dataclass
+class SearchResult(_FunnelResult):
+    """The answer of :func:`search_assembly`.
+
+    ``status``: :class:`dualasm.Status` (success: at least one solution; infeasible: every
+    candidate examined, none feasible, see the funnel; timeout / cancelled: the termination
+    fired, the solutions so far are kept). ``solutions``: best score first (one for Method 1
+    / 2). ``funnel``: the filter stages in the order the method applies them, as
+    :class:`dualasm.plan.FunnelStage` records (stage name, ``count`` = passed, ``arm``
+    "right" / "left" / "both", ``tested``); a candidate is an orientation (arm "both",
+    stages "candidates", "side"), an (orientation, grasp) of one arm, or an (orientation,
+    right grasp, left grasp) pair. ``pairs_per_candidate``: [(candidate, arm_for_A, feasible
+    (right, left) grasp pairs found)] for each candidate examined. ``timings`` (s): ``wall``,
+    and thread time in ``hand`` checks, ``ik`` and full ``state`` checks.
+    """
+
+    status: _core.Status
+    method: str
+    solutions: Sequence[Solution]
+    funnel: list[FunnelStage]
+    pairs_per_candidate: list[tuple[int, str, int]]
+    candidates_examined: int
+    timings: dict[str, float]
+    ik_calls: int
+    num_candidates: int = 0
+    _raw: object = field(default=None, repr=False)
 
 
 def _funnel_stage(raw) -> FunnelStage:

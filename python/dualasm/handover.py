@@ -30,6 +30,7 @@ from . import _checks, _core
 from .assembly import (
     DEFAULT_ASSEMBLY_POINT,
     AssemblyTask,
+    _FunnelResult,
     _grasp_arrays,
     _icosphere_rotations,
     _mesh_arrays,
@@ -141,7 +142,7 @@ class HandoverSolution:
 
 
 @dataclass
-class HandoverResult:
+class HandoverResult(_FunnelResult):
     """The answer of :func:`search_handover`.
 
     ``status``: :class:`dualasm.Status` (success: at least one solution; infeasible: every
@@ -160,35 +161,6 @@ class HandoverResult:
     timings: dict[str, float]
     ik_calls: int
     _raw: object = field(default=None, repr=False)
-
-    @property
-    def ok(self) -> bool:
-        return self.status == _core.Status.success
-
-    @property
-    def solution(self) -> HandoverSolution | None:
-        """The best solution, or None."""
-        return self.solutions[0] if self.solutions else None
-
-    def stage(self, name: str, arm: str = "both") -> FunnelStage:
-        """The funnel stage ``name`` of ``arm`` ("right", "left", "both")."""
-        for s in self.funnel:
-            if s.name == name and s.arm == arm:
-                return s
-        raise KeyError(f"no funnel stage {name!r} for arm {arm!r}")
-
-    @property
-    def emptied_stage(self) -> FunnelStage | None:
-        """The first stage that let nothing through although it examined something."""
-        return next((s for s in self.funnel if s.tested and s.passed == 0), None)
-
-    def funnel_table(self) -> str:
-        """The funnel as an aligned text table."""
-        lines = [f"{'stage':<16} {'arm':<6} {'tested':>9} {'passed':>9}  top reason"]
-        for s in self.funnel:
-            top = s.reasons_text(1)
-            lines.append(f"{s.name:<16} {s.arm:<6} {s.tested:>9} {s.passed:>9}  {top}".rstrip())
-        return "\n".join(lines)
 
 
 # ====================================================================== search

@@ -10,6 +10,7 @@
 #include "dualasm/planning/joint_path.h"
 #include "dualasm/planning/state_validator.h"
 #include "dualasm/planning/straight_line.h"
+#include "search_util.h"
 
 namespace dualasm {
 namespace {
@@ -26,20 +27,8 @@ Eigen::Isometry3d parked() {
 }
 constexpr double kSlack = 1e-6;  // m, added to bounding radii
 
-std::uint64_t splitmix(std::uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
-
-template <class F>
-auto timed(double& acc, F&& f) {
-  const auto t0 = Clock::now();
-  auto r = f();
-  acc += std::chrono::duration<double>(Clock::now() - t0).count();
-  return r;
-}
+using search_util::splitmix;
+using search_util::timed;
 
 void require_pose(const Eigen::Isometry3d& T, const std::string& what) {
   Eigen::Matrix4d M = T.matrix();

@@ -6,6 +6,7 @@
 
 #include "dualasm/core/parallel.h"
 #include "dualasm/planning/straight_line.h"
+#include "search_util.h"
 
 namespace dualasm::search_detail {
 
@@ -18,20 +19,8 @@ constexpr const char* kPairStageNames[kPairStageCount] = {
     "pairs", "symmetry", "hand_vs_hand", "state_assembly", "state_table", "straight_lines"};
 constexpr const char* kLineNames[kLineSegmentCount] = {"approach", "lift", "insert", "retreat"};
 
-std::uint64_t splitmix(std::uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
-
-template <class F>
-auto timed(double& acc, F&& f) {
-  const auto t0 = Clock::now();
-  auto r = f();
-  acc += std::chrono::duration<double>(Clock::now() - t0).count();
-  return r;
-}
+using search_util::splitmix;
+using search_util::timed;
 
 double normalised_joint_margin(const RobotModel& model, Arm arm, const Vector6& q) {
   const Vector6& lo = model.lower_limits(arm);

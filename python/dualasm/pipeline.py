@@ -630,12 +630,19 @@ class Product:
 
 
 def _mass_centre(vertices: np.ndarray, faces: np.ndarray) -> tuple[float, np.ndarray]:
-    """(volume m³, centre of mass (3,) m) of a closed mesh (its hull's when it is not)."""
-    import trimesh
+    """(volume m³, centre of mass (3,) m) of a closed mesh (its hull's when it is not), kept
+    in the mesh-facts cache: computing it imports trimesh."""
+    from .mesh_cache import cached
 
-    tm = trimesh.Trimesh(vertices, faces, process=True)
-    tm = tm if tm.is_volume else tm.convex_hull
-    return float(tm.volume), np.asarray(tm.center_mass, float)
+    def compute() -> dict:
+        import trimesh
+
+        tm = trimesh.Trimesh(vertices, faces, process=True)
+        tm = tm if tm.is_volume else tm.convex_hull
+        return {"volume": float(tm.volume), "center_mass": [float(c) for c in tm.center_mass]}
+
+    found = cached("solid-mass", (vertices, faces), {}, compute)
+    return float(found["volume"]), np.asarray(found["center_mass"], float)
 
 
 def _on_table(table, points: np.ndarray) -> bool:

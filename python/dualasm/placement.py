@@ -3,7 +3,8 @@ first (``[parts.X] placement = "auto"`` in a task file).
 
 A placement is computed by trimesh (:func:`trimesh.poses.compute_stable_poses`: the faces of
 the part's convex hull it can rest on, each with the probability that a part dropped in a
-random orientation ends up on it; the hull needs scipy). ``T_table_part`` puts the part's
+random orientation ends up on it; the hull needs scipy), once per mesh: the result is kept
+in the mesh-facts cache (:mod:`dualasm.mesh_cache`). ``T_table_part`` puts the part's
 lowest point at z = 0 and its centre of mass above the origin; :meth:`Placement.at` moves
 it to a point of the table top. Frames: world = robot base (WAIST, z up); metres.
 """
@@ -43,12 +44,30 @@ def stable_placements(mesh, *, center_mass=None, limit: int = MAX_PLACEMENTS) ->
     or such a pair), most probable first; ``center_mass`` (3,) m defaults to the mesh's (a
     closed mesh's volume centroid, else its hull's). Raises :class:`dualasm.InputError` when
     the mesh has no volume to rest on."""
-    import trimesh
+    from .mesh_cache import cached
 
     if limit < 1:
         raise InputError(f"limit must be >= 1 placements, got {limit}")
     vertices, faces = mesh if isinstance(mesh, tuple) else (mesh.vertices, mesh.faces)
-    tm = trimesh.Trimesh(np.asarray(vertices, float), np.asarray(faces), process=True)
+    vertices, faces = np.asarray(vertices, float), np.asarray(faces)
+    com = None if center_mass is None else [float(c) for c in np.asarray(center_mass, float)]
+    found = cached(
+        "stable-placements",
+        (vertices, faces),
+        {"center_mass": com, "limit": int(limit)},
+        lambda: _compute(vertices, faces, com, limit),
+    )
+    return [
+        Placement(k, float(p), np.asarray(T, float))
+        for k, (p, T) in enumerate(zip(found["probabilities"], found["transforms"]))
+    ]
+
+
+def _compute(vertices: np.ndarray, faces: np.ndarray, center_mass, limit: int) -> dict:
+    """trimesh's most probable ``limit`` stable poses, JSON-able (see the module doc)."""
+    import trimesh
+
+    tm = trimesh.Trimesh(vertices, faces, process=True)
     try:
         if center_mass is None:
             center_mass = tm.center_mass if tm.is_volume else tm.convex_hull.center_mass
@@ -58,7 +77,7 @@ def stable_placements(mesh, *, center_mass=None, limit: int = MAX_PLACEMENTS) ->
     except Exception as e:  # a flat or degenerate hull: Qhull's own errors
         raise InputError(f"no stable placement: the mesh has no volume to rest on ({e})") from None
     order = np.lexsort((np.arange(len(probabilities)), -np.asarray(probabilities)))[:limit]
-    return [
-        Placement(int(k), float(probabilities[i]), np.asarray(transforms[i], float))
-        for k, i in enumerate(order)
-    ]
+    return {
+        "probabilities": [float(probabilities[i]) for i in order],
+        "transforms": [np.asarray(transforms[i], float).tolist() for i in order],
+    }

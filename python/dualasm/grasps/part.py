@@ -64,12 +64,20 @@ class Part:
 
     @cached_property
     def _mass(self) -> tuple[np.ndarray, str, float]:
+        from ..mesh_cache import cached
+
+        found = cached("part-mass", (self.vertices, self.faces), {}, self._compute_mass)
+        return np.asarray(found["center_mass"], float), found["source"], float(found["volume"])
+
+    def _compute_mass(self) -> dict:
+        """The mass properties from the welded mesh (trimesh), JSON-able for the cache."""
         m = self.mesh
         volume = float(m.volume) if m.is_watertight else 0.0
         if volume > 0:
-            return np.asarray(m.center_mass, dtype=float), "solid", volume
-        com = np.asarray(m.triangles_center.T @ m.area_faces) / m.area
-        return com, "surface", 0.0
+            com, source = np.asarray(m.center_mass, dtype=float), "solid"
+        else:
+            com, source = np.asarray(m.triangles_center.T @ m.area_faces) / m.area, "surface"
+        return {"center_mass": [float(c) for c in com], "source": source, "volume": volume}
 
     @property
     def center_mass(self) -> np.ndarray:

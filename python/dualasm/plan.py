@@ -957,6 +957,8 @@ def _jsonable(x: Any, where: str) -> Any:
     if isinstance(x, enum.Enum):
         return x.value
     if isinstance(x, np.ndarray):
+        if x.dtype.kind in "biu" or (x.dtype.kind == "f" and np.isfinite(x).all()):
+            return x.tolist()  # builtins already; the slow path names a non-finite element
         return _jsonable(x.tolist(), where)
     if isinstance(x, (list, tuple)):
         return [_jsonable(v, f"{where}[{i}]") for i, v in enumerate(x)]
@@ -1007,6 +1009,8 @@ def _emit(x: Any, level: int) -> str:
     if isinstance(x, list):
         if not x:
             return "[]"
+        if all(type(v) is float for v in x):  # a matrix row or trajectory sample
+            return "[" + ", ".join(map(_fmt_float, x)) + "]"
         if all(_is_scalar(v) for v in x):
             return "[" + ", ".join(_scalar(v) for v in x) + "]"
         return "[\n" + ",\n".join(inner + _emit(v, level + 1) for v in x) + "\n" + pad + "]"

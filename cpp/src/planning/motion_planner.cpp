@@ -264,6 +264,9 @@ void check_options(const MotionPlannerOptions& o) {
                      std::to_string(o.range));
   if (o.shortcut_attempts < 0)
     throw InputError("shortcut_attempts must be ≥ 0, got " + std::to_string(o.shortcut_attempts));
+  if (!(o.shortcut_resolution > 0) || !std::isfinite(o.shortcut_resolution))
+    throw InputError("shortcut_resolution must be > 0 rad, got " +
+                     std::to_string(o.shortcut_resolution));
   if (!(o.shortcut_range_ratio > 0 && o.shortcut_range_ratio <= 1))
     throw InputError("shortcut_range_ratio must be in (0, 1], got " +
                      std::to_string(o.shortcut_range_ratio));
@@ -301,7 +304,7 @@ std::string pairs_text(const std::vector<CollisionPair>& pairs) {
 /// that are kept up to the new points are re-checked too (their check states differ from the
 /// old segment's), so every segment of the result passes check_path.
 void shortcut(JointPath& path, const CountedValidator& v, const MotionPlannerOptions& o,
-              std::mt19937_64& rng, int attempts) {
+              double resolution, std::mt19937_64& rng, int attempts) {
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   std::vector<double> cum;
   for (int k = 0; k < attempts; ++k) {
@@ -338,9 +341,9 @@ void shortcut(JointPath& path, const CountedValidator& v, const MotionPlannerOpt
     const double old_piece = (t2 - t1);
     const double new_piece = (p2.q - p1.q).norm();
     if (!(new_piece < old_piece - 1e-9)) continue;
-    if (p1.interior && !motion_valid(v, path[keep_before], p1.q, o.resolution)) continue;
-    if (!motion_valid(v, p1.q, p2.q, o.resolution)) continue;
-    if (p2.interior && !motion_valid(v, p2.q, path[keep_after], o.resolution)) continue;
+    if (p1.interior && !motion_valid(v, path[keep_before], p1.q, resolution)) continue;
+    if (!motion_valid(v, p1.q, p2.q, resolution)) continue;
+    if (p2.interior && !motion_valid(v, p2.q, path[keep_after], resolution)) continue;
     JointPath next(path.begin(), path.begin() + keep_before + 1);
     if (p1.interior) next.push_back(p1.q);
     if (p2.interior) next.push_back(p2.q);
@@ -364,14 +367,27 @@ og::PathGeometric to_geometric(const ob::SpaceInformationPtr& si, const JointPat
 /// keep sub-segments unchecked; a stage that fails the check is undone).
 bool simplify_path(const ob::SpaceInformationPtr& si, const CountedValidator& v, JointPath& path,
                    const MotionPlannerOptions& o, const std::function<bool()>& stop) {
-  std::mt19937_64 rng(stream_seed(o.seed, 2));
-  for (int done = 0; done < o.shortcut_attempts;) {
-    if (stop()) return true;
-    const int n = std::min(kShortcutChunk, o.shortcut_attempts - done);
-    shortcut(path, v, o, rng, n);
-    done += n;
-  }
   FunctionValidator recheck([&v](const Vector12& q) { return v(q); });
+  // Shortcut at the coarser spacing first; the result must pass at o.resolution, else the
+  // shortcuts are redone at o.resolution from the same path and seed.
+  const auto shortcut_all = [&](JointPath& p, double resolution) {
+    std::mt19937_64 rng(stream_seed(o.seed, 2));
+    for (int done = 0; done < o.shortcut_attempts;) {
+      if (stop()) return false;
+      const int n = std::min(kShortcutChunk, o.shortcut_attempts - done);
+      shortcut(p, v, o, resolution, rng, n);
+      done += n;
+    }
+    return true;
+  };
+  bool shortened = false;
+  if (o.shortcut_resolution > o.resolution) {
+    JointPath coarse = path;
+    if (!shortcut_all(coarse, o.shortcut_resolution)) return true;  // unchecked: not kept
+    shortened = check_path(recheck, coarse, o.resolution).valid;
+    if (shortened) path.swap(coarse);
+  }
+  if (!shortened && !shortcut_all(path, o.resolution)) return true;
   const auto ompl_stage =
       [&](const std::function<void(og::PathSimplifier&, og::PathGeometric&)>& step) {
         SeededSimplifier simplifier(si, stream_seed(o.seed, 3));

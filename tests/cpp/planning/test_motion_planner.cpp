@@ -316,3 +316,66 @@ TEST(MotionPlanner, ReturnedPathIsDenselyCheckedExactlyOnce) {
     EXPECT_FALSE(std::equal(dense.log.begin(), dense.log.end(), log.end() - 2 * n));
   EXPECT_EQ(r.validity_checks, static_cast<long>(log.size()));
 }
+
+namespace {
+
+/// A wall 8 mrad thick at q0 = 0 below q1 = 0.5: steps of 5 mrad cannot cross it, steps of
+/// 20 mrad mostly jump it.
+class ThinWallValidator : public StateValidator {
+ public:
+  bool is_valid(const Vector12& q) const override {
+    return !(std::abs(q[0]) < 0.004 && q[1] < 0.5);
+  }
+};
+
+}  // namespace
+
+TEST(MotionPlanner, CoarseShortcutsCheckFewerStatesAndStayValidAtTheResolution) {
+  Problem p;
+  const JointPath detour = {p.start, p.start + unit(2, 1.0), p.goal + unit(2, 1.0), p.goal};
+  MotionPlannerOptions o;
+  o.resolution = 0.005;
+  o.seed = 3;
+  const auto checks_of = [&](double shortcut_resolution, JointPath& out) {
+    const BallValidator v({{Vector12::Zero(), 0.6}, {unit(1, 0.9), 0.3}});
+    const MotionPlanner planner(kLower, kUpper, v);
+    MotionPlannerOptions oo = o;
+    oo.shortcut_resolution = shortcut_resolution;
+    out = planner.simplify(detour, oo, Termination(5.0));
+    return v.checks();
+  };
+  JointPath coarse, fine;
+  const long coarse_checks = checks_of(0.02, coarse), fine_checks = checks_of(0.005, fine);
+  EXPECT_LT(coarse_checks * 2, fine_checks);
+  EXPECT_TRUE(sweep_valid(p.validator, coarse, 0.005));
+  EXPECT_TRUE(sweep_valid(p.validator, fine, 0.005));
+  EXPECT_LE(path_length(coarse), path_length(detour));
+}
+
+TEST(MotionPlanner, ShortcutsThatJumpAThinWallAreRedoneAtTheResolution) {
+  const ThinWallValidator wall;
+  const MotionPlanner planner(kLower, kUpper, wall);
+  const Vector12 start = unit(0, -1.0), goal = unit(0, 1.0);
+  const JointPath detour = {start, start + unit(1, 1.0), goal + unit(1, 1.0), goal};
+  ASSERT_TRUE(sweep_valid(wall, detour, 0.005));
+  MotionPlannerOptions o;
+  o.seed = 1;
+  o.resolution = 0.02;  // shortcuts at 20 mrad alone: the trap is real
+  const JointPath jumped = planner.simplify(detour, o, Termination(5.0));
+  EXPECT_FALSE(sweep_valid(wall, jumped, 0.005));
+  o.resolution = 0.005;  // pre-checked at 20 mrad, then at 5 mrad
+  o.shortcut_resolution = 0.02;
+  const JointPath kept = planner.simplify(detour, o, Termination(5.0));
+  EXPECT_TRUE(sweep_valid(wall, kept, 0.005));
+  EXPECT_LT(path_length(kept), path_length(detour));
+}
+
+TEST(MotionPlanner, ShortcutResolutionMustBePositive) {
+  Problem p;
+  const MotionPlanner planner(kLower, kUpper, p.validator);
+  MotionPlannerOptions o;
+  o.shortcut_resolution = 0.0;
+  EXPECT_THROW(planner.plan(p.start, p.goal, o), InputError);
+  o.shortcut_resolution = std::nan("");
+  EXPECT_THROW(planner.plan(p.start, p.goal, o), InputError);
+}

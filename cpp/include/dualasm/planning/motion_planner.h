@@ -43,6 +43,11 @@ struct MotionPlannerOptions {
   double resolution = 0.02;
   /// Random shortcut attempts after planning (the paper: 500); 0 disables.
   int shortcut_attempts = 500;
+  /// rad, the spacing shortcuts are checked at while shortcutting when it is coarser than
+  /// `resolution`: the shortened path is then re-checked at `resolution` and, only if it fails
+  /// there (a collision thinner than this spacing), shortcut again at `resolution`. A fine
+  /// `resolution` thus costs one dense check instead of hundreds of dense shortcut checks.
+  double shortcut_resolution = 0.02;
   /// Longest shortcut tried, as a fraction of the path length (OMPL's rangeRatio, 0..1].
   double shortcut_range_ratio = 0.33;
   /// Then OMPL's vertex reduction (attempts = number of states) and B-spline smoothing.

@@ -176,7 +176,7 @@ void bind_assembly_motion(py::module_& m) {
          double lift_height, bool release, double retreat_distance, bool cycle_release,
          bool cycle_place, bool cycle_home, const std::string& insert_arm,
          const py::handle& T_tcp_product, const PlaceList& place_candidates, double preplace_height,
-         std::optional<double> release_width, double clearance) {
+         std::optional<double> release_width, double clearance, int workers) {
         const auto ik = ik_pair(model, ik_right, ik_left, 20000);
         AssemblyMotionProblem p;
         p.ik = {ik[0].get(), ik[1].get()};
@@ -216,6 +216,7 @@ void bind_assembly_motion(py::module_& m) {
         o.release = release;
         o.retreat_distance = retreat_distance;
         o.clearance = clearance;
+        o.workers = workers;
         p.cycle = to_cycle(cycle_release, cycle_place, cycle_home, insert_arm, T_tcp_product,
                            place_candidates, preplace_height, release_width, used);
         return guarded(used, termination, 0.0,
@@ -238,6 +239,7 @@ void bind_assembly_motion(py::module_& m) {
       py::arg("T_tcp_product") = py::none(), py::arg("place_candidates") = PlaceList{},
       py::arg("preplace_height") = AssemblyCycle{}.preplace_height,
       py::arg("release_width") = py::none(), py::arg("clearance") = d.clearance,
+      py::arg("workers") = d.workers,
       "The assembly motion of a search solution, GIL released: to_pregrasp (12-D plan),\n"
       "approach (lines), close, lift (lines), transfer (12-D plan), insert (lines), and with\n"
       "release: release, retreat. validators {segment name: StateValidator} for every moving\n"
@@ -256,7 +258,9 @@ void bind_assembly_motion(py::module_& m) {
       "m: how far the inserting hand opens (None: gripper_open); cycle_home:\n"
       "to_home. Validators: retreat_insert, to_preplace, place_down (or to_home without\n"
       "place) in `validators`. clearance m: the 12-D segments keep the hands and held parts\n"
-      "that far off the parts they do not hold where start and goal allow (0: none).");
+      "that far off the parts they do not hold where start and goal allow (0: none).\n"
+      "workers: threads planning 12-D segments at once (the result is the same for any\n"
+      "number; a Python validator is called under the GIL, one at a time).");
 }
 
 }  // namespace dualasm::bindings

@@ -49,6 +49,8 @@ class AssemblyMotionTask:
     #: hold where start and goal allow (0: none): a collision thinner than the checks' spacing
     #: then cannot hide between checked states.
     clearance: float = 0.0
+    #: threads planning 12-D segments at once; the motion is the same for any number
+    workers: int = 1
     acceleration_limit: float = 2.0  # rad/s²
     velocity_scale: float = 1.0
     dt: float = 0.01  # s, trajectory sampling
@@ -300,6 +302,7 @@ def plan_assembly_motion(
         release=bool(task.release),
         retreat_distance=float(task.retreat_distance),
         clearance=float(task.clearance),
+        workers=int(task.workers),
         **cycle_args,
     )
     placed = None

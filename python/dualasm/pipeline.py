@@ -773,6 +773,7 @@ def _motion(task: Task, world: World, solution, termination=None, product=None):
         # A 12-D segment whose timed samples graze a part between the checked states (a
         # collision thinner than 0.005 rad) is planned again 1.5 mm off the free parts.
         clearance=0.0015,
+        workers=task.search.workers,  # the task's thread count (same motion for any)
         cycle=_cycle(task, world, solution, product),
     )
     return plan_assembly_motion(mtask, keyframes(task, solution), termination=termination)

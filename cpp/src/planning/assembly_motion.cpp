@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <deque>
+#include <future>
 #include <optional>
 #include <string>
 
@@ -112,6 +114,7 @@ void check_inputs(const AssemblyMotionProblem& p, const AssemblyMotionOptions& o
   positive(o.velocity_scale, "velocity_scale", "(a factor)");
   if (!(o.lift_height >= 0) || !std::isfinite(o.lift_height))
     throw InputError("lift_height must be ≥ 0 m, got " + std::to_string(o.lift_height));
+  if (o.workers < 1) throw InputError("workers must be ≥ 1, got " + std::to_string(o.workers));
   if (!(o.retreat_distance >= 0) || !std::isfinite(o.retreat_distance))
     throw InputError("retreat_distance must be ≥ 0 m, got " + std::to_string(o.retreat_distance));
   check_resolution(o.resolution, "resolution");
@@ -138,27 +141,39 @@ class Sequence {
     line_.resolution = o.resolution;
   }
 
-  /// A 12-D plan from a to b; the k-th such segment plans with seed + k.
+  /// A 12-D plan from a to b; the k-th such segment plans with seed + k. With workers > 1 it
+  /// plans on a thread of its own while the sequence goes on from b (true until resolve()
+  /// says otherwise).
   bool plan(SegmentName name, const Vector12& a, const Vector12& b, const Eigen::Vector2d& width,
             const std::array<std::string, 2>& held, const StateValidator* own = nullptr) {
-    const StateValidator& plain = own ? *own : validator(name);
+    const StateValidator& v = own ? *own : validator(name);
     MotionPlannerOptions po = planner_;
-    po.seed = planner_.seed + plans_++;
-    MotionSegment s = planned(name, a, b, width, held, plain, po);
-    if (s.status != Status::Success || samples_valid(s, plain)) return add(std::move(s), &plain);
-    // The timed samples graze a part between the planner's checked states (a collision
-    // thinner than their spacing): planned again `clearance` off the parts, where the start
-    // and goal allow it. Only then: the distance queries cost several times the checks.
-    const auto* scene_v = dynamic_cast<const SceneValidator*>(&plain);
-    std::optional<ClearanceValidator> clear;
-    if (o_.clearance > 0 && scene_v) clear.emplace(*scene_v, o_.clearance);
-    if (!clear || !clear->is_valid(a) || !clear->is_valid(b) || termination_.should_stop())
-      return grazed(std::move(s), plain);
-    const double first_time = s.planning_time;
-    s = planned(name, a, b, width, held, *clear, po);
-    s.planning_time += first_time;
-    if (s.status != Status::Success) return add(std::move(s), &plain);
-    return samples_valid(s, plain) ? add(std::move(s), &plain) : grazed(std::move(s), plain);
+    const std::uint64_t k = plans_++;
+    po.seed = planner_.seed + k;
+    if (o_.workers <= 1) {
+      segments_.push_back(plan_segment(name, a, b, width, held, v, po));
+      return segments_.back().status == Status::Success;
+    }
+    while (pending_.size() >= static_cast<std::size_t>(o_.workers)) collect_oldest();
+    MotionSegment placeholder = segment(name, SegmentKind::Plan, Status::Success, "", width, held);
+    placeholder.path = {a, b};  // what the segments after it start from
+    segments_.push_back(std::move(placeholder));
+    pending_.push_back({segments_.size() - 1, k, std::async(std::launch::async, [=, this, &v] {
+                          return plan_segment(name, a, b, width, held, v, po);
+                        })});
+    return true;
+  }
+
+  /// Waits for the 12-D segments still planning and puts them in place. False when one failed:
+  /// the segments then end with it, and the seeds go on after it, as if planned in order.
+  bool resolve() {
+    while (!pending_.empty()) collect_oldest();
+    if (!first_failed_) return true;
+    const Failed f = *first_failed_;
+    first_failed_.reset();
+    segments_.resize(f.index + 1);
+    plans_ = f.plan + 1;
+    return false;
   }
 
   /// Straight TCP lines from a to the goal poses.
@@ -203,6 +218,7 @@ class Sequence {
   const StateValidator& validator(SegmentName name) const { return *p_.validators.at(name); }
 
   /// Where to roll back to when an attempt (one place candidate) fails.
+  /// (resolve() first: a rollback must not drop a segment still planning.)
   std::size_t mark() const { return segments_.size(); }
   void rollback(std::size_t mark) { segments_.resize(mark); }
   /// A failed segment that was never planned (nothing to plan it from).
@@ -216,6 +232,7 @@ class Sequence {
   void push(MotionSegment s) { segments_.push_back(std::move(s)); }
 
   AssemblyMotionResult finish(Clock::time_point t0, AssemblyMotionResult r = {}) && {
+    resolve();
     r.status = Status::Success;
     for (const MotionSegment& s : segments_) {
       if (s.status == Status::Success) continue;
@@ -258,6 +275,30 @@ class Sequence {
     return s;
   }
 
+  /// A 12-D segment from a to b, timed, its timed samples re-checked. The timed samples graze
+  /// a part between the planner's checked states (a collision thinner than their spacing):
+  /// planned again `clearance` off the parts, where the start and goal allow it. Only then:
+  /// the distance queries cost several times the checks. Const: it runs on worker threads.
+  MotionSegment plan_segment(SegmentName name, const Vector12& a, const Vector12& b,
+                             const Eigen::Vector2d& width, const std::array<std::string, 2>& held,
+                             const StateValidator& plain, const MotionPlannerOptions& po) const {
+    MotionSegment s = planned(name, a, b, width, held, plain, po);
+    if (s.status != Status::Success) return finished(std::move(s), &plain);
+    PathCheck check = time_and_check(s, plain);
+    if (check.valid) return finished(std::move(s), &plain);
+    const auto* scene_v = dynamic_cast<const SceneValidator*>(&plain);
+    std::optional<ClearanceValidator> clear;
+    if (o_.clearance > 0 && scene_v) clear.emplace(*scene_v, o_.clearance);
+    if (!clear || !clear->is_valid(a) || !clear->is_valid(b) || termination_.should_stop())
+      return grazed(std::move(s), plain, check);
+    const double first_time = s.planning_time;
+    s = planned(name, a, b, width, held, *clear, po);
+    s.planning_time += first_time;
+    if (s.status != Status::Success) return finished(std::move(s), &plain);
+    check = time_and_check(s, plain);
+    return check.valid ? finished(std::move(s), &plain) : grazed(std::move(s), plain, check);
+  }
+
   /// Times the segment (its spline checked against v) and re-checks what a dense re-check of
   /// the trajectory visits: every timed sample, and the motion between them at half the
   /// resolution. Invalid: the first state found that fails.
@@ -270,25 +311,42 @@ class Sequence {
     for (Eigen::Index k = 0; k < s.timing.q.rows(); ++k) samples[k] = s.timing.q.row(k).transpose();
     return check_path(v, samples, o_.resolution / 2);
   }
-  bool samples_valid(MotionSegment& s, const StateValidator& v) const {
-    last_check_ = time_and_check(s, v);
-    return last_check_.valid;
-  }
 
   /// A planned segment whose timed samples collide: a failed segment naming the bodies.
-  bool grazed(MotionSegment s, const StateValidator& v) {
+  MotionSegment grazed(MotionSegment s, const StateValidator& v, const PathCheck& check) const {
     s.status = Status::Infeasible;
     s.message = "the timed motion collides between the planner's checked states";
-    s.colliding_pairs = v.describe_collision(last_check_.q);
+    s.colliding_pairs = v.describe_collision(check.q);
     s.timing = TimedPath{};
-    return add(std::move(s), &v);
+    return finished(std::move(s), &v);
   }
 
-  /// Times a solved segment (its spline checked against the segment's validator).
-  bool add(MotionSegment s, const StateValidator* v) {
-    const bool ok = s.status == Status::Success;
-    if (ok) {
-      if (s.timing.t.size() == 0) {  // not yet timed (plan() times its segments itself)
+  /// A 12-D segment that is done planning, as the queue holds it.
+  struct Pending {
+    std::size_t index;   ///< in segments_
+    std::uint64_t plan;  ///< its seed offset
+    std::future<MotionSegment> result;
+  };
+  struct Failed {
+    std::size_t index;
+    std::uint64_t plan;
+  };
+
+  /// The oldest pending segment, waited for and put in place (the first failure remembered).
+  void collect_oldest() {
+    Pending& j = pending_.front();
+    MotionSegment s = j.result.get();
+    if (s.status != Status::Success && (!first_failed_ || j.index < first_failed_->index))
+      first_failed_ = Failed{j.index, j.plan};
+    if (j.index < segments_.size()) segments_[j.index] = std::move(s);
+    pending_.pop_front();
+  }
+
+  /// A solved segment timed (its spline checked against the segment's validator), with its
+  /// jaw widths per sample.
+  MotionSegment finished(MotionSegment s, const StateValidator* v) const {
+    if (s.status == Status::Success) {
+      if (s.timing.t.size() == 0) {  // not yet timed (plan_segment times its segments itself)
         SplineCheck check;
         check.validator = v;
         check.resolution = o_.resolution;
@@ -298,8 +356,12 @@ class Sequence {
     } else {
       s.gripper.resize(0, 2);
     }
-    segments_.push_back(std::move(s));
-    return ok;
+    return s;
+  }
+
+  bool add(MotionSegment s, const StateValidator* v) {
+    segments_.push_back(finished(std::move(s), v));
+    return segments_.back().status == Status::Success;
   }
 
   /// The timed segments one after the other: consecutive ones share their boundary sample
@@ -339,8 +401,9 @@ class Sequence {
   MotionPlannerOptions planner_;
   StraightLineOptions line_;
   std::uint64_t plans_ = 0;
-  mutable PathCheck last_check_;  ///< samples_valid's last answer (grazed names its state)
   std::vector<MotionSegment> segments_;
+  std::deque<Pending> pending_;  ///< 12-D segments planning on worker threads, oldest first
+  std::optional<Failed> first_failed_;
 };
 
 /// The jaws and parts of the cycle's phases: (right, left) widths and held part names.
@@ -432,7 +495,12 @@ void place(Sequence& seq, const CycleState& carry, AssemblyMotionResult& out) {
   const std::size_t start = seq.mark();
   for (std::size_t i = 0; i < cands.size(); ++i) {
     if (seq.termination().should_stop()) break;
-    const PlaceOutcome got = try_place(seq, cands[i], carry);
+    PlaceOutcome got = try_place(seq, cands[i], carry);
+    const bool planned_some = got == PlaceOutcome::Planned || got == PlaceOutcome::SegmentFailed;
+    if (planned_some && !seq.resolve()) {  // a segment failed: this candidate's or an earlier
+      if (seq.mark() <= start) return;
+      got = PlaceOutcome::SegmentFailed;
+    }
     if (got == PlaceOutcome::Planned) {
       out.place_index = i;
       out.T_world_product_placed = placed_pose(seq, start);

@@ -349,3 +349,73 @@ TEST_F(AssemblyMotionTest, CycleBadInputNamesTheField) {
   problem_.cycle.place_candidates.clear();
   EXPECT_THROW(plan_assembly_motion(problem_, options_), InputError);
 }
+
+namespace {
+
+/// Valid except within 1e-6 rad of one state (a goal made unreachable for one segment).
+class AllBut : public StateValidator {
+ public:
+  AllBut(const StateValidator& inner, Vector12 q) : inner_(inner), q_(std::move(q)) {}
+  bool is_valid(const Vector12& q) const override {
+    return (q - q_).cwiseAbs().maxCoeff() > 1e-6 && inner_.is_valid(q);
+  }
+  std::vector<CollisionPair> describe_collision(const Vector12& q) const override {
+    if ((q - q_).cwiseAbs().maxCoeff() <= 1e-6) return {{"robot", "forbidden"}};
+    return inner_.describe_collision(q);
+  }
+
+ private:
+  const StateValidator& inner_;
+  Vector12 q_;
+};
+
+void expect_same_motion(const AssemblyMotionResult& a, const AssemblyMotionResult& b) {
+  EXPECT_EQ(a.status, b.status);
+  EXPECT_EQ(a.failed_segment, b.failed_segment);
+  ASSERT_EQ(a.segments.size(), b.segments.size());
+  for (std::size_t i = 0; i < a.segments.size(); ++i) {
+    EXPECT_EQ(a.segments[i].name, b.segments[i].name) << i;
+    EXPECT_EQ(a.segments[i].status, b.segments[i].status) << i;
+    EXPECT_EQ(a.segments[i].path, b.segments[i].path) << to_string(a.segments[i].name);
+    EXPECT_EQ(a.segments[i].message, b.segments[i].message) << i;
+  }
+  EXPECT_EQ(a.trajectory.q, b.trajectory.q);
+  EXPECT_EQ(a.trajectory.t, b.trajectory.t);
+  EXPECT_EQ(a.place_index, b.place_index);
+}
+
+}  // namespace
+
+// Segments planned on worker threads while the sequence goes on give the very motion of one
+// thread: the whole cycle, with the first place candidate failing on its way home (its
+// to_home goal forbidden), so the seeds must go on as if planned in order.
+TEST_F(AssemblyMotionTest, WorkersGiveTheSameMotionAsOneThread) {
+  with_cycle(problem_, options_, *model_, *table_, {{0.45, -0.20, -0.15}, {0.40, -0.25, -0.15}});
+  const AllBut no_home(*table_, problem_.keyframes.q_home);
+  problem_.cycle.place_candidates[0].placed = &no_home;
+  options_.workers = 1;
+  const AssemblyMotionResult one = plan_assembly_motion(problem_, options_, Termination(120.0));
+  ASSERT_EQ(one.status, Status::Success) << one.segments.back().message;
+  ASSERT_TRUE(one.place_index);
+  EXPECT_EQ(*one.place_index, 1u);
+  for (int workers : {2, 3}) {
+    options_.workers = workers;
+    expect_same_motion(one, plan_assembly_motion(problem_, options_, Termination(120.0)));
+  }
+}
+
+// A failed 12-D segment ends the motion there, although the segments after it were built
+// (and planned) meanwhile: the same result as one thread.
+TEST_F(AssemblyMotionTest, WorkersStopAtTheFirstFailedSegment) {
+  const AllBut no_pregrasp(*table_, problem_.keyframes.q_pregrasp);
+  problem_.validators[SegmentName::ToPregrasp] = &no_pregrasp;
+  options_.workers = 1;
+  const AssemblyMotionResult one = plan_assembly_motion(problem_, options_, Termination(120.0));
+  ASSERT_TRUE(one.failed_segment);
+  EXPECT_EQ(*one.failed_segment, SegmentName::ToPregrasp);
+  EXPECT_EQ(one.segments.size(), 1u);
+  options_.workers = 2;
+  expect_same_motion(one, plan_assembly_motion(problem_, options_, Termination(120.0)));
+  options_.workers = 0;
+  EXPECT_THROW(plan_assembly_motion(problem_, options_), InputError);
+}

@@ -128,6 +128,11 @@ struct AssemblyMotionOptions {
   double lift_height = 0.05;  ///< m, straight up from the grasp when there is no q_lift
   bool release = false;       ///< open both grippers and retreat at the end (not with the cycle)
   double retreat_distance = 0.05;  ///< m, back along each TCP's -z after release
+  /// Threads planning 12-D segments at once: a 12-D segment ends at its goal whatever its
+  /// path, so the segments after it are built while it plans. The result is the same for any
+  /// number (each segment has its own seed; they are collected in order, and what follows a
+  /// failed one is dropped as if never planned). The validators must be thread safe.
+  int workers = 1;
 };
 
 /// One segment: its waypoints and timing (t from 0) with the jaw widths per sample.

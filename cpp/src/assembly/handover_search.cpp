@@ -404,10 +404,8 @@ class Run {
   std::string line(int arm, const Vector6& q_start, const Eigen::Isometry3d& T_goal,
                    const std::string& name, Vector6& q_end) {
     static const FunctionValidator kAnyState([](const Vector12&) { return true; });
-    StraightLineOptions so;
-    so.step = 0.001;
+    StraightLineOptions so;  // the motion's step and jump threshold: it predicts its lines
     so.rotation_step = 0.01;
-    so.max_joint_step = 0.1;
     so.resolution = kMaxResolution;  // no collision checks between the samples
     so.ik = o_.ik;
     Vector12 q = p_.q_home;

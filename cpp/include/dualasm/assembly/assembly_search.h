@@ -32,6 +32,7 @@
 #include "dualasm/core/status.h"
 #include "dualasm/core/termination.h"
 #include "dualasm/kinematics/ik_solver.h"
+#include "dualasm/planning/straight_line.h"
 
 namespace dualasm {
 
@@ -57,8 +58,10 @@ struct ScoreWeights {
 /// insert's end, back along each TCP's −z by retreat_distance).
 struct StraightLineCheck {
   bool enabled = true;
-  double step = 0.001;            ///< m between IK samples
-  double max_joint_step = 0.1;    ///< rad, a larger change of a joint between samples is a jump
+  /// m between IK samples and rad a joint may change between them (more is a jump): the
+  /// motion's own line settings (StraightLineOptions), so that the search predicts its lines.
+  double step = StraightLineOptions{}.step;
+  double max_joint_step = StraightLineOptions{}.max_joint_step;
   double lift_height = 0.05;      ///< m; 0 = no lift segment
   double retreat_distance = 0.0;  ///< m; 0 = no retreat segment (the motion does not release)
   /// Only the hand that inserted (holding B) retreats, as the cycle's retreat_insert does;

@@ -76,8 +76,8 @@ struct HandoverOptions {
   }();
   bool symmetry_filter = true;
   bool workspace_test = true;  ///< reach sphere and wrist bound before IK (exact bounds)
-  /// The receiving arm's approach pre-grasp → grasp as one IK branch (1 mm samples, no joint
-  /// changing more than 0.1 rad between them; kinematics only).
+  /// The receiving arm's approach pre-grasp → grasp as one IK branch (the motion's line
+  /// settings: 5 mm samples, no joint changing more than 0.15 rad between; kinematics only).
   bool approach_line = true;
   /// m: the giving arm's retreat after it lets go, back along its TCP −z, as one IK branch
   /// (checked as approach_line; 0 = not checked). The cycle's retreat distance by default.

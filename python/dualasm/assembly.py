@@ -762,13 +762,14 @@ def search_assembly(
     the hand touched first, which pose was out of reach or had no IK; off only saves that
     bookkeeping). ``straight_lines``: the last stage, "straight_lines", rejects a solution
     unless each arm follows its straight TCP segments in one IK branch (samples 5 mm apart, no
-    joint jump over 0.15 rad: the motion's own line settings; IK only, no collision checks),
-    as the motion plans them: the approach (pre-grasp → grasp), the lift (``lift_height`` m
+    joint jump over 0.15 rad: the motion's own line settings; IK only, no collision checks), as
+    the motion plans them: the approach (pre-grasp → grasp), the lift (``lift_height`` m
     straight up, 0 = none), the insertion (pre-assembly → assembly) and the retreat
-    (``retreat_distance`` m back along the TCP's −z, 0 = none; by both hands, or ``retreat_arms="insert"``: the hand holding B only,
-    as the cycle's retreat_insert). ``release_opening`` (m): the hands are checked against each
-    other at assembly with the hand holding B that much wider than its grasp width, as it
-    must open to let B go (0: at the grasp width). The result is the same for any ``workers`` and
+    (``retreat_distance`` m back along the TCP's −z, 0 = none; by both hands, or
+    ``retreat_arms="insert"``: the hand holding B only, as the cycle's retreat_insert).
+    ``release_opening`` (m): the hands are checked against each other at assembly with the hand
+    holding B that much wider than its grasp width, as it must open to let B go (0: at the grasp
+    width). The result is the same for any ``workers`` and
     deterministic for a ``seed``; an infeasible task returns ``Status.infeasible`` with the
     funnel, not an exception.
     """

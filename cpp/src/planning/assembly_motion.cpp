@@ -180,6 +180,14 @@ class Sequence {
   bool line(SegmentName name, const Vector12& a, const std::array<Eigen::Isometry3d, 2>& goal,
             const Eigen::Vector2d& width, const std::array<std::string, 2>& held,
             const StateValidator* own = nullptr) {
+    return add(line_segment(name, a, goal, width, held, own), own ? own : &validator(name));
+  }
+
+  /// The same line, not yet added (add_line() adds it).
+  MotionSegment line_segment(SegmentName name, const Vector12& a,
+                             const std::array<Eigen::Isometry3d, 2>& goal,
+                             const Eigen::Vector2d& width, const std::array<std::string, 2>& held,
+                             const StateValidator* own = nullptr) const {
     const StateValidator& v = own ? *own : validator(name);
     const StraightLineResult r = plan_straight_line(p_.ik, v, a, goal, line_, termination_);
     MotionSegment s = segment(name, SegmentKind::Line, r.status, r.message, width, held);
@@ -187,6 +195,10 @@ class Sequence {
     s.path = r.path;
     s.raw_length = s.length = path_length(r.path);
     s.planning_time = r.time;
+    return s;
+  }
+  bool add_line(MotionSegment s) {
+    const StateValidator& v = validator(s.name);
     return add(std::move(s), &v);
   }
 
@@ -438,8 +450,8 @@ std::array<Eigen::Isometry3d, 2> backed_off(const RobotModel& model, const Vecto
 enum class PlaceOutcome { Planned, Unreachable, Colliding, SegmentFailed };
 
 /// One place candidate: to_preplace, place_down, place_release, place_retreat[, to_home].
-/// A failed segment leaves the segments as far as they got; a pose out of reach or in
-/// collision adds none.
+/// A failed segment leaves the segments as far as they got (a failed place_down line alone,
+/// as it is tried before to_preplace); a pose out of reach or in collision adds none.
 PlaceOutcome try_place(Sequence& seq, const PlaceCandidate& pc, const CycleState& carry) {
   const AssemblyMotionProblem& p = seq.problem();
   const AssemblyCycle& c = p.cycle;
@@ -459,9 +471,16 @@ PlaceOutcome try_place(Sequence& seq, const PlaceCandidate& pc, const CycleState
   open.width = p.keyframes.gripper_open;  // the inserting hand, far off by now, opens fully too
   open.held = {};
   const double back = seq.options().retreat_distance;
+  // place_down starts at the pre-place pose whatever the path there: a candidate whose line
+  // fails is dropped before its 12-D plan.
+  MotionSegment down = seq.line_segment(SegmentName::PlaceDown, *q_pre,
+                                        tcp_poses(seq.model(), *q_place), carry.width, carry.held);
+  if (down.status != Status::Success) {
+    seq.add_line(std::move(down));
+    return PlaceOutcome::SegmentFailed;
+  }
   if (!seq.plan(SegmentName::ToPreplace, q0, *q_pre, carry.width, carry.held) ||
-      !seq.line(SegmentName::PlaceDown, *q_pre, tcp_poses(seq.model(), *q_place), carry.width,
-                carry.held))
+      !seq.add_line(std::move(down)))
     return PlaceOutcome::SegmentFailed;
   const Vector12 q_down = seq.last_q();
   seq.gripper(SegmentName::PlaceRelease, q_down, carry.width, open.width, open.held);

@@ -1,10 +1,13 @@
 #include "dualasm/planning/assembly_motion.h"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <deque>
+#include <functional>
 #include <future>
+#include <memory>
 #include <optional>
 #include <string>
 
@@ -141,39 +144,48 @@ class Sequence {
     line_.resolution = o.resolution;
   }
 
-  /// A 12-D plan from a to b; the k-th such segment plans with seed + k. With workers > 1 it
-  /// plans on a thread of its own while the sequence goes on from b (true until resolve()
-  /// says otherwise).
+  /// A 12-D plan from a to b; the k-th such segment plans with seed + k. Only queued here:
+  /// a 12-D segment ends at its goal whatever its path, so the sequence goes on from b and
+  /// everything kinematic (lines, place poses) is known before a 12-D plan is spent on it;
+  /// with workers > 1 the queued plans run on threads meanwhile. resolve() collects them.
   bool plan(SegmentName name, const Vector12& a, const Vector12& b, const Eigen::Vector2d& width,
             const std::array<std::string, 2>& held, const StateValidator* own = nullptr) {
     const StateValidator& v = own ? *own : validator(name);
     MotionPlannerOptions po = planner_;
-    const std::uint64_t k = plans_++;
-    po.seed = planner_.seed + k;
-    if (o_.workers <= 1) {
-      segments_.push_back(plan_segment(name, a, b, width, held, v, po));
-      return segments_.back().status == Status::Success;
-    }
-    while (pending_.size() >= static_cast<std::size_t>(o_.workers)) collect_oldest();
+    Pending j;
+    j.plan = plans_++;
+    po.seed = planner_.seed + j.plan;
     MotionSegment placeholder = segment(name, SegmentKind::Plan, Status::Success, "", width, held);
     placeholder.path = {a, b};  // what the segments after it start from
     segments_.push_back(std::move(placeholder));
-    pending_.push_back({segments_.size() - 1, k, std::async(std::launch::async, [=, this, &v] {
-                          return plan_segment(name, a, b, width, held, v, po);
-                        })});
+    j.index = segments_.size() - 1;
+    j.job = [=, this, &v](const Termination& t) {
+      return plan_segment(name, a, b, width, held, v, po, t);
+    };
+    pending_.push_back(std::move(j));
+    top_up(o_.workers);
     return true;
   }
 
-  /// Waits for the 12-D segments still planning and puts them in place. False when one failed:
-  /// the segments then end with it, and the seeds go on after it, as if planned in order.
+  /// Plans the queued 12-D segments, in order, and puts them in place. False when one failed:
+  /// the segments then end with it, the ones queued after it are dropped, and the seeds go on
+  /// after it, as if planned one after the other.
   bool resolve() {
-    while (!pending_.empty()) collect_oldest();
-    if (!first_failed_) return true;
-    const Failed f = *first_failed_;
-    first_failed_.reset();
-    segments_.resize(f.index + 1);
-    plans_ = f.plan + 1;
-    return false;
+    while (!pending_.empty()) {
+      Pending j = std::move(pending_.front());
+      pending_.pop_front();
+      const bool inline_job = !j.running.valid();
+      top_up(inline_job ? o_.workers - 1 : o_.workers);
+      MotionSegment s = inline_job ? j.job(termination_) : j.running.get();
+      const bool ok = s.status == Status::Success;
+      segments_[j.index] = std::move(s);
+      if (ok) continue;
+      drop_pending(j.index + 1);
+      segments_.resize(j.index + 1);
+      plans_ = j.plan + 1;
+      return false;
+    }
+    return true;
   }
 
   /// Straight TCP lines from a to the goal poses.
@@ -229,10 +241,13 @@ class Sequence {
   const Termination& termination() const { return termination_; }
   const StateValidator& validator(SegmentName name) const { return *p_.validators.at(name); }
 
-  /// Where to roll back to when an attempt (one place candidate) fails.
-  /// (resolve() first: a rollback must not drop a segment still planning.)
+  /// Where to roll back to when an attempt (one place candidate) fails; the 12-D segments it
+  /// queued are dropped (their seeds stay spent).
   std::size_t mark() const { return segments_.size(); }
-  void rollback(std::size_t mark) { segments_.resize(mark); }
+  void rollback(std::size_t mark) {
+    drop_pending(mark);
+    segments_.resize(mark);
+  }
   /// A failed segment that was never planned (nothing to plan it from).
   void fail(SegmentName name, Status status, std::string message) {
     segments_.push_back(
@@ -244,6 +259,7 @@ class Sequence {
   void push(MotionSegment s) { segments_.push_back(std::move(s)); }
 
   AssemblyMotionResult finish(Clock::time_point t0, AssemblyMotionResult r = {}) && {
+    drop_plans_before_kinematic_failure();
     resolve();
     r.status = Status::Success;
     for (const MotionSegment& s : segments_) {
@@ -275,9 +291,10 @@ class Sequence {
   /// A 12-D segment planned from a to b with validator v (not yet timed).
   MotionSegment planned(SegmentName name, const Vector12& a, const Vector12& b,
                         const Eigen::Vector2d& width, const std::array<std::string, 2>& held,
-                        const StateValidator& v, const MotionPlannerOptions& po) const {
+                        const StateValidator& v, const MotionPlannerOptions& po,
+                        const Termination& t) const {
     const MotionPlanResult r =
-        MotionPlanner(model_, v).plan(a, b, po, termination_.within(o_.segment_time_budget));
+        MotionPlanner(model_, v).plan(a, b, po, t.within(o_.segment_time_budget));
     MotionSegment s = segment(name, SegmentKind::Plan, r.status, r.message, width, held);
     s.colliding_pairs = r.colliding_pairs;
     s.path = r.path;
@@ -293,18 +310,19 @@ class Sequence {
   /// the distance queries cost several times the checks. Const: it runs on worker threads.
   MotionSegment plan_segment(SegmentName name, const Vector12& a, const Vector12& b,
                              const Eigen::Vector2d& width, const std::array<std::string, 2>& held,
-                             const StateValidator& plain, const MotionPlannerOptions& po) const {
-    MotionSegment s = planned(name, a, b, width, held, plain, po);
+                             const StateValidator& plain, const MotionPlannerOptions& po,
+                             const Termination& t) const {
+    MotionSegment s = planned(name, a, b, width, held, plain, po, t);
     if (s.status != Status::Success) return finished(std::move(s), &plain);
     PathCheck check = time_and_check(s, plain);
     if (check.valid) return finished(std::move(s), &plain);
     const auto* scene_v = dynamic_cast<const SceneValidator*>(&plain);
     std::optional<ClearanceValidator> clear;
     if (o_.clearance > 0 && scene_v) clear.emplace(*scene_v, o_.clearance);
-    if (!clear || !clear->is_valid(a) || !clear->is_valid(b) || termination_.should_stop())
+    if (!clear || !clear->is_valid(a) || !clear->is_valid(b) || t.should_stop())
       return grazed(std::move(s), plain, check);
     const double first_time = s.planning_time;
-    s = planned(name, a, b, width, held, *clear, po);
+    s = planned(name, a, b, width, held, *clear, po, t);
     s.planning_time += first_time;
     if (s.status != Status::Success) return finished(std::move(s), &plain);
     check = time_and_check(s, plain);
@@ -333,25 +351,60 @@ class Sequence {
     return finished(std::move(s), &v);
   }
 
-  /// A 12-D segment that is done planning, as the queue holds it.
+  /// A queued 12-D segment: its job, and once launched on a thread its result to come.
   struct Pending {
-    std::size_t index;   ///< in segments_
-    std::uint64_t plan;  ///< its seed offset
-    std::future<MotionSegment> result;
-  };
-  struct Failed {
-    std::size_t index;
-    std::uint64_t plan;
+    std::size_t index = 0;   ///< in segments_ (a placeholder until resolved)
+    std::uint64_t plan = 0;  ///< its seed offset
+    std::function<MotionSegment(const Termination&)> job;
+    std::shared_ptr<std::atomic<bool>> dropped;  ///< set: the job's termination fires
+    std::future<MotionSegment> running;
   };
 
-  /// The oldest pending segment, waited for and put in place (the first failure remembered).
-  void collect_oldest() {
-    Pending& j = pending_.front();
-    MotionSegment s = j.result.get();
-    if (s.status != Status::Success && (!first_failed_ || j.index < first_failed_->index))
-      first_failed_ = Failed{j.index, j.plan};
-    if (j.index < segments_.size()) segments_[j.index] = std::move(s);
-    pending_.pop_front();
+  /// Keeps up to `n` queued segments planning on threads (none with one worker).
+  void top_up(int n) {
+    if (o_.workers <= 1) return;
+    int running = 0;
+    for (Pending& j : pending_) {
+      if (j.running.valid()) {
+        ++running;
+        continue;
+      }
+      if (running >= n) return;
+      j.dropped = std::make_shared<std::atomic<bool>>(false);
+      const Termination t = termination_.with_stop([flag = j.dropped] { return flag->load(); });
+      j.running = std::async(std::launch::async, [job = j.job, t] { return job(t); });
+      ++running;
+    }
+  }
+
+  /// Drops the queued segments at index `from` on (those running are stopped and waited for).
+  void drop_pending(std::size_t from) {
+    for (Pending& j : pending_)
+      if (j.index >= from && j.running.valid()) j.dropped->store(true);
+    for (Pending& j : pending_)
+      if (j.index >= from && j.running.valid()) j.running.wait();
+    pending_.erase(std::remove_if(pending_.begin(), pending_.end(),
+                                  [from](const Pending& j) { return j.index >= from; }),
+                   pending_.end());
+  }
+
+  /// A failed kinematic segment (a line, no place pose) ends the motion there: the 12-D
+  /// segments queued before it are not planned (they cannot make it succeed), and the motion
+  /// reports it alone after what was resolved before them.
+  void drop_plans_before_kinematic_failure() {
+    if (pending_.empty()) return;
+    const auto failed =
+        std::find_if(segments_.begin(), segments_.end(),
+                     [](const MotionSegment& s) { return s.status != Status::Success; });
+    // A line cut short by the termination says nothing about the path: the plans go first.
+    if (failed == segments_.end() || failed->status == Status::Timeout ||
+        failed->status == Status::Cancelled)
+      return;
+    const std::size_t first = pending_.front().index;
+    if (static_cast<std::size_t>(failed - segments_.begin()) < first) return;
+    drop_pending(first);
+    failed->message += " (the 12-D segments before it were not planned)";
+    segments_.erase(segments_.begin() + static_cast<std::ptrdiff_t>(first), failed);
   }
 
   /// A solved segment timed (its spline checked against the segment's validator), with its
@@ -414,8 +467,7 @@ class Sequence {
   StraightLineOptions line_;
   std::uint64_t plans_ = 0;
   std::vector<MotionSegment> segments_;
-  std::deque<Pending> pending_;  ///< 12-D segments planning on worker threads, oldest first
-  std::optional<Failed> first_failed_;
+  std::deque<Pending> pending_;  ///< queued 12-D segments, in order
 };
 
 /// The jaws and parts of the cycle's phases: (right, left) widths and held part names.
@@ -514,11 +566,13 @@ void place(Sequence& seq, const CycleState& carry, AssemblyMotionResult& out) {
   const std::size_t start = seq.mark();
   for (std::size_t i = 0; i < cands.size(); ++i) {
     if (seq.termination().should_stop()) break;
+    // try_place only queues its 12-D segments: a failure it reports is a line's.
     PlaceOutcome got = try_place(seq, cands[i], carry);
-    const bool planned_some = got == PlaceOutcome::Planned || got == PlaceOutcome::SegmentFailed;
-    if (planned_some && !seq.resolve()) {  // a segment failed: this candidate's or an earlier
-      if (seq.mark() <= start) return;
+    std::size_t kept_from = seq.mark() - 1;                // a failed line: kept alone
+    if (got == PlaceOutcome::Planned && !seq.resolve()) {  // a 12-D segment failed
+      if (seq.mark() <= start) return;  // one before the cycle: the motion ends there
       got = PlaceOutcome::SegmentFailed;
+      kept_from = start;
     }
     if (got == PlaceOutcome::Planned) {
       out.place_index = i;
@@ -528,7 +582,7 @@ void place(Sequence& seq, const CycleState& carry, AssemblyMotionResult& out) {
     if (got == PlaceOutcome::SegmentFailed) {  // kept in case no candidate plans
       last_planned = i;
       seq.back().message = "place candidate " + std::to_string(i) + ": " + seq.back().message;
-      last_failure.assign(seq.segments().begin() + static_cast<std::ptrdiff_t>(start),
+      last_failure.assign(seq.segments().begin() + static_cast<std::ptrdiff_t>(kept_from),
                           seq.segments().end());
     }
     unreachable += got == PlaceOutcome::Unreachable ? 1 : 0;

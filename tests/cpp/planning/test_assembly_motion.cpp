@@ -233,7 +233,11 @@ TEST_F(AssemblyMotionTest, FailedSegmentIsNamedAndStopsTheMotion) {
   EXPECT_EQ(*r.failed_segment, SegmentName::Insert) << r.segments.back().message;
   EXPECT_EQ(r.status, Status::Infeasible);
   EXPECT_EQ(r.segments.back().name, SegmentName::Insert);
-  EXPECT_EQ(r.spans.back().name, SegmentName::Transfer);  // the timed part ends before it
+  // A line that fails ends the motion before any 12-D plan is spent on it.
+  ASSERT_EQ(r.segments.size(), 1u);
+  EXPECT_NE(r.segments[0].message.find("not planned"), std::string::npos);
+  EXPECT_TRUE(r.spans.empty());
+  EXPECT_EQ(r.trajectory.t.size(), 0);
 }
 
 TEST_F(AssemblyMotionTest, BadInputNamesTheField) {
@@ -328,7 +332,8 @@ TEST_F(AssemblyMotionTest, NoReachablePlacePoseIsAnInfeasibleToPreplaceWithTheRe
   EXPECT_FALSE(r.place_index);
   EXPECT_NE(r.segments.back().message.find("2 out of the placing arm's reach"), std::string::npos)
       << r.segments.back().message;
-  EXPECT_EQ(r.spans.back().name, SegmentName::RetreatInsert);  // timed as far as it got
+  EXPECT_EQ(r.segments.size(), 1u);  // no 12-D segment was planned for nothing
+  EXPECT_TRUE(r.spans.empty());
 }
 
 TEST_F(AssemblyMotionTest, CycleBadInputNamesTheField) {
@@ -416,6 +421,18 @@ TEST_F(AssemblyMotionTest, WorkersStopAtTheFirstFailedSegment) {
   EXPECT_EQ(one.segments.size(), 1u);
   options_.workers = 2;
   expect_same_motion(one, plan_assembly_motion(problem_, options_, Termination(120.0)));
+  // A line failing after queued (and running) 12-D segments: they are dropped either way.
+  const LinkSpheresVsBox wall(*model_, Eigen::Vector3d(0.3, -0.088, 0.0),
+                              Eigen::Vector3d(0.5, -0.06, 0.1), 0.01);
+  problem_.validators[SegmentName::ToPregrasp] = table_.get();
+  problem_.validators[SegmentName::Insert] = &wall;
+  options_.workers = 1;
+  const AssemblyMotionResult line_one =
+      plan_assembly_motion(problem_, options_, Termination(120.0));
+  ASSERT_TRUE(line_one.failed_segment);
+  EXPECT_EQ(*line_one.failed_segment, SegmentName::Insert);
+  options_.workers = 2;
+  expect_same_motion(line_one, plan_assembly_motion(problem_, options_, Termination(120.0)));
   options_.workers = 0;
   EXPECT_THROW(plan_assembly_motion(problem_, options_), InputError);
 }

@@ -115,6 +115,28 @@ def fcl_hits(piece_model, part_obj, T_part_piece) -> bool:
     return fcl.collide(obj, part_obj, fcl.CollisionRequest(), fcl.CollisionResult()) > 0
 
 
+def normal_cone_angles(mesh, points, directions, tol=1e-7) -> np.ndarray:
+    """Per point (M, 3) on ``mesh``: the angle (rad) from the unit direction (M, 3) to the
+    convex cone spanned by the outward normals of the faces within ``tol`` m of the
+    point's nearest distance to the mesh (scipy nnls: the cone's point closest to the
+    direction is cos(angle) long, its distance sin(angle))."""
+    from scipy.optimize import nnls
+
+    tris = mesh.triangles
+    out = np.empty(len(points))
+    # trimesh's candidates (an r-tree box query) hold every face as near as the nearest.
+    candidates = trimesh.proximity.nearby_faces(mesh, points)
+    for k, (p, d, cand) in enumerate(zip(points, directions, candidates)):
+        cand = np.asarray(cand, dtype=np.int64)
+        near = trimesh.triangles.closest_point(tris[cand], np.broadcast_to(p, (len(cand), 3)))
+        dist = np.linalg.norm(near - p, axis=1)
+        N = mesh.face_normals[cand[dist <= dist.min() + tol]]
+        lam, r = nnls(N.T, d)
+        length = np.linalg.norm(N.T @ lam)
+        out[k] = np.arctan2(r, length) if length > 0 else np.pi / 2
+    return out
+
+
 def check_grasps_independently(mesh, gs, hand):
     """The checks of issue 13 on every grasp of ``gs``, none through the planner's code."""
     s = gs.settings
@@ -125,16 +147,16 @@ def check_grasps_independently(mesh, gs, hand):
     assert (gs.widths >= hand.min_width).all()
     assert (gs.widths <= hand.max_width - s.min_open_slack + 1e-12).all()
 
-    # Contacts on the surface (0.5 mm), both normals in the friction cone of the closing line
-    # (normals read from the mesh face nearest the contact, 2 deg of slack at face borders).
+    # Contacts on the surface (0.5 mm), the closing line inside the friction-widened normal
+    # cone at both: the cone spanned by the normals of the mesh faces nearest the contact
+    # (one face inside a face; both faces on an edge, all on a vertex), 2 deg of slack.
     pts = gs.contacts.reshape(-1, 3)
-    _, dist, tri = trimesh.proximity.closest_point(mesh, pts)
+    _, dist, _ = trimesh.proximity.closest_point(mesh, pts)
     assert dist.max() <= 5e-4, dist.max()
-    fn = mesh.face_normals[tri].reshape(n, 2, 3)
     y = gs.poses[:, :3, 1]
-    slack = np.cos(np.arctan(s.friction) + np.radians(2.0))
-    assert (np.einsum("ij,ij->i", fn[:, 0], y) >= slack).all()
-    assert (np.einsum("ij,ij->i", fn[:, 1], y) <= -slack).all()
+    limit = np.arctan(s.friction) + np.radians(2.0)
+    angles = normal_cone_angles(mesh, pts, np.stack([y, -y], axis=1).reshape(-1, 3))
+    assert angles.max() <= limit, np.degrees(angles.max())
     np.testing.assert_allclose(
         gs.contacts[:, 0] - gs.contacts[:, 1], gs.widths[:, None] * y, atol=1e-9
     )
@@ -236,8 +258,10 @@ def test_a_coarse_16_sided_pin_is_grasped_around_its_axis_like_a_round_one(hand)
     counts = {n: int(around_axis(plan_grasps(pin(n), hand=hand)).sum()) for n in (16, 256)}
     assert counts[16] >= 20, counts
     assert 0.75 <= counts[16] / counts[256] <= 1.33, counts
-    strict = GraspPlannerSettings(sharp_cos=0.95)  # every 18 deg edge counts as sharp
-    assert around_axis(plan_grasps(pin(16), hand=hand, settings=strict)).sum() < counts[16] / 4
+    # Every 18 deg edge counted as sharp: the surface source keeps off all of them, and the
+    # pin is grasped as a prism, on its edges (the edge source).
+    strict = plan_grasps(pin(16), hand=hand, settings=GraspPlannerSettings(sharp_cos=0.95))
+    assert strict.stats["contacts_antipodal"] < strict.stats["contacts_edge"] / 4, strict.message
 
 
 @pytest.mark.parametrize("name", ["blob", "capsule"])
@@ -400,20 +424,63 @@ def test_a_5mm_cube_on_the_table_is_pinched_by_the_fingertips_clear_of_it(hand):
     assert all(hand_vertices(hand, T, w)[:, 2].min() < 0.0 for T, w in zip(old.poses, old.widths))
 
 
-def test_cone_pinches_are_at_the_friction_cone_border_and_not_accepted(hand):
+def test_cone_is_pinched_on_its_rim_and_apex_not_face_to_face(hand):
     """A cone Ø40 x 40 mm (64 sections): its side faces' normals are 26.54 deg off the
-    horizontal, so a pinch across its axis needs mu >= 0.4994, 0.03 deg inside the cone of
-    mu 0.5 -- no margin; base against side needs more (116.6 deg apart). The planner finds
-    none at mu 0.5 and says why (the friction cone), rather than a marginal grasp."""
+    horizontal, so a face pinch across its axis needs mu >= 0.4994, 0.03 deg inside the cone
+    of mu 0.5 -- no margin; base against side needs more (116.6 deg apart). Its grasps come
+    from its edges and vertices: across the base rim (the rim's normal cone spans from the
+    base normal to the side normal, the horizontal chord inside it), from the rim to the
+    opposite side, apex to base. Every grasp has a contact on the rim or the apex, and
+    passes the independent checks (its closing line inside the widened normal cone there)."""
     cone = trimesh.creation.cone(0.02, 0.04, sections=64)
     side = cone.face_normals[cone.face_normals[:, 2] > -0.99]
     assert np.allclose(np.degrees(np.arcsin(side[:, 2])), 26.5374, atol=1e-3)
     gs = plan_grasps(cone, hand=hand, name="cone")
-    assert len(gs) == 0 and "outside the friction cone (mu 0.5)" in gs.message, gs.message
-    # With a friction that leaves margin the same sampler does find pinches of it.
-    grippy = plan_grasps(cone, hand=hand, settings=GraspPlannerSettings(friction=1.5))
-    assert len(grippy) > 0
+    assert gs.status is GraspStatus.FOUND and len(gs) >= 20, gs.message
+    assert gs.stats["contacts_facet"] == gs.stats["contacts_antipodal"] == 0
+    assert gs.stats["contacts_edge"] > 0 and "on edges" in gs.message
+    c = gs.contacts  # (N, 2, 3); the rim is z = 0, radius 20 mm; the apex (0, 0, 40 mm)
+    rim = (np.abs(c[..., 2]) < 1e-9) & (np.abs(np.linalg.norm(c[..., :2], axis=-1) - 0.02) < 2e-4)
+    apex = np.linalg.norm(c - [0, 0, 0.04], axis=-1) < 1e-9
+    assert (rim | apex).any(axis=1).all()
+    across = rim.all(axis=1) & (np.abs(gs.poses[:, 2, 1]) < 1e-6)  # rim to rim, horizontal
+    assert across.sum() >= 4, across.sum()
+    check_grasps_independently(cone, gs, hand)
+    # Without edge contacts the same cone gets none at mu 0.5; with a friction that leaves
+    # margin the face pinches are found too.
+    no_edges = GraspPlannerSettings(friction=1.5)
+    grippy = plan_grasps(cone, hand=hand, settings=no_edges)
+    assert grippy.stats["contacts_antipodal"] > 0
     check_grasps_independently(cone, grippy, hand)
+
+
+def test_edge_contacts_keep_off_parts_whose_faces_are_pinched(hand):
+    """Edge contacts are only sampled where the face sources found none (the edges of
+    facets without a contact): a box and a hex prism keep the face grasps alone. The key
+    plate's 3 mm faces are too narrow for a face contact 2 mm inside their border, so its
+    edges between two of them are sampled, and only those."""
+    for mesh in (trimesh.creation.box((0.04, 0.03, 0.02)), pin(6)):
+        gs = plan_grasps(mesh, hand=hand)
+        assert gs.stats["contacts_edge"] == 0 and gs.stats["edge_points"] == 0, gs.message
+    gs = plan_grasps(key_plate(), hand=hand)
+    assert gs.stats["contacts_edge"] > 0, gs.message
+    c = np.abs(gs.contacts)
+    side = np.isclose(c[..., 0], 0.030) | np.isclose(c[..., 1], 0.006)
+    big_border = np.isclose(c[..., 2], 0.0015) & side  # the 60 x 12 mm faces' borders
+    assert not big_border.any(), gs.contacts[big_border.any(axis=1)]
+    assert (side & np.isclose(c[..., 0], 0.030) & np.isclose(c[..., 1], 0.006)).any()
+
+
+def test_a_wrongly_oriented_closing_line_fails_the_edge_check():
+    """The independent check can fail: on the cone's rim, a horizontal chord is inside the
+    rim's widened normal cone (0 deg); tilted 30 deg up, past the side normal (26.5 deg), it
+    is 3.5 deg outside the cone and within mu 0.5's 26.6 deg; tilted 60 deg, 33.5 deg out."""
+    cone = trimesh.creation.cone(0.02, 0.04, sections=64)
+    p = np.array([[0.02, 0.0, 0.0]] * 3)
+    tilt = np.radians([0.0, 30.0, 60.0])
+    d = np.column_stack([np.cos(tilt), np.zeros(3), np.sin(tilt)])
+    a = np.degrees(normal_cone_angles(cone, p, d))
+    np.testing.assert_allclose(a, [0.0, 30 - 26.5374, 60 - 26.5374], atol=0.05)
 
 
 def test_overlapping_shells_are_grasped_like_their_union(hand):

@@ -17,10 +17,19 @@ Pipeline (every stage array-vectorised, seeded, deterministic):
      ``antipodal_samples`` points (0: off), each with three closing lines within half the
      friction cone of its normal, paired with the exits of those lines when the exit's
      normal lies in the friction cone (``friction``) of the closing line, both
-     ``border_margin`` off sharp edges.
+     ``border_margin`` off sharp edges;
+   - *edges* (:mod:`.edges`, for what has no face to pinch: a cone's rim and apex): on the
+     sharp convex edges and vertices whose faces all lie on facets the two face sources
+     left without a contact, contacts accepted when the closing line lies within
+     ``atan(friction)`` of the edge's (vertex's) normal cone, the span of its faces'
+     normals. Where face contacts exist they are the better grasp (a pad on a face, not on a
+     line), so a part whose faces are pinched gets no edge contacts.
 
 4. **poses** -- at each contact pair the closing axis y runs from the -y contact to the +y
-   contact, the approach z is turned about y in ``rotation_steps`` equal steps, and the
+   contact, the approach z is turned about y in ``rotation_steps`` equal steps (turned by
+   at most half a step so that one of them approaches straight down in the part's most
+   probable stable placement, :func:`table_down`: a part lying on the table is picked from
+   above; its fingers tilted by up to half a step would reach into the table), and the
    contacts sit on the fingers at ``depth_steps`` depths along z: from the pad centre (the
    paper's grasp, TCP at the contacts' midpoint) to ``tip_margin`` (1.5 mm) short of the
    end of the fingers' inner faces (for the 2F-85 the fingertip, so small parts and thin
@@ -64,6 +73,7 @@ from .antipodal import (
     interior_faces,
     sharp_edges,
 )
+from .edges import edge_contacts
 from .facets import (
     Facets,
     cast_along,
@@ -83,7 +93,10 @@ from .part import Part, load_part
 #: 5: the deepest contact sits ``tip_margin`` from the fingertip (was the pad's tip end);
 #: surface contacts with closing lines tilted within the friction cone, on curved facets
 #: too; grasps of both sources thinned in pose space (``pose_angle``); facet centres sampled.
-PLANNER_VERSION = 5
+#: 6: edge and vertex contacts (:mod:`.edges`) on the edges and vertices of facets without
+#: a face contact; the rotation steps turned so that one approaches straight down in the
+#: part's most probable stable placement (:func:`table_down`).
+PLANNER_VERSION = 6
 
 STAGES = ("load", "facets", "pairs", "contacts", "poses", "collision", "score")
 
@@ -114,10 +127,14 @@ class GraspPlannerSettings:
     meet a neighbour at an edge that is not sharp), each with three closing lines within
     half the friction cone of its normal, paired with the exits of those lines. Every
     contact pair, of either source, is kept only when both face normals lie in the friction
-    cone of the closing line, half-angle ``atan(friction)`` (0.5: 26.6 deg).
+    cone of the closing line, half-angle ``atan(friction)`` (0.5: 26.6 deg). Edge and vertex
+    contacts (:mod:`.edges`) on the sharp convex edges (``sharp_cos``) and vertices of the
+    facets left without a contact are kept when the closing line lies within
+    ``atan(friction)`` of the edge's (vertex's) normal cone.
 
     Poses and jaw: ``rotation_steps`` approach directions about the closing axis
-    (8: every 45 deg), each at ``depth_steps`` contact depths along the pad: the contacts sit
+    (8: every 45 deg, one of them the closest to straight down in the part's most probable
+    stable placement), each at ``depth_steps`` contact depths along the pad: the contacts sit
     at ``z = deepest * k / (depth_steps - 1)``, k = 0 .. depth_steps - 1, in the TCP frame,
     ``deepest`` ``tip_margin`` short of the end of the fingers' inner faces (at least the
     pad's tip end, see :func:`pad_depths`; 3: the pad centre, halfway, 1.5 mm from the
@@ -550,11 +567,12 @@ def _plan(part: Part, hand: Hand, s: GraspPlannerSettings, workers: int, done, t
         stats["contacts_inside"] = int(inside.sum())
         c = {k: v[~inside] for k, v in c.items()}
         stats["contacts_facet"] = int(len(c["p"]))
+    sharp = sharp_edges(mesh, s.sharp_cos)
     if s.antipodal_samples > 0 and len(source):
         a = antipodal_contacts(
             mesh, source, _antipodal_budget(s, len(mesh.faces)), rng, friction=s.friction,
             spacing=s.spacing,
-            edge_margin=s.border_margin, edges=sharp_edges(mesh, s.sharp_cos),
+            edge_margin=s.border_margin, edges=sharp,
             min_width=hand.min_width, max_width=max_fit, stats=a_stats, interior=interior,
         )  # fmt: skip
         a["fa"] = facets.labels[a.pop("face_p")]
@@ -563,6 +581,22 @@ def _plan(part: Part, hand: Hand, s: GraspPlannerSettings, workers: int, done, t
     narrowest = a_stats.pop("antipodal_narrowest", float("inf"))
     stats.update(a_stats)
     stats["contacts_antipodal"] = int(len(c["p"]) - stats["contacts_facet"])
+    # Edge and vertex contacts (:mod:`.edges`) only where the face sources found none: on
+    # edges and vertices whose faces all lie on facets without a contact. Their own
+    # generator: parts without such edges keep every other draw.
+    covered = np.unique(np.concatenate([c["fa"], c["fb"]]).astype(np.int64))
+    e_stats: dict = {}
+    e = edge_contacts(
+        mesh, ~np.isin(facets.labels, covered), np.random.default_rng([s.seed, EDGE_STREAM]),
+        friction=s.friction, spacing=s.spacing, sharp_cos=s.sharp_cos,
+        edge_margin=s.border_margin, edges_to_avoid=sharp, min_width=hand.min_width,
+        max_width=max_fit, stats=e_stats, interior=interior,
+    )  # fmt: skip
+    e["fa"] = facets.labels[e.pop("face_p")]
+    e["fb"] = facets.labels[e.pop("face_q")]
+    c = {k: np.concatenate([c[k], e[k]]) for k in c}
+    stats.update(e_stats)
+    stats["contacts_edge"] = int(len(e["p"]))
     stats["contacts"] = int(len(c["p"]))
     done("contacts")
     if len(c["p"]) == 0:
@@ -589,7 +623,7 @@ def _plan(part: Part, hand: Hand, s: GraspPlannerSettings, workers: int, done, t
     F[:, :3, 1], F[:, :3, 3] = c["y"], (c["p"] + c["q"]) / 2
     pre = np.sort(thin_poses(F, s.spacing / 2, s.pose_angle / 2, hand))
     c = {k: v[pre] for k, v in c.items()}
-    g = _at_depths(_poses(c, s, hand), s, hand)
+    g = _at_depths(_poses(c, s, hand, down=table_down(part)), s, hand)
     n_near = (n_all - len(pre)) * (len(g["widths"]) // max(len(pre), 1))
     done("poses")
 
@@ -654,12 +688,16 @@ def _plan(part: Part, hand: Hand, s: GraspPlannerSettings, workers: int, done, t
     return result(
         GraspStatus.FOUND,
         f"{part.name}: {n} grasps ({stats['contacts']} contact pairs: "
-        f"{stats['contacts_facet']} on facets, {stats['contacts_antipodal']} on the surface; "
-        f"x {s.rotation_steps} rotations x {s.depth_steps} depths = {stats['poses']} poses, "
+        f"{stats['contacts_facet']} on facets, {stats['contacts_antipodal']} on the surface"
+        + (f", {stats['contacts_edge']} on edges" if stats["contacts_edge"] else "")
+        + f"; x {s.rotation_steps} rotations x {s.depth_steps} depths = {stats['poses']} poses, "
         f"{n_open + n_closed} hit the part)",
         g,
     )
 
+
+#: The edge source's random stream, ``default_rng([seed, EDGE_STREAM])``.
+EDGE_STREAM = 0xED6E
 
 #: Rays cast x triangles tested: the antipodal sampler's cost. Fine meshes get fewer samples
 #: (never under RAY_FLOOR), so a 20k-triangle part plans in about the time of a coarse one.
@@ -981,8 +1019,40 @@ def facet_centres(tris: np.ndarray, facets: Facets, ks) -> tuple[np.ndarray, np.
     return np.array(pts), np.array(faces, dtype=np.int64)
 
 
-def _poses(c: dict, s: GraspPlannerSettings, hand: Hand) -> dict:
-    """Hand poses (N = C * rotation_steps [* 2 for an asymmetric hand]) from contacts."""
+#: :func:`table_down` looks for a placement only when the part's convex hull has at most
+#: this many faces (trimesh's stable poses cost about 0.2 ms per hull face).
+HULL_FACES_MAX = 400
+
+
+def table_down(part: Part) -> np.ndarray | None:
+    """The table's downward direction (3,) in the part frame in the part's most probable
+    stable placement (:func:`dualasm.placement.stable_placements`), or None when it has
+    none (a flat or degenerate hull) or its convex hull has more than
+    :data:`HULL_FACES_MAX` faces: a round part (a sphere, a finely tessellated cylinder or
+    capsule) rests on one of many hull faces, none much more probable than the others, and
+    the search would spend longer on it than on the grasps."""
+    from ..placement import stable_placements
+
+    try:
+        if len(part.mesh.convex_hull.faces) > HULL_FACES_MAX:
+            return None
+        # The default limit: the pipeline's own query of the mesh-facts cache.
+        place = stable_placements((part.vertices, part.faces), center_mass=part.center_mass)[0]
+    except InputError:
+        return None
+    return -np.asarray(place.T_table_part, dtype=np.float64)[2, :3]
+
+
+def _poses(c: dict, s: GraspPlannerSettings, hand: Hand, down=None) -> dict:
+    """Hand poses (N = C * rotation_steps [* 2 for an asymmetric hand]) from contacts.
+
+    The approach directions of a contact pair are ``rotation_steps`` equal steps about its
+    closing axis y. With ``down`` (3,) (the table's -z in the part frame, see
+    :func:`table_down`) the steps are turned, by at most half a step, so that one of them
+    is the approach closest to straight down: a part lying on the table is picked from
+    above, and a top-down pinch that the fixed steps would miss by up to half a step (its
+    fingers then tilted into the table) is not left to chance. Steps that already hold
+    that direction are not turned."""
     y = c["y"]
     C = len(y)
     e = np.zeros((C, 3))
@@ -990,8 +1060,18 @@ def _poses(c: dict, s: GraspPlannerSettings, hand: Hand) -> dict:
     u = e - np.einsum("ij,ij->i", e, y)[:, None] * y
     u /= np.linalg.norm(u, axis=1, keepdims=True)
     v = np.cross(y, u)  # (u, v, y) right-handed
-    th = 2 * np.pi * np.arange(s.rotation_steps) / s.rotation_steps
-    z = np.cos(th)[None, :, None] * u[:, None] + np.sin(th)[None, :, None] * v[:, None]
+    S = s.rotation_steps
+    step = 2 * np.pi / S
+    phase = np.zeros(C)
+    if down is not None and C:
+        d = np.asarray(down, dtype=np.float64)
+        du, dv = u @ d, v @ d
+        flat = np.hypot(du, dv) > 1e-6  # y not along the vertical
+        off = np.arctan2(dv, du)
+        off -= step * np.round(off / step)
+        phase = np.where(flat & (np.abs(off) > 1e-12), off, 0.0)
+    th = phase[:, None] + step * np.arange(S)[None, :]
+    z = np.cos(th)[:, :, None] * u[:, None] + np.sin(th)[:, :, None] * v[:, None]
     yy = np.broadcast_to(y[:, None], z.shape)
     x = np.cross(yy, z)
     S = s.rotation_steps

@@ -18,7 +18,9 @@ table top. Then the issue's targets, each PASS or MISS:
   hand's max width) gets >= 20 grasps;
 - every object >= 5 mm tall in its most probable placement has >= 1 table-clear grasp there;
 - a cylinder's grasp count at 16, 64 and 256 sides is the same within 10 % (max - min over
-  max), per diameter;
+  max), per diameter, for the mean count over seeds 0, 1, 2 (one seed's count varies by up
+  to 15 % between seeds, as much as the target: tests/python/test_grasps_real_parts.py
+  compares seed means too); the seed-0 spread is printed beside it;
 - <= 1 s per object up to 20k triangles (one core; judged on the process's CPU time, which
   a loaded machine inflates less than the wall time, both printed).
 
@@ -43,6 +45,7 @@ MM = 1e-3
 MIN_GRASPS = 20  # target: grasps of an object that fits the jaw
 MIN_TALL = 5 * MM  # target: objects at least this tall have a table-clear grasp
 CYL_SPREAD = 0.10  # target: grasp counts of a cylinder over its tessellations
+CYL_SEEDS = (0, 1, 2)  # the cylinder target compares the mean count over these seeds
 MAX_SECONDS = 1.0  # target: planning time per object up to MAX_TRIANGLES
 MAX_TRIANGLES = 20_000
 PYBULLET_SIZE = 70 * MM  # pybullet_data meshes are scaled to this largest extent
@@ -169,7 +172,7 @@ def table_clear(gs, hand, T_table_part: np.ndarray) -> int:
 
 
 def run(objs: list[Obj]):
-    from dualasm.grasps import Hand, plan_grasps
+    from dualasm.grasps import GraspPlannerSettings, Hand, plan_grasps
     from dualasm.placement import stable_placements
 
     hand = Hand.robotiq_2f85()
@@ -186,6 +189,14 @@ def run(objs: list[Obj]):
             places, why = [], str(e)
         else:
             why = ""
+        seed_counts = [len(gs.widths)]
+        if o.kind == "cylinder":
+            for seed in CYL_SEEDS[1:]:
+                more = plan_grasps(
+                    raw, hand=hand, workers=1, name=o.name,
+                    settings=GraspPlannerSettings(seed=seed),
+                )  # fmt: skip
+                seed_counts.append(len(more.widths))
         clear = [table_clear(gs, hand, p.T_table_part) for p in places]
         heights = [
             float((p.T_table_part[:3, :3] @ raw[0].T + p.T_table_part[:3, 3:4])[2].max())
@@ -199,6 +210,7 @@ def run(objs: list[Obj]):
                 "triangles": len(raw[1]),
                 "min_extent": float(min(o.mesh.extents)),
                 "grasps": len(gs.widths),
+                "seed_grasps": seed_counts,
                 "seconds": dt,
                 "cpu_seconds": cpu,
                 "placements": [
@@ -216,23 +228,32 @@ def targets(rows, hand) -> list[tuple[str, bool, str]]:
     few = [f"{r['name']} ({r['grasps']})" for r in fits if r["grasps"] < MIN_GRASPS]
     tall = [r for r in rows if r["placements"] and r["placements"][0]["height"] >= MIN_TALL]
     unclear = [r["name"] for r in tall if r["placements"][0]["clear"] < 1]
-    groups: dict[str, list[int]] = {}
+    groups: dict[str, list[float]] = {}
+    firsts: dict[str, list[int]] = {}
     for r in rows:
         if r["kind"] == "cylinder":
-            groups.setdefault(r["group"], []).append(r["grasps"])
-    spread = {g: (max(c) - min(c)) / max(max(c), 1) for g, c in groups.items() if len(c) > 1}
+            groups.setdefault(r["group"], []).append(float(np.mean(r["seed_grasps"])))
+            firsts.setdefault(r["group"], []).append(r["grasps"])
+
+    def spread_of(gr):
+        return {g: (max(c) - min(c)) / max(max(c), 1) for g, c in gr.items() if len(c) > 1}
+
+    spread, spread0 = spread_of(groups), spread_of(firsts)
     wide = [f"{g} {s * 100:.1f} %" for g, s in spread.items() if s > CYL_SPREAD]
     timed = [r for r in rows if r["triangles"] <= MAX_TRIANGLES]
     slow = [f"{r['name']} ({r['cpu_seconds']:.2f} s)" for r in timed
             if r["cpu_seconds"] > MAX_SECONDS]  # fmt: skip
     worst = max((r["cpu_seconds"] for r in timed), default=0.0)
-    spreads = ", ".join(f"{g} {s * 100:.1f} %" for g, s in sorted(spread.items()))
+    spreads = ", ".join(
+        f"{g} {s * 100:.1f} % (seed 0: {spread0[g] * 100:.1f} %)" for g, s in sorted(spread.items())
+    )
     return [
         (f">= {MIN_GRASPS} grasps for every object that fits the jaw ({len(fits)} objects)",
          not few, "misses: " + ", ".join(few) if few else ""),
         (f">= 1 table-clear grasp in the most probable placement, objects >= 5 mm tall "
          f"({len(tall)})", not unclear, "misses: " + ", ".join(unclear) if unclear else ""),
-        (f"cylinder grasp counts at 16/64/256 sides within {CYL_SPREAD * 100:.0f} % ({spreads})",
+        (f"cylinder grasp counts at 16/64/256 sides within {CYL_SPREAD * 100:.0f} % (mean of "
+         f"seeds {', '.join(map(str, CYL_SEEDS))}: {spreads})",
          not wide, "misses: " + ", ".join(wide) if wide else ""),
         (f"<= {MAX_SECONDS:g} s per object up to {MAX_TRIANGLES // 1000}k triangles (CPU, "
          f"worst {worst:.2f} s)", not slow, "misses: " + ", ".join(slow) if slow else ""),

@@ -508,3 +508,71 @@ def test_overlapping_shells_are_grasped_like_their_union(hand):
     assert len(union.split(only_watertight=False)) == 1
     one = plan_grasps(union, hand=hand, name="cross-union")
     assert len(gs) >= 0.9 * len(one) > 0, (len(gs), len(one))
+
+
+def test_one_rotation_step_approaches_straight_down():
+    """With the table's down direction, each contact pair's rotation steps hold the approach
+    closest to straight down (down projected off the closing line), turned from the fixed
+    steps by at most half a step; a closing line along the vertical keeps the fixed steps."""
+    rng = np.random.default_rng(7)
+    y = rng.normal(size=(200, 3))
+    y /= np.linalg.norm(y, axis=1, keepdims=True)
+    z0 = np.zeros((200, 3))
+    c = {"p": z0, "q": z0, "y": y, "width": np.full(200, 0.02), "n_p": y, "n_q": -y,
+         "fa": np.zeros(200, np.int64), "fb": np.zeros(200, np.int64)}  # fmt: skip
+    s, hand = GraspPlannerSettings(), Hand.robotiq_2f85()
+    down = np.array([0.3, -0.2, -0.93])
+    down /= np.linalg.norm(down)
+    y[0] = -down  # a vertical closing line: no approach is more downward than another
+    fixed = planner_mod._poses(c, s, hand)["poses"].reshape(200, -1, 4, 4)
+    turned = planner_mod._poses(c, s, hand, down=down)["poses"].reshape(200, -1, 4, 4)
+    want = down - (y @ down)[:, None] * y
+    want = want[1:] / np.linalg.norm(want[1:], axis=1, keepdims=True)
+    best = np.einsum("nkj,nj->nk", turned[1:, :, :3, 2], want).max(axis=1)
+    np.testing.assert_allclose(best, 1.0, atol=1e-12)
+    assert (np.einsum("nkj,nj->nk", fixed[1:, :, :3, 2], want).max(axis=1) < 1 - 1e-6).mean() > 0.9
+    np.testing.assert_allclose(turned[0], fixed[0], atol=0)
+    # Turned by at most half a step (22.5 deg) about the same closing line.
+    cos = np.einsum("nkj,nkj->nk", turned[:, :, :3, 2], fixed[:, :, :3, 2])
+    assert cos.min() >= np.cos(np.pi / s.rotation_steps) - 1e-12
+    np.testing.assert_allclose(turned[:, :, :3, 1], fixed[:, :, :3, 1], atol=0)
+
+
+def test_bunny_is_picked_from_above_in_its_most_probable_placement(hand):
+    """pybullet_data's bunny scaled to 70 mm (as in bench/grasps_suite.py): its table-clear
+    grasps need the approach within a few degrees of straight down (its fingertips reach
+    to 10 mm above the table); the fixed rotation steps missed them by luck of the
+    sampling. The set now holds some, each passing the independent checks."""
+    pybullet_data = pytest.importorskip("pybullet_data")
+    import os
+
+    from dualasm.placement import stable_placements
+
+    mesh = trimesh.load(os.path.join(pybullet_data.getDataPath(), "bunny.obj"), force="mesh")
+    mesh.apply_scale(0.070 / mesh.extents.max())
+    mesh.apply_translation(-mesh.bounds.mean(axis=0))
+    gs = plan_grasps(mesh, hand=hand, name="bunny")
+    place = stable_placements(mesh)[0]
+    T = place.T_table_part
+    low = np.array([(hand_vertices(hand, T @ P, w) @ np.eye(3)[2]).min()
+                    for P, w in zip(gs.poses, gs.widths)])  # fmt: skip
+    clear = np.flatnonzero(low >= 0.0)
+    assert len(clear) >= 1, len(gs)
+    down = -T[2, :3]
+    assert (gs.poses[clear, :3, 2] @ down).max() > 0.99
+    check_grasps_independently(mesh, gs.subset(clear), hand)
+
+
+@pytest.mark.parametrize("rel", ["bunny.obj", "lego/lego.obj", "objects/mug.obj"])
+def test_suite_meshes_with_edge_contacts_pass_the_independent_checks(hand, rel):
+    """Coarse organic and rough meshes of the grasp suite (bench/grasps_suite.py) whose sharp
+    creases get edge contacts: every grasp, of all three sources, passes the checks."""
+    pybullet_data = pytest.importorskip("pybullet_data")
+    import os
+
+    mesh = trimesh.load(os.path.join(pybullet_data.getDataPath(), rel), force="mesh")
+    mesh.apply_scale(0.070 / mesh.extents.max())
+    mesh.apply_translation(-mesh.bounds.mean(axis=0))
+    gs = plan_grasps(mesh, hand=hand, name=rel)
+    assert gs.stats["contacts_edge"] > 0, gs.message
+    check_grasps_independently(mesh, gs, hand)

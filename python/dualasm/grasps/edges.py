@@ -37,7 +37,7 @@ from __future__ import annotations
 import numpy as np
 
 from .antipodal import PRE_THIN, TILT, cone_cos, first_exit
-from .facets import segment_distance
+from .facets import segment_distance, thin_points
 
 #: Closing lines per edge point, spread over the edge's normal arc.
 LINES = 3
@@ -53,12 +53,12 @@ MAX_VERTICES = 256
 
 #: Edge-face closing lines cast (a seeded draw of them when there are more):
 #: ``max(MIN_LINES, LINE_RAYS // faces)``; rays x triangles bound the source's cost.
-LINE_RAYS = 2_000_000
-MIN_LINES = 300
+LINE_RAYS = 250_000
+MIN_LINES = 150
 
 #: Edge-edge chords checked with a ray (a seeded draw of them when there are more):
 #: ``max(MIN_PAIRS, PAIR_RAYS // faces)``.
-PAIR_RAYS = 1_000_000
+PAIR_RAYS = 250_000
 MIN_PAIRS = 100
 
 
@@ -229,6 +229,11 @@ def edge_contacts(
     half = np.arctan(friction)
     cc = cone_cos(friction)
     parts = []
+    if not free.any():  # the face sources reached every facet
+        for k_ in ("edge_points", "edge_lines", "edge_face_pairs", "edge_edge_pairs"):
+            stats[k_] = 0
+        stats["vertex_face_pairs"] = stats["edge_contacts"] = 0
+        return _no_contacts()
 
     e = convex_sharp_edges(mesh, sharp_cos, free)
     pts, ei = edge_points(e, PRE_THIN * spacing, rng)
@@ -263,22 +268,27 @@ def edge_contacts(
         # Edge-edge: chords within the jaw's range inside both widened cones.
         from scipy.spatial import cKDTree
 
-        pairs = cKDTree(pts).query_pairs(max_width, output_type="ndarray").reshape(-1, 2)
-        i, j = pairs[:, 0], pairs[:, 1]
+        # On points thinned to half the spacing: the planner merges contact pairs closer
+        # than that anyway, and the pairs grow with the square of the points.
+        sub = thin_points(pts, spacing / 2)
+        pairs = cKDTree(pts[sub]).query_pairs(max_width, output_type="ndarray").reshape(-1, 2)
+        i, j = sub[pairs[:, 0]], sub[pairs[:, 1]]
         d = pts[i] - pts[j]
         w = np.linalg.norm(d, axis=1)
         keep = w >= max(min_width, 1e-9)
         i, j, d, w = i[keep], j[keep], d[keep], w[keep]
         y = d / w[:, None]
+        # The chord runs into the solid at both ends (within 1e-9: a rim pinched across
+        # its base runs along the base face); the cheap test first.
+        keep = np.ones(len(i), dtype=bool)
+        for s_, idx in ((1.0, i), (-1.0, j)):
+            for nk in ("n1", "n2"):
+                keep &= s_ * np.einsum("ij,ij->i", y, e[nk][ei[idx]]) >= -1e-9
+        i, j, y, w = i[keep], j[keep], y[keep], w[keep]
         a_i = arc_angle(y, e["n1"][ei[i]], e["n2"][ei[i]])
         a_j = arc_angle(-y, e["n1"][ei[j]], e["n2"][ei[j]])
         # As for surface pairs: one end keeps half the friction cone as margin.
         keep = (np.maximum(a_i, a_j) <= half) & (np.minimum(a_i, a_j) <= TILT * half)
-        # The chord runs into the solid at both ends (within 1e-9: a rim pinched across
-        # its base runs along the base face).
-        for s_, idx in ((1.0, i), (-1.0, j)):
-            for nk in ("n1", "n2"):
-                keep &= s_ * np.einsum("ij,ij->i", y, e[nk][ei[idx]]) >= -1e-9
         i, j, y, w = i[keep], j[keep], y[keep], w[keep]
         cap = max(MIN_PAIRS, PAIR_RAYS // max(len(fn), 1))
         if len(i) > cap:
@@ -321,16 +331,23 @@ def edge_contacts(
         f_p = np.array([mesh.vertex_faces[v][0] for v in vi], dtype=np.int64)
         parts.append((p, q, y, t, y, fn[fq], f_p, fq))
 
-    keys = ("p", "q", "y", "width", "n_p", "n_q", "face_p", "face_q")
     if not parts:
-        z = np.zeros((0, 3))
-        i0 = np.zeros(0, np.int64)
-        return dict(zip(keys, (z, z, z, np.zeros(0), z, z, i0, i0)))
-    out = {k: np.concatenate([np.asarray(pt[n]) for pt in parts]) for n, k in enumerate(keys)}
+        stats["edge_contacts"] = 0
+        return _no_contacts()
+    out = {k: np.concatenate([np.asarray(pt[n]) for pt in parts]) for n, k in enumerate(KEYS)}
     out["face_p"] = out["face_p"].astype(np.int64)
     out["face_q"] = out["face_q"].astype(np.int64)
     stats["edge_contacts"] = len(out["p"])
     return out
+
+
+KEYS = ("p", "q", "y", "width", "n_p", "n_q", "face_p", "face_q")
+
+
+def _no_contacts() -> dict:
+    z = np.zeros((0, 3))
+    i0 = np.zeros(0, np.int64)
+    return dict(zip(KEYS, (z, z, z, np.zeros(0), z, z, i0, i0)))
 
 
 def _closest_on_arc(y: np.ndarray, n1: np.ndarray, n2: np.ndarray) -> np.ndarray:

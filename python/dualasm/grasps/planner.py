@@ -1021,7 +1021,7 @@ def facet_centres(tris: np.ndarray, facets: Facets, ks) -> tuple[np.ndarray, np.
 
 #: :func:`table_down` looks for a placement only when the part's convex hull has at most
 #: this many faces (trimesh's stable poses cost about 0.2 ms per hull face).
-HULL_FACES_MAX = 400
+HULL_FACES_MAX = 300
 
 
 def table_down(part: Part) -> np.ndarray | None:

@@ -563,7 +563,9 @@ def test_bunny_is_picked_from_above_in_its_most_probable_placement(hand):
     check_grasps_independently(mesh, gs.subset(clear), hand)
 
 
-@pytest.mark.parametrize("rel", ["bunny.obj", "lego/lego.obj", "objects/mug.obj"])
+@pytest.mark.parametrize(
+    "rel", ["bunny.obj", "lego/lego.obj", "objects/mug.obj", "teddy2_VHACD_CHs.obj"]
+)
 def test_suite_meshes_with_edge_contacts_pass_the_independent_checks(hand, rel):
     """Coarse organic and rough meshes of the grasp suite (bench/grasps_suite.py) whose sharp
     creases get edge contacts: every grasp, of all three sources, passes the checks."""
@@ -576,3 +578,29 @@ def test_suite_meshes_with_edge_contacts_pass_the_independent_checks(hand, rel):
     gs = plan_grasps(mesh, hand=hand, name=rel)
     assert gs.stats["contacts_edge"] > 0, gs.message
     check_grasps_independently(mesh, gs, hand)
+
+
+def test_edge_cone_angle_matches_a_least_squares_cone():
+    """The edge source's closed-form angle from a direction to an edge's normal arc equals
+    the angle to the cone spanned by the two normals computed by non-negative least
+    squares (the independent check's method), over random edges and directions."""
+    from scipy.optimize import nnls
+
+    from dualasm.grasps.edges import arc_angle
+
+    rng = np.random.default_rng(3)
+    n1, n2, y = (rng.normal(size=(500, 3)) for _ in range(3))
+    n1, n2, y = (v / np.linalg.norm(v, axis=1, keepdims=True) for v in (n1, n2, y))
+    got = arc_angle(y, n1, n2)
+    want = []
+    for a, b, d in zip(n1, n2, y):
+        lam, r = nnls(np.column_stack([a, b]), d)
+        length = np.linalg.norm(lam[0] * a + lam[1] * b)
+        want.append(np.arctan2(r, length) if length > 0 else np.pi / 2)
+    want = np.array(want)
+    # Beyond 90 deg the cone's nearest point is its apex (nnls: pi / 2); the arc's nearest
+    # direction is then farther still: compare where the arc is within 90 deg.
+    near = got < np.pi / 2 - 1e-6
+    assert near.sum() > 200
+    np.testing.assert_allclose(got[near], want[near], atol=1e-9)
+    assert (want[~near] >= np.pi / 2 - 1e-6).all()

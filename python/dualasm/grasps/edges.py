@@ -4,8 +4,9 @@ A face contact holds when the closing line lies in the face normal's friction co
 sharp convex edge the surface has no single normal: its normal cone spans the arc between
 its two faces' normals, and a pad pressing on the edge transmits any force in that cone
 widened by the friction cone. So a contact on an edge is accepted when the closing
-direction lies within ``atan(friction)`` of that arc; on a convex vertex, within
-``atan(friction)`` of the cone spanned by its faces' normals (:func:`cone_angle`). A cone
+direction lies within ``atan(friction)`` of that arc (:func:`arc_angle`); on a convex
+vertex, within ``atan(friction)`` of the cone spanned by its faces' normals (the closing
+line is their area-weighted mean: inside that cone by construction). A cone
 (the solid) has none of the face pairs a parallel jaw needs at mu 0.5 -- its side leans
 26.54 deg off the closing line, the friction cone is 26.57 deg -- but a 2F-85 pinches it
 across its base rim (both contacts on the rim edge, the closing line horizontal, well
@@ -80,18 +81,6 @@ def arc_angle(y: np.ndarray, n1: np.ndarray, n2: np.ndarray) -> np.ndarray:
     )
     mid = np.arctan2(np.abs(yk), np.linalg.norm(yp, axis=1))
     return np.where(inside, np.minimum(mid, end), end)
-
-
-def cone_angle(y: np.ndarray, normals: np.ndarray) -> float:
-    """Angle (rad) from unit ``y`` (3,) to the convex cone spanned by ``normals`` (k, 3):
-    0 inside; the closest point of the cone to ``y`` is ``cos`` of the angle long, its
-    distance ``sin`` (non-negative least squares); pi / 2 or more when no direction of the
-    cone makes an acute angle with ``y``."""
-    from scipy.optimize import nnls
-
-    lam, r = nnls(np.asarray(normals, float).T, np.asarray(y, float))
-    p = np.asarray(normals, float).T @ lam
-    return float(np.arctan2(r, np.linalg.norm(p))) if np.linalg.norm(p) > 0 else np.pi / 2
 
 
 def _angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:

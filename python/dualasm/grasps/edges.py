@@ -98,10 +98,12 @@ def convex_sharp_edges(mesh, sharp_cos: float, uncovered_face: np.ndarray) -> di
     angles = np.asarray(mesh.face_adjacency_angles, dtype=np.float64)
     convex = np.asarray(mesh.face_adjacency_convex, dtype=bool)
     sharp = angles > np.arccos(np.clip(sharp_cos, -1.0, 1.0)) + 1e-9
-    keep = sharp & convex & uncovered_face[adj[:, 0]] & uncovered_face[adj[:, 1]]
+    fn = np.asarray(mesh.face_normals, dtype=np.float64)
+    # A knife edge (faces back to back, normals opposite) has no arc between its normals.
+    knife = np.einsum("ij,ij->i", fn[adj[:, 0]], fn[adj[:, 1]]) < -1.0 + 1e-9
+    keep = sharp & convex & ~knife & uncovered_face[adj[:, 0]] & uncovered_face[adj[:, 1]]
     ev = np.asarray(mesh.face_adjacency_edges, dtype=np.int64)[keep]
     verts = np.asarray(mesh.vertices, dtype=np.float64)
-    fn = np.asarray(mesh.face_normals, dtype=np.float64)
     return {
         "a": verts[ev[:, 0]],
         "b": verts[ev[:, 1]],

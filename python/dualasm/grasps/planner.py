@@ -611,6 +611,11 @@ def _plan(part: Part, hand: Hand, s: GraspPlannerSettings, workers: int, done, t
                 )
             else:
                 why += f"; surface points: {_antipodal_summary(a_stats, s)}"
+        if e_stats.get("edge_points", 0):
+            why += (
+                f"; {e_stats['edge_points']} points on sharp edges: no closing line within "
+                f"the jaw inside an edge's normal cone widened by the friction cone"
+            )
         what = {
             GraspStatus.NO_FACET_PAIRS: "nothing for a parallel jaw to pinch",
         }.get(status)

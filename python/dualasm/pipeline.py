@@ -929,7 +929,7 @@ def verify(
     base, other = p.assembly.base, p.assembly.other
     all_poses = p.part_poses(robot)
     problems += _regrasp_problems(p, world, all_poses, tol_pos, tol_rot, robot)
-    rel = [np.linalg.inv(A) @ B for A, B in zip(all_poses[base], all_poses[other])]
+    rel = list(np.linalg.inv(np.asarray(all_poses[base])) @ np.asarray(all_poses[other]))
     on_table, mated = {(base, "table"), (other, "table")}, {(base, other)}
     allowed_in = {
         SegmentName.LIFT: on_table,
@@ -959,12 +959,13 @@ def verify(
     along = _colliding_pairs_along(p, scene, all_poses, 0, split)
     if mated_scene is not None:
         along += _colliding_pairs_along(p, mated_scene, all_poses, split, len(traj.times))
+    spans = _regrasp_holds(p)
     for i, pairs in enumerate(along):
         seg = traj.segment_at(i).name
         allowed = allowed_in.get(seg, set())
         pairs = [
             (a, b) for a, b in pairs if (a, b) not in allowed and (b, a) not in allowed
-            and not _hand_holds(p, a, b, traj, i, seg)
+            and not _hand_holds(p, a, b, traj, i, seg, spans)
         ]  # fmt: skip
         if pairs:
             bad += 1
@@ -1043,13 +1044,17 @@ def _colliding_pairs_along(
     traj = p.trajectory
     n = len(traj.times) if stop is None else stop
     holds = [(k, arm, p.grasps[arm]) for k, arm in enumerate(ARMS) if arm in p.grasps]
+    spans = _regrasp_holds(p)
+    T_tcp_part = {}  # per Grasp object: inverted once, not per sample
     held, free_key = [None] * first, [None] * first
     for i in range(first, n):
         h = _core.HeldParts()
         held_names = set()
-        for k, arm, g in _holds_at(p, i, holds):
+        for k, arm, g in _holds_at(spans, i, holds):
             if traj.attached[i, k] and g.part not in held_names:  # a handover: both hold it
-                h.hold(arm, g.part, np.linalg.inv(g.T_part_tcp))
+                if id(g) not in T_tcp_part:
+                    T_tcp_part[id(g)] = np.linalg.inv(g.T_part_tcp)
+                h.hold(arm, g.part, T_tcp_part[id(g)])
                 held_names.add(g.part)
         for k, arm in enumerate(ARMS):
             h.set_jaw_width(arm, float(traj.gripper_widths[i, k]))
@@ -1099,12 +1104,12 @@ _RELEASING = (SegmentName.RELEASE_INSERT, SegmentName.PLACE_RELEASE, SegmentName
               SegmentName.HANDOVER_RELEASE)  # fmt: skip
 
 
-def _hand_holds(p: Plan, a: str, b: str, traj, i: int, seg: SegmentName) -> bool:
+def _hand_holds(p: Plan, a: str, b: str, traj, i: int, seg: SegmentName, spans: list) -> bool:
     """A hand touching the part it holds at sample ``i`` (of segment ``seg``), or is letting
-    go of, is intended."""
+    go of, is intended (``spans``: :func:`_regrasp_holds`)."""
     releasing = seg in _RELEASING
     holds = [(k, arm, p.grasps[arm]) for k, arm in enumerate(ARMS) if arm in p.grasps]
-    for k, arm, g in _holds_at(p, i, holds):
+    for k, arm, g in _holds_at(spans, i, holds):
         if not (traj.attached[i, k] or releasing):
             continue
         if {a, b} == {f"{arm}_hand", g.part}:
@@ -1117,19 +1122,28 @@ _REGRASP_ON_TABLE = (SegmentName.REGRASP_CLOSE, SegmentName.REGRASP_LIFT,
                      SegmentName.REGRASP_PLACE_DOWN, SegmentName.REGRASP_RELEASE)  # fmt: skip
 
 
-def _holds_at(p: Plan, i: int, holds: list) -> list:
+def _holds_at(spans: list, i: int, holds: list) -> list:
     """(arm index, arm, Grasp) of what the hands may hold at sample ``i``: within a regrasp's
-    samples its hand with its grasp, else the direct ``holds``."""
-    for r in p.regrasps:
-        s, e = r["samples"]
+    samples (``spans``: :func:`_regrasp_holds`) its hand with its grasp, else the direct
+    ``holds``."""
+    for (s, e), out in spans:
         if s <= i <= e:
-            g = Grasp(r["arm"], r["part"], r["grasp"]["T_part_tcp"], r["grasp"]["width"])
-            out = [(ARMS.index(r["arm"]), r["arm"], g)]
-            if r.get("kind") == "handover":  # the receiving hand takes it on the way
-                b, gb = r["receiving_arm"], r["receiving_grasp"]
-                out.append((ARMS.index(b), b, Grasp(b, r["part"], gb["T_part_tcp"], gb["width"])))
             return out
     return holds
+
+
+def _regrasp_holds(p: Plan) -> list:
+    """((first, last) sample, holds) per regrasp of ``p``: built once per check, since a Grasp
+    validates its pose, which per sample cost more than the collision checks."""
+    spans = []
+    for r in p.regrasps:
+        g = Grasp(r["arm"], r["part"], r["grasp"]["T_part_tcp"], r["grasp"]["width"])
+        out = [(ARMS.index(r["arm"]), r["arm"], g)]
+        if r.get("kind") == "handover":  # the receiving hand takes it on the way
+            b, gb = r["receiving_arm"], r["receiving_grasp"]
+            out.append((ARMS.index(b), b, Grasp(b, r["part"], gb["T_part_tcp"], gb["width"])))
+        spans.append((tuple(r["samples"]), out))
+    return spans
 
 
 def _regrasp_problems(p: Plan, world, all_poses: dict, tol_pos, tol_rot, robot=None) -> list[str]:

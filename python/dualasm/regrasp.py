@@ -134,8 +134,10 @@ class Transfer:
 
 
 # ----------------------------------------------------------------------------- options
-def place_options(world, part: str, other: str) -> list[RegraspOption]:
-    """The put-down options of ``part``, in the order they are tried:
+def place_options(world, part: str, other: str, origin=None) -> list[RegraspOption]:
+    """The put-down options of ``part``, in the order they are tried (``origin``: the
+    (x, y) m the spots are offset from, default the part's centre of mass where it lies; a
+    second regrasp passes the first's, so its put-down spots are the first one's):
 
     - each stable placement but the one it lies in, most probable first, at the first of
       :data:`SPOT_OFFSETS` from where it lies whose pose is on the table and clear of
@@ -149,6 +151,7 @@ def place_options(world, part: str, other: str) -> list[RegraspOption]:
     T_from = np.asarray(world.T_world_part[part], float)
     down_now = T_from[:3, :3].T @ np.array([0.0, 0.0, -1.0])  # the table's normal, part frame
     com = T_from[:3, :3] @ world.parts[part].center_mass + T_from[:3, 3]
+    at = com[:2] if origin is None else np.asarray(origin, float)  # the spots' origin
     out, same = [], None
     for p in stable_placements(
         world.meshes[part], center_mass=world.parts[part].center_mass, limit=PLACEMENT_LIMIT
@@ -158,14 +161,14 @@ def place_options(world, part: str, other: str) -> list[RegraspOption]:
             same = same or p  # the placement it lies in (up to a turn about the vertical)
             continue
         for dx, dy in SPOT_OFFSETS:
-            xy = (float(com[0] + dx), float(com[1] + dy))
+            xy = (float(at[0] + dx), float(at[1] + dy))
             T = p.at(xy[0], xy[1], world.table.height)
             if _free(world, part, T):
                 out.append(RegraspOption("place", part, p.index, p.probability, xy, T, T_from))
                 break
     if same is not None:
         for dx, y in MIDDLE_SPOTS:
-            xy = (float(com[0] + dx), float(y))
+            xy = (float(at[0] + dx), float(y))
             if np.hypot(xy[0] - com[0], xy[1] - com[1]) < 0.02:
                 continue  # where it lies already
             T = T_from.copy()
@@ -587,6 +590,197 @@ def plan_place_regrasp(
     return direct
 
 
+# ----------------------------------------------------------------------------- two regrasps
+def plan_place_twice(
+    task, world, grasp_sets, direct: Plan, progress, max_motion_attempts, termination
+) -> Plan:
+    """Two place-and-regrasps of one part in a row (``max_regrasps >= 2``; :func:`plan_regrasp`
+    calls it only once no one-regrasp plan exists): the part turned into placement I, then
+    from there into placement F, and the direct pipeline run with it in F. The classic case:
+    a part whose needed face is on the table is turned over by two 90-degree turns (a
+    180-degree turn in one put-down has no grasp clear of the table at both ends).
+
+    Sequences are tried part by part (the blamed part first), first put-downs in
+    :func:`place_options` order, second ones from there (:func:`place_options` with its spots
+    about the first put-down's origin, so the final poses are the one-regrasp options' own)
+    skipping those that put the part back in the placement it lay in; per sequence the cheap
+    checks first (transfer grasps of both put-downs: hand-only checks and IK), then the
+    direct pipeline in F (once per final pose), then the two transfer motions (the first's
+    planned once per first put-down) and verify. Returns the first plan that verifies (two
+    :attr:`Plan.regrasps` entries), else ``direct`` with a funnel stage ``regrasp place,
+    place`` and message saying which sequences were tried and why each failed."""
+    t0 = time.perf_counter()
+    a = task.assembly
+    progress.start("regrasp", "no plan with one regrasp; trying two place-and-regrasps")
+    settings = _settings(task)
+    tried: list[tuple[str, str]] = []
+    n_seq, stopped = 0, None
+    finals: dict[tuple, tuple[str, Plan | None]] = {}  # final pose -> (why, direct plan)
+    first, _ = _blamed(task, direct)
+    order = sorted([(a.base, a.other), (a.other, a.base)], key=lambda po: po[0] != first)
+    for part, other in order:
+        if part in world.fixtured or stopped is not None:
+            continue
+        T0 = np.asarray(world.T_world_part[part], float)
+        com0 = T0[:3, :3] @ world.parts[part].center_mass + T0[:3, 3]
+        down0 = T0[:3, :3].T @ np.array([0.0, 0.0, -1.0])
+        for o1 in sorted(place_options(world, part, other), key=lambda o: not o.turned):
+            if termination.should_stop():
+                stopped = termination.reason
+                break
+            arms = arms_nearest(world, o1.T_world_part_from)
+            g1s, dropped = transfer_grasps(world, grasp_sets[part], o1, other, arms=arms)
+            if not g1s:
+                tried.append((f"{o1.name}, then any", _no_grasp(dropped)))
+                n_seq += 1
+                continue
+            w1 = _moved(world, part, o1.T_world_part)
+            seconds = [o for o in place_options(w1, part, other, origin=com0[:2])
+                       if float(_down(o.T_world_part) @ down0) < math.cos(1e-3)]  # fmt: skip
+            seconds.sort(key=lambda o: not o.turned)
+            n_seq += len(seconds)
+            tr1: Transfer | None = None  # the first put-down's motion, planned once
+            for o2 in seconds:
+                if termination.should_stop():
+                    stopped = termination.reason
+                    break
+                name = f"{o1.name}, then {o2.name.removeprefix('place ' + part + ' ')}"
+                arms = arms_nearest(w1, o2.T_world_part_from)
+                g2s, dropped = transfer_grasps(w1, grasp_sets[part], o2, other, arms=arms)
+                if not g2s:
+                    tried.append((name, "second put-down: " + _no_grasp(dropped)))
+                    continue
+                key = (o2.placement, round(o2.xy[0], 4), round(o2.xy[1], 4))
+                if key not in finals:
+                    finals[key] = _direct_at(task, world, grasp_sets, direct, part,
+                                             o2.T_world_part, progress, max_motion_attempts,
+                                             termination)  # fmt: skip
+                why, plan = finals[key]
+                if plan is None:
+                    tried.append((name, why))
+                    continue
+                if tr1 is None or tr1.status != Status.success:
+                    tr1 = _first_transfer(world, w1, o1, g1s, settings, termination)
+                if tr1.status != Status.success:
+                    tried.append((name, f"first put-down: no transfer motion ({tr1.message})"))
+                    break  # the same for every second put-down
+                whole, why = _two_transfers(world, w1, plan, o1, tr1, o2, g2s, settings,
+                                            termination)  # fmt: skip
+                if whole is None:
+                    tried.append((name, why))
+                    continue
+                whole.regrasps[0]["options"] = whole.regrasps[1]["options"] = n_seq
+                _funnel(task, whole, direct, tried, n_seq, ok=True, kind="place, place")
+                whole.timings = dict(whole.timings)
+                whole.timings["regrasp"] = progress.done(
+                    "regrasp", f"planned with {name} ({len(tried)} other sequence(s) failed)"
+                )
+                return whole
+    _funnel(task, direct, direct, tried, n_seq, ok=False, kind="place, place")
+    if stopped is not None:
+        direct.status = getattr(Status, stopped.label)
+    detail = "; ".join(f"{o}: {w}" for o, w in tried) or "no sequence of two put-downs"
+    direct.message = f"{direct.message}; two place-and-regrasps: {detail}"
+    direct.timings["regrasp place, place"] = progress.done(
+        "regrasp", f"none of {len(tried)} sequence(s) planned", seconds=time.perf_counter() - t0
+    )
+    return direct
+
+
+def _settings(task) -> TransferSettings:
+    """The transfer prefix's motion settings from the task's planner."""
+    return TransferSettings(
+        planner=task.planner.name,
+        seed=task.seed,
+        range=task.planner.range,
+        goal_bias=task.planner.goal_bias,
+        shortcut_attempts=task.planner.shortcut_attempts,
+        segment_time_budget=task.planner.time_budget,
+    )
+
+
+def _down(T_world_part: np.ndarray) -> np.ndarray:
+    """The table's normal into the table (world -z) in the part's frame."""
+    return np.asarray(T_world_part, float)[:3, :3].T @ np.array([0.0, 0.0, -1.0])
+
+
+def _moved(world, part: str, T_world_part: np.ndarray):
+    """``world`` with ``part`` at ``T_world_part``."""
+    return dataclasses.replace(world, T_world_part={**world.T_world_part, part: T_world_part})
+
+
+def _no_grasp(dropped: dict) -> str:
+    return ("no grasp picks it where it lies and puts it down there ("
+            + ", ".join(f"{v} {k}" for k, v in dropped.items()) + ")")  # fmt: skip
+
+
+def _direct_at(task, world, grasp_sets, direct, part, T_world_part, progress,
+               max_motion_attempts, termination) -> tuple[str, Plan | None]:  # fmt: skip
+    """The direct pipeline (search, motion) with ``part`` at ``T_world_part``: ("", plan)
+    if it planned, else (why, None)."""
+    from . import pipeline
+
+    moved = _moved(world, part, T_world_part)
+    plan = pipeline._base_plan(
+        task, moved, direct.funnel[: _grasp_stages(task, direct)], direct.timings
+    )
+    plan.hand = direct.hand
+    try:
+        pipeline._plan_placed(
+            task, moved, grasp_sets, plan, progress, max_motion_attempts, termination
+        )
+    except InputError as e:  # this final pose's failure, not the task's (see _try_option)
+        return f"error in the direct pipeline: {e}", None
+    if not plan.ok:
+        return f"{plan.status.label}: {plan.message}", None
+    return "", plan
+
+
+def _first_transfer(world, moved, option, grasps, settings, termination) -> Transfer:
+    """The transfer prefix of ``option`` with the first of ``grasps`` whose motion plans
+    (else the failure, its message naming each grasp's failed segment)."""
+    failures = []
+    for g in grasps:
+        tr = plan_transfer(world, moved, option, g, settings, termination)
+        if tr.status == Status.success:
+            return tr
+        failures.append(f"{g.arm} grasp {g.index}: '{tr.failed_segment}' {tr.status.label}")
+        if tr.status in (Status.timeout, Status.cancelled) and termination.should_stop():
+            break
+    return Transfer(Status.infeasible, message="; ".join(failures))
+
+
+def _two_transfers(world, w1, plan, o1, tr1, o2, grasps, settings, termination):
+    """(the verified plan: ``tr1``'s prefix, the second put-down's, the direct ``plan``;
+    None if none of ``grasps`` gives one, why)."""
+    from . import pipeline
+
+    w2 = _moved(w1, o2.part, o2.T_world_part)
+    failures = []
+    for g in grasps:
+        tr2 = plan_transfer(w1, w2, o2, g, settings, termination)
+        if tr2.status != Status.success:
+            failures.append(f"{g.arm} grasp {g.index}: '{tr2.failed_segment}' {tr2.status.label}")
+            if tr2.status in (Status.timeout, Status.cancelled) and termination.should_stop():
+                break
+            continue
+        prefix = prepend(tr1.trajectory, tr2.trajectory)
+        whole = dataclasses.replace(plan, trajectory=prepend(prefix, plan.trajectory))
+        whole.parts = {n: dataclasses.replace(p) for n, p in plan.parts.items()}
+        whole.parts[o1.part].T_world_part = np.asarray(o1.T_world_part_from, float)
+        whole.world = world
+        second = record(o2, tr2, 0)
+        off = len(tr1.trajectory.times) - 1  # the prefixes share their boundary sample
+        second["samples"] = [off, off + second["samples"][1]]
+        whole.regrasps = [record(o1, tr1, 0), second]
+        problems = pipeline.verify(whole, world.robot, hand=world.hand, world=world)
+        if problems:
+            failures.append(f"{g.arm} grasp {g.index}: verify: {problems[0]}")
+            continue
+        return whole, ""
+    return None, "second put-down: no transfer motion (" + "; ".join(failures) + ")"
+
+
 def _blamed(task, direct: Plan) -> tuple[str | None, bool]:
     """(the part whose arm's search stage let none through first, whether that stage is
     one at the table: the part is out of that arm's reach or blocked where it lies). With
@@ -693,16 +887,20 @@ def _grasp_stages(task, p: Plan) -> int:
     return n
 
 
-def _funnel(plan_task, plan: Plan, direct: Plan, tried, n_options: int, ok: bool) -> None:
-    """The regrasp stage of the funnel: options tried, how many planned, why the others
-    failed; on success the direct plan's failure leads it."""
+def _funnel(plan_task, plan: Plan, direct: Plan, tried, n_options: int, ok: bool,
+            kind: str = "place") -> None:  # fmt: skip
+    """The regrasp stage of the funnel (``regrasp KIND``): options tried, how many planned,
+    why the others failed; on success the direct plan's failure leads it."""
     reasons: dict[str, int] = {}
     for name, why in tried:
         key = f"{name}: {why}"
         key = key if len(key) <= 200 else key[:197] + "..."
         reasons[key] = reasons.get(key, 0) + 1
     stage = FunnelStage(
-        f"regrasp place ({len(tried) + ok} of {n_options} options tried)", int(ok), reasons
+        f"regrasp {kind} ({len(tried) + ok} of {n_options} "
+        f"{'sequences' if ',' in kind else 'options'} tried)",
+        int(ok),
+        reasons,
     )
     if ok:
         at = _grasp_stages(plan_task, plan)
@@ -722,7 +920,15 @@ def _plan_handover(*args) -> Plan:
     return plan_handover_regrasp(*args)
 
 
-PLANNERS = {"place": plan_place_regrasp, "handover": _plan_handover}
+#: Two-regrasp sequences (``max_regrasps >= 2``) -> the kinds they need in ``allow``; each
+#: has its planner in :data:`PLANNERS` too, tried only when no one-regrasp kind planned.
+SEQUENCES = {"place, place": ("place", "place")}
+
+PLANNERS = {
+    "place": plan_place_regrasp,
+    "handover": _plan_handover,
+    "place, place": plan_place_twice,
+}
 
 
 def plan_regrasp(task, world, grasp_sets, direct: Plan, progress, max_motion_attempts,
@@ -734,14 +940,25 @@ def plan_regrasp(task, world, grasp_sets, direct: Plan, progress, max_motion_att
     trajectory (ties: ``allow`` order). Returns it, with :attr:`Plan.regrasp_options` (each
     kind's outcome and trajectory duration) and a ``regrasp choice`` funnel stage; else the
     infeasible plan with every kind's funnel stage. When the plan's termination fires, the
-    kinds not yet planned are skipped and the best of those that planned is returned."""
+    kinds not yet planned are skipped and the best of those that planned is returned.
+
+    Breadth-first by the number of regrasps: with ``max_regrasps >= 2`` the two-regrasp
+    sequences of :data:`SEQUENCES` whose kinds are allowed (``"place, place"``:
+    :func:`plan_place_twice`) are planned only when no one-regrasp kind planned, so a
+    one-regrasp plan is always taken before any two-regrasp one."""
     t0 = time.perf_counter()
     message = direct.message  # the direct plan's own failure (the planners extend it)
     planned: list[tuple[str, Plan]] = []
     outcomes: list[dict] = []
     stages: dict[str, FunnelStage] = {}  # each kind's own funnel stage
     seconds: dict[str, float] = {}
-    for kind in task.regrasp.allow:
+    levels = [list(task.regrasp.allow)]  # breadth-first: every one-regrasp kind first
+    if task.regrasp.max_regrasps >= 2:
+        levels.append([k for k, kinds in SEQUENCES.items()
+                       if all(x in task.regrasp.allow for x in kinds)])  # fmt: skip
+    for kind in (k for level in levels for k in level):
+        if planned and kind in SEQUENCES:
+            break  # a one-regrasp plan exists: two are never planned
         planner = PLANNERS.get(kind)
         if planner is None:
             why = f"regrasp kind {kind!r} is not planned by this version of dualasm"

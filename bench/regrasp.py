@@ -12,6 +12,12 @@ grasp DB filled by a first run): median of --repeats runs of
   and without:
   ``dualasm.plan`` time of each and their ratio (target: within 10 %), the runs alternating.
 
+- two place-and-regrasps in a row (``max_regrasps = 2``): bracket_block_regrasp with the
+  one-regrasp place planner switched off (so that the search goes on to two: turned onto a side
+  face, then moved to the table's middle), the same task with ``max_regrasps`` 2 against 1 (a
+  one-regrasp plan exists: the two-regrasp search is never reached), and the flat_block layout
+  that stays infeasible with two (the time to try every sequence);
+
 Targets (issue 16): regrasp search <= 5 s warm on one core; direct tasks no slower (<= 1.10x).
 Usage: python bench/regrasp.py [--repeats 3] [--quick] (--quick: 1 cold run of
 peg_hole_regrasp and flat_block_handover, the direct peg_hole)
@@ -109,6 +115,59 @@ def regrasp_runs(name, path, robot, db, repeats: int, warm: bool, allow=None) ->
         print(f"  options (trajectory)     {shown}; planning (last run) {kinds}")
 
 
+def flat_block_two_infeasible(path) -> dict:
+    """flat_block bore up at (0.40, -0.18), the peg standing at (0.40, 0.0): infeasible with
+    one and with two place-and-regrasps (tests/python/test_regrasp_twice.py)."""
+    from dualasm.task import load_task
+
+    raw = json.loads(json.dumps(load_task(path).raw))
+    del raw["parts"]["block"]["placement"]
+    raw["parts"]["block"]["pose"] = {"xyz": [0.40, -0.18, -0.19], "quat_xyzw": [0, 0, 0, 1]}
+    raw["parts"]["peg"]["pose"]["xyz"] = [0.40, 0.0, -0.19]
+    raw["cycle"] = {"place_xy": [0.30, -0.20]}
+    raw["regrasp"] = {"allow": ["place"], "max_regrasps": 2}
+    return raw
+
+
+def two_regrasp_runs(tasks, robot, db, repeats: int, warm: bool) -> None:
+    """Print the median times of the two-regrasp cases (see the module doc)."""
+    from dualasm import regrasp
+    from dualasm.task import load_task, task_from_dict
+    from dualasm.world import World
+
+    med = statistics.median
+    path = tasks["bracket_block_regrasp"]
+    raw = json.loads(json.dumps(load_task(path).raw))
+    cases = {}
+    for mr in (1, 2):
+        raw["regrasp"] = {"allow": ["place"], "max_regrasps": mr}
+        cases[f"bracket_block_regrasp max_regrasps={mr}"] = (task_from_dict(raw, path), False)
+    cases["bracket_block_regrasp, one-regrasp planner off"] = (task_from_dict(raw, path), True)
+    flat = tasks["flat_block"]
+    cases["flat_block bore up, peg at y = 0"] = (
+        task_from_dict(flat_block_two_infeasible(flat), flat), False)  # fmt: skip
+    place = regrasp.PLANNERS["place"]
+    for name, (task, off) in cases.items():
+        world = World.from_task(task, robot=robot)
+        if off:
+            regrasp.PLANNERS["place"] = lambda task, world, gs, direct, *a: direct
+        try:
+            if warm:
+                run(task, world, db)
+            walls, stage, p = [], [], None
+            for _ in range(repeats):
+                p, wall, _ = run(task, world, db)
+                walls.append(wall)
+                stage.append(p.timings.get("regrasp place, place", float("nan")))
+        finally:
+            regrasp.PLANNERS["place"] = place
+        seq = next((s.stage for s in p.funnel if s.stage.startswith("regrasp place, place")), "-")
+        print(f"{name}: {p.status.label}, {len(p.regrasps)} regrasp(s), trajectory "
+              f"{p.trajectory.duration if p.trajectory else 0:.2f} s; whole plan "
+              f"{med(walls):.2f} s median ({min(walls):.2f}..{max(walls):.2f}), two-regrasp "
+              f"search {med(stage):.2f} s; {seq}")  # fmt: skip
+
+
 def main(argv=None) -> int:
     from dualasm import Robot
     from dualasm.grasps import GraspDB
@@ -118,6 +177,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--quick", action="store_true", help="1 cold run, peg_hole only")
+    ap.add_argument("--two", action="store_true",
+                    help="only the regrasp tasks and the two-regrasp cases")  # fmt: skip
     args = ap.parse_args(argv)
     repeats = 1 if args.quick else max(1, args.repeats)
     tasks = bundled_tasks()
@@ -126,6 +187,11 @@ def main(argv=None) -> int:
         names = ["peg_hole_regrasp", "flat_block_handover"] if args.quick else list(REGRASP_TASKS)
         for name in names:
             regrasp_runs(name, tasks[name], robot, db, repeats, warm=not args.quick)
+        if not args.quick:
+            print("two place-and-regrasps (max_regrasps = 2):")
+            two_regrasp_runs(tasks, robot, db, repeats, warm=True)
+        if args.two:
+            return 0
         # The choice among kinds (issue 16 item 3): both plan, the shorter is taken.
         regrasp_runs("flat_block_handover", tasks["flat_block_handover"], robot, db, repeats,
                      warm=not args.quick, allow=("handover", "place"))  # fmt: skip

@@ -93,10 +93,14 @@ class RegraspOption:
     T_world_part: np.ndarray
     T_world_part_from: np.ndarray
     turned: bool = True
+    #: turned by the least rotation from where it lies (tipped over about a horizontal
+    #: axis), not at the placement's own heading about the vertical
+    tipped: bool = False
 
     @property
     def name(self) -> str:
         how = "turned to placement" if self.turned else "moved in placement"
+        how = "tipped over to placement" if self.tipped else how
         return (
             f"{self.kind} {self.part} {how} {self.placement} (p = {self.probability:.2f}) "
             f"at [{self.xy[0]:.3f}, {self.xy[1]:.3f}] m"
@@ -144,7 +148,12 @@ def place_options(world, part: str, other: str, origin=None) -> list[RegraspOpti
       ``other`` (:meth:`World.check_placement`): the part turned over;
     - then the placement it lies in, as it lies, moved to the first free spot of
       :data:`MIDDLE_SPOTS` (x as it lies, y on the robot's middle): within both arms' reach,
-      so that the other arm can take it (a hand-over through the table).
+      so that the other arm can take it (a hand-over through the table);
+    - then each turned placement again, *tipped over*: turned about the vertical through its
+      centre of mass so that it is reached by the least rotation from where it lies (a hand
+      turning the part about its closing axis puts it down so; the placement's own heading
+      may need a grasp no hand has at both ends). Last, so that a task that plans with the
+      options before plans as it did.
     """
     from .placement import stable_placements
 
@@ -152,7 +161,7 @@ def place_options(world, part: str, other: str, origin=None) -> list[RegraspOpti
     down_now = T_from[:3, :3].T @ np.array([0.0, 0.0, -1.0])  # the table's normal, part frame
     com = T_from[:3, :3] @ world.parts[part].center_mass + T_from[:3, 3]
     at = com[:2] if origin is None else np.asarray(origin, float)  # the spots' origin
-    out, same = [], None
+    out, same, tipped = [], None, []
     for p in stable_placements(
         world.meshes[part], center_mass=world.parts[part].center_mass, limit=PLACEMENT_LIMIT
     ):
@@ -165,6 +174,14 @@ def place_options(world, part: str, other: str, origin=None) -> list[RegraspOpti
             T = p.at(xy[0], xy[1], world.table.height)
             if _free(world, part, T):
                 out.append(RegraspOption("place", part, p.index, p.probability, xy, T, T_from))
+                break
+        for dx, dy in SPOT_OFFSETS:
+            xy = (float(at[0] + dx), float(at[1] + dy))
+            T = _tipped(p.at(xy[0], xy[1], world.table.height), T_from, world.parts[part])
+            if T is not None and _free(world, part, T):
+                tipped.append(
+                    RegraspOption("place", part, p.index, p.probability, xy, T, T_from, tipped=True)
+                )
                 break
     if same is not None:
         for dx, y in MIDDLE_SPOTS:
@@ -180,7 +197,33 @@ def place_options(world, part: str, other: str, origin=None) -> list[RegraspOpti
                     )
                 )
                 break
-    return out
+    return out + tipped
+
+
+def _tipped(T_place: np.ndarray, T_from: np.ndarray, part) -> np.ndarray | None:
+    """``T_place`` (4, 4, a stable placement with its centre of mass above a spot) turned
+    about the vertical through its centre of mass so that it is reached from ``T_from`` by
+    the least rotation (a tip over a horizontal axis: the put-down a hand turning the part
+    about its closing axis makes); None when that is the placement's own heading already or
+    the turn is a flip (180 degrees: no least rotation)."""
+    down_world = T_from[:3, :3] @ _down(T_place)  # where the new bottom points as it lies
+    z = np.array([0.0, 0.0, -1.0])
+    axis = np.cross(down_world, z)
+    s, c = float(np.linalg.norm(axis)), float(down_world @ z)
+    if s < 1e-6:
+        return None
+    k = axis / s
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    R = np.eye(3) + s * K + (1 - c) * K @ K  # Rodrigues: down_world onto -z
+    R_new = R @ T_from[:3, :3]
+    yaw = R_new @ T_place[:3, :3].T  # a turn about the vertical (both put the bottom down)
+    if abs(math.atan2(yaw[1, 0], yaw[0, 0])) < 1e-3:
+        return None
+    com = T_place[:3, :3] @ part.center_mass + T_place[:3, 3]
+    T = np.eye(4)
+    T[:3, :3] = R_new
+    T[:3, 3] = com + yaw @ (T_place[:3, 3] - com)
+    return T
 
 
 def _free(world, part: str, T_world_part: np.ndarray) -> bool:

@@ -17,6 +17,7 @@ import pytest
 from dualasm import Robot, regrasp
 from dualasm.grasps import GraspDB
 from dualasm.pipeline import plan, verify
+from dualasm.placement import stable_placements
 from dualasm.plan import Plan, Status
 from dualasm.task import bundled_tasks, load_task, task_from_dict
 from dualasm.world import World
@@ -187,3 +188,39 @@ def test_infeasible_with_two_regrasps_is_a_result_with_the_sequences_funnel(robo
     assert two.count == 0 and two.reasons
     assert all(", then " in k for k in two.reasons)  # each names both put-downs
     assert "two place-and-regrasps:" in p.message
+
+
+def test_tipped_over_options_rest_in_their_placement_by_the_least_rotation(robot):
+    """The "tipped over" put-downs (regrasp.place_options): the placement's resting face
+    down, lowest point (trimesh) on the table top, centre of mass above the option's spot,
+    and the turn from where the part lies a rotation about a horizontal axis by the angle
+    between the old and the new bottom (the least rotation that puts that face down)."""
+    task = load_task(PATH)
+    world = World.from_task(task, robot=robot)
+    T_from = world.T_world_part["block"]
+    options = regrasp.place_options(world, "block", "bracket")
+    tipped = [o for o in options if o.tipped]
+    assert tipped and options[-len(tipped) :] == tipped  # last, after the others
+    mesh = trimesh.load(task.parts["block"].mesh, force="mesh")
+    cm = mesh.center_mass
+    places = {p.index: p for p in stable_placements(world.meshes["block"], center_mass=cm,
+                                                    limit=regrasp.PLACEMENT_LIMIT)}  # fmt: skip
+    by_index = {o.placement: o for o in options if o.turned and not o.tipped}
+    for o in tipped:
+        T = o.T_world_part
+        low = float(trimesh.transform_points(mesh.vertices, T)[:, 2].min())
+        assert low == pytest.approx(world.table.height, abs=1e-6)
+        # The centre of mass where the placement's own heading at the spot has it (the tip
+        # turns about the vertical through it).
+        Tp = places[o.placement].at(o.xy[0], o.xy[1], world.table.height)
+        assert np.allclose(T[:3, :3] @ cm + T[:3, 3], Tp[:3, :3] @ cm + Tp[:3, 3], atol=1e-9)
+        if o.placement in by_index:  # the same face down as the placement's own heading
+            Tp = by_index[o.placement].T_world_part
+            assert np.allclose(T[:3, :3].T @ [0, 0, -1], Tp[:3, :3].T @ [0, 0, -1], atol=1e-9)
+        R = T[:3, :3] @ T_from[:3, :3].T
+        angle = np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1))
+        axis = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+        assert abs(axis[2]) < 1e-9 * max(1.0, np.linalg.norm(axis))  # about a horizontal axis
+        d_from = T_from[:3, :3].T @ [0, 0, -1]
+        d_new = T[:3, :3].T @ [0, 0, -1]
+        assert angle == pytest.approx(np.arccos(np.clip(d_from @ d_new, -1, 1)), abs=1e-9)

@@ -561,12 +561,15 @@ def record(option: RegraspOption, transfer: Transfer, n_options: int) -> dict:
 
 # ----------------------------------------------------------------------------- the search
 def plan_place_regrasp(
-    task, world, grasp_sets, direct: Plan, progress, max_motion_attempts, termination
-) -> Plan:
+    task, world, grasp_sets, direct: Plan, progress, max_motion_attempts, termination,
+    finals=None,
+) -> Plan:  # fmt: skip
     """After ``direct`` came out infeasible: try place-and-regrasp of each part (the base
     part first), each placement option in turn (see the module doc). Returns the first plan
     that succeeds and verifies, else ``direct`` with a funnel stage and message saying which
-    options were tried and why each failed. Never raises for an infeasible option."""
+    options were tried and why each failed. Never raises for an infeasible option.
+    ``finals``: a dict the direct pipeline's results per final pose are kept in (shared with
+    :func:`plan_place_twice` by :func:`plan_regrasp`)."""
     t0 = time.perf_counter()
     a = task.assembly
     progress.start(
@@ -608,6 +611,7 @@ def plan_place_regrasp(
                 progress,
                 max_motion_attempts,
                 termination,
+                finals,
             )
             if plan is not None:
                 plan.regrasps = [record(option, transfer, n_options)]
@@ -635,8 +639,9 @@ def plan_place_regrasp(
 
 # ----------------------------------------------------------------------------- two regrasps
 def plan_place_twice(
-    task, world, grasp_sets, direct: Plan, progress, max_motion_attempts, termination
-) -> Plan:
+    task, world, grasp_sets, direct: Plan, progress, max_motion_attempts, termination,
+    finals=None,
+) -> Plan:  # fmt: skip
     """Two place-and-regrasps of one part in a row (``max_regrasps >= 2``; :func:`plan_regrasp`
     calls it only once no one-regrasp plan exists): the part turned into placement I, then
     from there into placement F, and the direct pipeline run with it in F. The classic case:
@@ -658,7 +663,7 @@ def plan_place_twice(
     settings = _settings(task)
     tried: list[tuple[str, str]] = []
     n_seq, stopped = 0, None
-    finals: dict[tuple, tuple[str, Plan | None]] = {}  # final pose -> (why, direct plan)
+    finals = {} if finals is None else finals  # final pose -> (why, direct plan)
     first, _ = _blamed(task, direct)
     order = sorted([(a.base, a.other), (a.other, a.base)], key=lambda po: po[0] != first)
     for part, other in order:
@@ -693,12 +698,9 @@ def plan_place_twice(
                 if not g2s:
                     tried.append((name, "second put-down: " + _no_grasp(dropped)))
                     continue
-                key = (o2.placement, round(o2.xy[0], 4), round(o2.xy[1], 4))
-                if key not in finals:
-                    finals[key] = _direct_at(task, world, grasp_sets, direct, part,
-                                             o2.T_world_part, progress, max_motion_attempts,
-                                             termination)  # fmt: skip
-                why, plan = finals[key]
+                why, plan = _direct_at(task, world, grasp_sets, direct, part, o2.T_world_part,
+                                       progress, max_motion_attempts, termination,
+                                       finals)  # fmt: skip
                 if plan is None:
                     tried.append((name, why))
                     continue
@@ -758,9 +760,25 @@ def _no_grasp(dropped: dict) -> str:
 
 
 def _direct_at(task, world, grasp_sets, direct, part, T_world_part, progress,
-               max_motion_attempts, termination) -> tuple[str, Plan | None]:  # fmt: skip
+               max_motion_attempts, termination,
+               finals=None) -> tuple[str, Plan | None]:  # fmt: skip
     """The direct pipeline (search, motion) with ``part`` at ``T_world_part``: ("", plan)
-    if it planned, else (why, None)."""
+    if it planned, else (why, None). ``finals``: a dict keeping each final pose's planned or
+    infeasible result (not one stopped by the termination), so that a final pose reached by
+    several sequences, or by one regrasp and by two, is planned once."""
+    key = (part, tuple(np.round(np.asarray(T_world_part, float), 6).ravel()))
+    if finals is not None and key in finals:
+        return finals[key]
+    why, plan = _plan_direct_at(task, world, grasp_sets, direct, part, T_world_part, progress,
+                                max_motion_attempts, termination)  # fmt: skip
+    if finals is not None and not why.startswith(("timeout", "cancelled")):
+        finals[key] = (why, plan)
+    return why, plan
+
+
+def _plan_direct_at(task, world, grasp_sets, direct, part, T_world_part, progress,
+                    max_motion_attempts, termination) -> tuple[str, Plan | None]:  # fmt: skip
+    """:func:`_direct_at` without the cache."""
     from . import pipeline
 
     moved = _moved(world, part, T_world_part)
@@ -772,7 +790,10 @@ def _direct_at(task, world, grasp_sets, direct, part, T_world_part, progress,
         pipeline._plan_placed(
             task, moved, grasp_sets, plan, progress, max_motion_attempts, termination
         )
-    except InputError as e:  # this final pose's failure, not the task's (see _try_option)
+    except InputError as e:
+        # A stage refusing what it was handed for this pose (seen: the motion's timing of a
+        # degenerate path, "dt gives over 1e7 samples") ends this option, not the plan: the
+        # task itself was valid, and the next option may plan.
         return f"error in the direct pipeline: {e}", None
     if not plan.ok:
         return f"{plan.status.label}: {plan.message}", None
@@ -851,9 +872,11 @@ def _try_option(
     progress,
     max_motion_attempts,
     termination,
+    finals=None,
 ):
     """(why it failed, None, None) or ("", the verified plan with its prefix, the
-    :class:`Transfer`)."""
+    :class:`Transfer`). ``finals``: the direct pipeline's results per final pose (see
+    :func:`_direct_at`)."""
     from . import pipeline
 
     moved = dataclasses.replace(
@@ -875,23 +898,9 @@ def _try_option(
         )
         progress.done("option", why)
         return why, None, None
-    plan = pipeline._base_plan(
-        task, moved, direct.funnel[: _grasp_stages(task, direct)], direct.timings
-    )
-    plan.hand = direct.hand
-    try:
-        pipeline._plan_placed(
-            task, moved, grasp_sets, plan, progress, max_motion_attempts, termination
-        )
-    except InputError as e:
-        # A stage refusing what it was handed for this option (seen: the motion's timing of
-        # a degenerate path, "dt gives over 1e7 samples") ends this option, not the plan:
-        # the task itself was valid, and the next option may plan.
-        why = f"error in the direct pipeline: {e}"
-        progress.done("option", why)
-        return why, None, None
-    if not plan.ok:
-        why = f"{plan.status.label}: {plan.message}"
+    why, plan = _direct_at(task, world, grasp_sets, direct, option.part, option.T_world_part,
+                           progress, max_motion_attempts, termination, finals)  # fmt: skip
+    if plan is None:
         progress.done("option", why)
         return why, None, None
     failures = []
@@ -995,6 +1004,7 @@ def plan_regrasp(task, world, grasp_sets, direct: Plan, progress, max_motion_att
     outcomes: list[dict] = []
     stages: dict[str, FunnelStage] = {}  # each kind's own funnel stage
     seconds: dict[str, float] = {}
+    finals: dict = {}  # final pose -> the direct pipeline's result there (the place planners)
     levels = [list(task.regrasp.allow)]  # breadth-first: every one-regrasp kind first
     if task.regrasp.max_regrasps >= 2:
         levels.append([k for k, kinds in SEQUENCES.items()
@@ -1015,8 +1025,10 @@ def plan_regrasp(task, world, grasp_sets, direct: Plan, progress, max_motion_att
             continue
         t = time.perf_counter()
         n = len(direct.funnel)
+        # The place planners share the direct pipeline's results per final pose.
+        shared = {"finals": finals} if planner in (plan_place_regrasp, plan_place_twice) else {}
         result = planner(task, world, grasp_sets, direct, progress, max_motion_attempts,
-                         termination)  # fmt: skip
+                         termination, **shared)  # fmt: skip
         seconds[kind] = time.perf_counter() - t
         if result.ok:
             planned.append((kind, result))

@@ -178,7 +178,19 @@ def test_infeasible_with_two_regrasps_is_a_result_with_the_sequences_funnel(robo
     one = plan_raw(flat_block_bore_up({"allow": ["place"]}), path, robot, db)
     assert one.status is Status.infeasible
     assert not any(s.stage.startswith("regrasp place, place") for s in one.funnel)
-    p = plan_raw(flat_block_bore_up({"allow": ["place"], "max_regrasps": 2}), path, robot, db)
+    planned = []  # the final poses the direct pipeline ran at, both levels
+    real = regrasp._plan_direct_at
+
+    def recording(task, world, gs, direct, part, T, *a):
+        planned.append((part, tuple(np.round(T, 6).ravel())))
+        return real(task, world, gs, direct, part, T, *a)
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(regrasp, "_plan_direct_at", recording)
+        p = plan_raw(flat_block_bore_up({"allow": ["place"], "max_regrasps": 2}), path, robot, db)
+    # Each final pose planned once, though sequences share them with each other and with the
+    # one-regrasp options (e.g. moved to the middle, then turned where it lay).
+    assert len(planned) >= 3 and len(planned) == len(set(planned))
     assert p.status is Status.infeasible and p.regrasps == []
     stages = [s.stage for s in p.funnel]
     i = next(k for k, s in enumerate(stages) if s.startswith("regrasp place ("))

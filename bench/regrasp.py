@@ -12,11 +12,11 @@ grasp DB filled by a first run): median of --repeats runs of
   and without:
   ``dualasm.plan`` time of each and their ratio (target: within 10 %), the runs alternating.
 
-- two place-and-regrasps in a row (``max_regrasps = 2``): bracket_block_regrasp with the
-  one-regrasp place planner switched off (so that the search goes on to two: turned onto a side
-  face, then moved to the table's middle), the same task with ``max_regrasps`` 2 against 1 (a
-  one-regrasp plan exists: the two-regrasp search is never reached), and the flat_block layout
-  that stays infeasible with two (the time to try every sequence);
+- two place-and-regrasps in a row (``max_regrasps = 2``): wide_cap (the cap turned onto its
+  side where it lies, then moved to the table's middle) with the regrasp tasks above;
+  bracket_block_regrasp with ``max_regrasps`` 2 against 1 (a one-regrasp plan exists: the
+  two-regrasp search is never reached), and the flat_block layout that stays infeasible with
+  two (the time to try every sequence);
 
 Targets (issue 16): regrasp search <= 5 s warm on one core; direct tasks no slower (<= 1.10x).
 Usage: python bench/regrasp.py [--repeats 3] [--quick] (--quick: 1 cold run of
@@ -54,8 +54,9 @@ def run(task, world, db):
     return p, wall, searches
 
 
-#: The bundled tasks that plan only with a regrasp (place-and-regrasp, handover).
-REGRASP_TASKS = ("peg_hole_regrasp", "bracket_block_regrasp", "flat_block_handover")
+#: The bundled tasks that plan only with a regrasp (place-and-regrasp, handover; wide_cap:
+#: two place-and-regrasps).
+REGRASP_TASKS = ("peg_hole_regrasp", "bracket_block_regrasp", "flat_block_handover", "wide_cap")
 
 
 def regrasp_runs(name, path, robot, db, repeats: int, warm: bool, allow=None) -> None:
@@ -80,13 +81,13 @@ def regrasp_runs(name, path, robot, db, repeats: int, warm: bool, allow=None) ->
         regrasp.append(p.timings.get("regrasp", float("nan")))
         direct_search.append(searches[0] if searches else float("nan"))
         option_search.append(sum(searches[1:]))
-    r = p.regrasps[0] if p.regrasps else None
-    if r is None:
-        how = "-"
-    elif r["kind"] == "handover":
-        how = f"handover, {r['part']} {r['arm']} -> {r['receiving_arm']}"
-    else:
-        how = f"{r['kind']}, {'turned' if r['turned'] else 'moved'} {r['part']}"
+    hows = []
+    for r in p.regrasps:
+        if r["kind"] == "handover":
+            hows.append(f"handover, {r['part']} {r['arm']} -> {r['receiving_arm']}")
+        else:
+            hows.append(f"{r['kind']}, {'turned' if r['turned'] else 'moved'} {r['part']}")
+    how = "; ".join(hows) or "-"
     print(
         f"{name}: {p.status.label}, {len(p.regrasps)} regrasp(s) ({how}), trajectory "
         f"{p.trajectory.duration if p.trajectory else 0:.2f} s; {repeats} "
@@ -103,6 +104,10 @@ def regrasp_runs(name, path, robot, db, repeats: int, warm: bool, allow=None) ->
         f"  whole plan               {med(walls):7.2f} s median "
         f"({min(walls):.2f}..{max(walls):.2f})"
     )
+    if "regrasp place, place" in p.timings:  # two regrasps: of the stage, the second level
+        one = p.timings.get("regrasp place", float("nan"))
+        print(f"  of it two-regrasp level  {p.timings['regrasp place, place']:7.2f} s (last run; "
+              f"{one:.2f} s one-regrasp options before)")  # fmt: skip
     if len(p.regrasp_options) > 1:  # the choice among the kinds that planned
         shown = ", ".join(
             f"{o['kind']} {o['status']}"
@@ -131,7 +136,6 @@ def flat_block_two_infeasible(path) -> dict:
 
 def two_regrasp_runs(tasks, robot, db, repeats: int, warm: bool) -> None:
     """Print the median times of the two-regrasp cases (see the module doc)."""
-    from dualasm import regrasp
     from dualasm.task import load_task, task_from_dict
     from dualasm.world import World
 
@@ -141,26 +145,19 @@ def two_regrasp_runs(tasks, robot, db, repeats: int, warm: bool) -> None:
     cases = {}
     for mr in (1, 2):
         raw["regrasp"] = {"allow": ["place"], "max_regrasps": mr}
-        cases[f"bracket_block_regrasp max_regrasps={mr}"] = (task_from_dict(raw, path), False)
-    cases["bracket_block_regrasp, one-regrasp planner off"] = (task_from_dict(raw, path), True)
+        cases[f"bracket_block_regrasp max_regrasps={mr}"] = task_from_dict(raw, path)
     flat = tasks["flat_block"]
-    cases["flat_block bore up, peg at y = 0"] = (
-        task_from_dict(flat_block_two_infeasible(flat), flat), False)  # fmt: skip
-    place = regrasp.PLANNERS["place"]
-    for name, (task, off) in cases.items():
+    cases["flat_block bore up, peg at y = 0"] = task_from_dict(flat_block_two_infeasible(flat),
+                                                               flat)  # fmt: skip
+    for name, task in cases.items():
         world = World.from_task(task, robot=robot)
-        if off:
-            regrasp.PLANNERS["place"] = lambda task, world, gs, direct, *a: direct
-        try:
-            if warm:
-                run(task, world, db)
-            walls, stage, p = [], [], None
-            for _ in range(repeats):
-                p, wall, _ = run(task, world, db)
-                walls.append(wall)
-                stage.append(p.timings.get("regrasp place, place", float("nan")))
-        finally:
-            regrasp.PLANNERS["place"] = place
+        if warm:
+            run(task, world, db)
+        walls, stage, p = [], [], None
+        for _ in range(repeats):
+            p, wall, _ = run(task, world, db)
+            walls.append(wall)
+            stage.append(p.timings.get("regrasp place, place", float("nan")))
         seq = next((s.stage for s in p.funnel if s.stage.startswith("regrasp place, place")), "-")
         print(f"{name}: {p.status.label}, {len(p.regrasps)} regrasp(s), trajectory "
               f"{p.trajectory.duration if p.trajectory else 0:.2f} s; whole plan "

@@ -17,6 +17,7 @@ Issue 13's bundled tasks (each folder also holds a hand-written task.toml):
 - cap_post/: a cap (20.6 mm cavity) pushed over a 20 mm post.
 - gear_shaft/: a 12-tooth spur gear (bore 8.4 mm) onto an 8 mm shaft with a collar.
 - flat_block/: a 14 mm block with a bore and a peg: plans only with placement = "auto".
+- wide_cap/: cap_post with a 60 mm cap; its task plans only with two place-and-regrasps.
 
 An STL is rewritten only when its solid changed (another manifold3d orders triangles
 differently), so the committed meshes, the grasp DB's keys, stay byte-identical.
@@ -286,6 +287,21 @@ def flat_block() -> tuple[dict[str, Manifold], dict]:
     return {"block": block, "peg": peg}, spec
 
 
+def wide_cap() -> tuple[dict[str, Manifold], dict]:
+    """cap_post's block and post with a wide cap: 60 mm across, 45 mm tall (64 sides), the
+    same 20.6 mm cavity 18 mm deep, its rim 2.5 mm above the block. Its task lays the cap
+    upside down beyond the left arm's reach: it plans only with two place-and-regrasps (turned
+    onto its side where it lies, then moved to the table's middle)."""
+    block = box(-0.025, 0.025, -0.025, 0.025, 0.0, 0.04)
+    block = block + cyl_z(0.010, 0.010, 0.039, 0.0595, 64) + cyl_z(0.010, 0.0095, 0.0595,
+                                                                    0.060, 64)  # fmt: skip
+    cap = cyl_z(0.030, 0.030, 0.0, 0.0445, 64) + cyl_z(0.030, 0.0295, 0.0445, 0.045, 64)
+    cap = cap - cyl_z(0.0103, 0.0103, -0.001, 0.018, 64) - cyl_z(0.0113, 0.0103, -0.001,
+                                                                  0.0, 64)  # fmt: skip
+    spec = on_top("block", "cap", {"block": "block.stl", "cap": "cap.stl"}, 0.0425)
+    return {"block": block, "cap": cap}, spec
+
+
 #: Every generated assembly: folder -> maker. The first two are the original samples.
 ASSEMBLIES = {
     "peg_hole": peg_hole,
@@ -296,6 +312,7 @@ ASSEMBLIES = {
     "cap_post": cap_post,
     "gear_shaft": gear_shaft,
     "flat_block": flat_block,
+    "wide_cap": wide_cap,
 }
 
 

@@ -66,7 +66,7 @@ def test_every_bundled_task_plans_and_verifies(name, planned):
     assert result.trajectory is not None and result.trajectory.duration > 0
 
 
-@pytest.mark.parametrize("name", NEW)
+@pytest.mark.parametrize("name", [*NEW, "wide_cap"])
 def test_assembled_parts_do_not_interpenetrate(name):
     task = load_task(TASKS[name])
 
@@ -127,6 +127,19 @@ def test_cap_fits_over_its_post():
     cavity = float(trimesh.proximity.closest_point(cap, axis)[1].min())
     assert 0 < cavity - post.max() < 0.0005  # a close sliding fit
     assert not cap.contains([[0, 0, 0.01]])[0]  # hollow: open towards its rim
+
+
+def test_wide_cap_is_wider_than_its_block_and_lies_upside_down():
+    """wide_cap (two place-and-regrasps, tests/python/test_regrasp_twice.py): the cap is wider
+    than the block (60 against 50 mm), hollow towards its rim, and lies with its rim up."""
+    cap, block = mesh("wide_cap", "cap"), mesh("wide_cap", "block")
+    assert np.ptp(cap.vertices[:, 0]) == pytest.approx(0.060, abs=1e-4)
+    assert np.ptp(block.vertices[:, 0]) == pytest.approx(0.050, abs=1e-4)
+    assert not cap.contains([[0, 0, 0.01]])[0]
+    T = load_task(TASKS["wide_cap"]).parts["cap"].T_world_part
+    assert (T[:3, :3] @ [0, 0, 1])[2] == pytest.approx(-1.0)  # its +z (to the closed end) down
+    rim = trimesh.transform_points([[0, 0, 0]], T)[0]
+    assert rim[2] == pytest.approx(-0.19 + 0.045, abs=1e-6)  # the rim 45 mm up: open side up
 
 
 def test_gear_has_12_teeth_around_a_bore_on_the_shaft():

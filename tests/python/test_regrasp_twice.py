@@ -1,10 +1,12 @@
-"""Two place-and-regrasps in a row (issue 16, ``max_regrasps = 2``): breadth-first (a task
-with a one-regrasp plan keeps it), a real two-regrasp plan (bracket_block_regrasp with the
-one-regrasp place planner switched off, so the search must go to two: the block turned onto
-a side face, then moved in it to the table's middle) checked downstream — the part's poses
-over both prefixes with FK and trimesh (not with the plan's own pose code), verify, plan.json
-round trip, determinism, verify refusing a tampered intermediate put-down pose — and a task
-infeasible with two regrasps allowed: a result whose funnel lists the sequences tried."""
+"""Two place-and-regrasps in a row (issue 16, ``max_regrasps = 2``): the bundled task that
+plans only so (wide_cap: the cap lying upside down on the right arm's side is turned onto its
+side where it lies, then moved, lying, to the table's middle, where the left arm takes it),
+checked downstream — the part's poses over both prefixes with FK and trimesh (not with the
+plan's own pose code), verify, plan.json round trip, determinism, verify refusing a tampered
+intermediate put-down pose —, infeasible with one regrasp (a result with its funnel, not an
+exception), breadth-first (a task with a one-regrasp plan keeps it), a layout infeasible with
+two (its funnel lists the sequences tried, each final pose planned once) and the tipped-over
+put-downs."""
 
 from __future__ import annotations
 
@@ -25,7 +27,9 @@ from dualasm.world import World
 trimesh = pytest.importorskip("trimesh")
 
 TASKS = bundled_tasks()
-PATH = TASKS["bracket_block_regrasp"]
+PATH = TASKS["wide_cap"]
+#: A task with a one-regrasp plan (the block turned onto a side face).
+BRACKET = TASKS["bracket_block_regrasp"]
 
 
 @pytest.fixture(scope="module")
@@ -44,30 +48,28 @@ def plan_raw(raw, path, robot, db) -> Plan:
     return plan(task, grasp_db=db, world=World.from_task(task, robot=robot))
 
 
-def two_allowed(path=PATH) -> dict:
+def two_allowed(path=BRACKET) -> dict:
     raw = json.loads(json.dumps(load_task(path).raw))  # a deep copy
     raw["regrasp"] = {"allow": ["place"], "max_regrasps": 2}
     return raw
 
 
-def plan_forced_two(robot, db) -> Plan:
-    """bracket_block_regrasp with the one-regrasp place planner answering "infeasible"
-    (the direct plan unchanged), so that only two place-and-regrasps are left."""
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setitem(regrasp.PLANNERS, "place", lambda task, world, gs, direct, *a: direct)
-        return plan_raw(two_allowed(), PATH, robot, db)
+def plan_bundled(robot, db, **regrasp) -> Plan:
+    raw = json.loads(json.dumps(load_task(PATH).raw))
+    raw["regrasp"].update(regrasp)
+    return plan_raw(raw, PATH, robot, db)
 
 
 @pytest.fixture(scope="module")
 def flipped(robot, db) -> Plan:
-    return plan_forced_two(robot, db)
+    return plan_bundled(robot, db)
 
 
 def test_plans_with_exactly_two_place_regrasps_and_verifies(flipped, robot):
     p = flipped
     assert p.ok, p.message
     assert [r["kind"] for r in p.regrasps] == ["place", "place"]
-    assert {r["part"] for r in p.regrasps} == {"block"}
+    assert {r["part"] for r in p.regrasps} == {"cap"}
     assert verify(p, robot, world=p.world) == []
     # The second prefix starts where the first ends (they share the boundary sample).
     (s0, e0), (s1, e1) = (r["samples"] for r in p.regrasps)
@@ -76,8 +78,10 @@ def test_plans_with_exactly_two_place_regrasps_and_verifies(flipped, robot):
     first, second = p.regrasps
     assert first["turned"] and not second["turned"]
     assert first["placement"] == second["placement"]
-    T0 = load_task(PATH).parts["block"].T_world_part
-    assert abs(np.asarray(first["T_world_part"])[:3, 2] @ T0[:3, 2]) < 1e-6  # a 90-degree turn
+    T0 = load_task(PATH).parts["cap"].T_world_part
+    assert abs(np.asarray(first["T_world_part"])[:3, 2] @ T0[:3, 2]) < 1e-6  # onto its side
+    # Moved to the table's middle, within the left arm's reach (it lay at y = -0.24 m).
+    assert abs(np.asarray(second["T_world_part"])[1, 3]) < 0.07 < abs(T0[1, 3])
     assert np.allclose(second["T_world_part_from"], first["T_world_part"])
     stages = [s.stage for s in p.funnel]
     assert "direct assembly" in stages
@@ -91,9 +95,9 @@ def test_part_follows_each_hand_and_rests_after_each_put_down(flipped, robot):
     trimesh for the lowest point after each put-down; each pick where the last put-down
     left it."""
     p, traj = flipped, flipped.trajectory
-    P = p.part_poses(robot)["block"]
-    mesh = trimesh.load(load_task(PATH).parts["block"].mesh, force="mesh")
-    where = load_task(PATH).parts["block"].T_world_part
+    P = p.part_poses(robot)["cap"]
+    mesh = trimesh.load(load_task(PATH).parts["cap"].mesh, force="mesh")
+    where = load_task(PATH).parts["cap"].T_world_part
     for r in p.regrasps:
         s, e = r["samples"]
         k = ("right", "left").index(r["arm"])
@@ -112,7 +116,7 @@ def test_part_follows_each_hand_and_rests_after_each_put_down(flipped, robot):
         assert low == pytest.approx(p.table.height, abs=1e-3)
         where = np.asarray(r["T_world_part"])
     # The direct motion picks it up where the second put-down left it.
-    g = next(g for g in p.grasps.values() if g.part == "block")
+    g = next(g for g in p.grasps.values() if g.part == "cap")
     kd = ("right", "left").index(g.arm)
     e = p.regrasps[1]["samples"][1]
     i = (np.flatnonzero(traj.attached[e + 1 :, kd]) + e + 1)[0]
@@ -145,14 +149,25 @@ def test_verify_refuses_a_tampered_intermediate_put_down(flipped, robot):
 
 
 def test_deterministic_by_seed(flipped, robot, db):
-    again = plan_forced_two(robot, db)
+    again = plan_bundled(robot, db)
     assert again.to_json(include_timings=False) == flipped.to_json(include_timings=False)
+
+
+def test_infeasible_with_one_regrasp_is_a_result_with_a_funnel(robot, db):
+    p = plan_bundled(robot, db, max_regrasps=1)
+    assert p.status is Status.infeasible and p.regrasps == []
+    stages = [s.stage for s in p.funnel]
+    one = next(s for s in p.funnel if s.stage.startswith("regrasp place ("))
+    assert one.count == 0
+    assert any(k.startswith("place cap ") for k in one.reasons)  # the cap's options tried
+    assert not any(s.startswith("regrasp place, place") for s in stages)
+    assert "place-and-regrasp:" in p.message
 
 
 def test_one_regrasp_is_taken_before_two(robot, db):
     """Breadth-first: with max_regrasps = 2 the bundled one-regrasp task plans with one, and
     the two-regrasp search is never reached (no funnel stage of it)."""
-    p = plan_raw(two_allowed(), PATH, robot, db)
+    p = plan_raw(two_allowed(), BRACKET, robot, db)
     assert p.ok, p.message
     assert len(p.regrasps) == 1
     assert not any(s.stage.startswith("regrasp place, place") for s in p.funnel)
@@ -207,7 +222,7 @@ def test_tipped_over_options_rest_in_their_placement_by_the_least_rotation(robot
     down, lowest point (trimesh) on the table top, centre of mass above the option's spot,
     and the turn from where the part lies a rotation about a horizontal axis by the angle
     between the old and the new bottom (the least rotation that puts that face down)."""
-    task = load_task(PATH)
+    task = load_task(BRACKET)
     world = World.from_task(task, robot=robot)
     T_from = world.T_world_part["block"]
     options = regrasp.place_options(world, "block", "bracket")

@@ -290,8 +290,9 @@ def flat_block() -> tuple[dict[str, Manifold], dict]:
 def wide_cap() -> tuple[dict[str, Manifold], dict]:
     """cap_post's block and post with a wide cap: 60 mm across, 45 mm tall (64 sides), the
     same 20.6 mm cavity 18 mm deep, its rim 2.5 mm above the block. Its task lays the cap
-    upside down beyond the left arm's reach: it plans only with two place-and-regrasps (turned
-    onto its side where it lies, then moved to the table's middle)."""
+    upside down beside the block, on the right arm's side: it plans only with two
+    place-and-regrasps (turned onto its side where it lies, then moved to the table's
+    middle); the task file's comments say why, from the funnel."""
     block = box(-0.025, 0.025, -0.025, 0.025, 0.0, 0.04)
     block = block + cyl_z(0.010, 0.010, 0.039, 0.0595, 64) + cyl_z(0.010, 0.0095, 0.0595,
                                                                     0.060, 64)  # fmt: skip

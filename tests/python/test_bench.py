@@ -94,6 +94,11 @@ EXPECTED = {
         rf"^reasons on / off: {NUM}x",
         rf"^straight lines on / off: {NUM}x",
     ],
+    "demos.py": [
+        rf"^baseline: import dualasm in a fresh process {NUM} s",
+        rf"^\w+\s+{NUM}\s+{NUM}\s+(yes|NO)\s+{NUM}",
+        r"^\d+ of \d+ tasks within 3 s",
+    ],
     "e2e.py": [
         rf"^python -c pass \(baseline\)\s+{NUM}",
         rf"^import dualasm\s+{NUM}",

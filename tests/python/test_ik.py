@@ -49,12 +49,38 @@ def test_unreachable_returns_none_within_budget(robot):
     inside_body = np.eye(4)
     inside_body[:3, 3] = [-0.4, 0.0, -0.25]
     assert robot.ik("left", inside_body, max_attempts=30) is None
-    # The budget is a count of starts, not seconds.
     q0 = robot.arm_q("left", robot.initial_pose)
-    _, ok, _, attempts = robot.ik_solver("left").solve_batch(
-        inside_body[None], q_seed=q0, max_attempts=30
-    )
-    assert not ok[0] and attempts[0] == 30
+    solver = robot.ik_solver("left")
+    # Behind the body the wrist would lie beyond its reach: answered without a search.
+    _, ok, _, attempts = solver.solve_batch(inside_body[None], q_seed=q0, max_attempts=30)
+    assert not ok[0] and attempts[0] <= 1
+    # A pose the solver searches for and fails: the budget is a count of starts, not seconds.
+    for T in _turned_poses(y=0.3):
+        _, ok, _, attempts = solver.solve_batch(T[None], q_seed=q0, max_attempts=30)
+        if not ok[0] and attempts[0] > 1:
+            break
+    else:
+        pytest.fail("no searched, unreachable pose in the list")
+    assert attempts[0] == 30
+    _, ok, _, attempts = solver.solve_batch(T[None], q_seed=q0, max_attempts=12)
+    assert not ok[0] and attempts[0] == 12
+
+
+def _turned_poses(y: float):
+    """Poses beside the robot (x -0.2..0.4 m, z -0.25..0.25 m) turned a quarter to a full turn
+    about y or x: some are within the arm's wrist bound but have no IK."""
+    for x in (-0.2, 0.0, 0.2, 0.4):
+        for z in (-0.25, 0.0, 0.25):
+            for turn in range(4):
+                a = np.pi / 2 * (turn + 1)
+                c, s = np.cos(a), np.sin(a)
+                T = np.eye(4)
+                if turn % 2:
+                    T[1:3, 1:3] = [[c, -s], [s, c]]
+                else:
+                    T[0, 0], T[0, 2], T[2, 0], T[2, 2] = c, s, -s, c
+                T[:3, 3] = [x, y, z]
+                yield T
 
 
 def test_same_seed_same_answer_and_workers_do_not_matter(robot):
@@ -71,11 +97,10 @@ def test_same_seed_same_answer_and_workers_do_not_matter(robot):
 def test_same_answer_beside_a_cpu_hog(robot):
     """Issue 14: the answer depends on the seed, not on how busy the machine is."""
     T = reachable_targets(robot, "right", 40, seed=12)
-    odd = np.eye(4)
-    odd[:3, 3] = [-0.4, 0.0, -0.25]  # inside the body: spends the whole attempt budget
-    T = np.concatenate([odd[None], T])
     solver = robot.ik_solver("right")
     q0 = robot.arm_q("right", robot.initial_pose)
+    odd = _searched_unreachable(robot, "right")  # spends the whole attempt budget
+    T = np.concatenate([odd[None], T])
     idle = solver.solve_batch(T, q_seed=q0, seed=3)
     stop = threading.Event()
 
@@ -99,9 +124,19 @@ def test_same_answer_beside_a_cpu_hog(robot):
     assert not idle[1][0] and idle[3][0] == 64
 
 
+def _searched_unreachable(robot, arm: str) -> np.ndarray:
+    """A pose the solver searches for (inside the wrist bound) and does not find."""
+    solver = robot.ik_solver(arm)
+    q0 = robot.arm_q(arm, robot.initial_pose)
+    y = 0.3 if arm == "left" else -0.3
+    return next(
+        P for P in _turned_poses(y=y)
+        if solver.solve_batch(P[None], q_seed=q0, max_attempts=8)[3][0] == 8
+    )  # fmt: skip
+
+
 def test_termination_cancels_without_an_exception(robot):
-    odd = np.eye(4)
-    odd[:3, 3] = [-0.4, 0.0, -0.25]
+    odd = _searched_unreachable(robot, "left")
     cancelled = _core.Termination()
     cancelled.cancel()
     assert robot.ik("left", odd, termination=cancelled, max_attempts=10**9) is None
@@ -126,8 +161,7 @@ def test_ctrl_c_stops_a_long_solve(robot):
     """A signal handler's KeyboardInterrupt (as Ctrl-C's) ends hours of IK work promptly, for a
     single solve (GIL held) and a batch (GIL released). SIGALRM from an interval timer: no
     other thread needs the GIL to send it."""
-    odd = np.eye(4)
-    odd[:3, 3] = [-0.4, 0.0, -0.25]
+    odd = _searched_unreachable(robot, "left")
 
     def alarm(*_):
         raise KeyboardInterrupt

@@ -29,42 +29,6 @@ std::unique_ptr<SearchStrategy> make_strategy(SearchMethod method) {
 
 }  // namespace
 
-/// The wrist bound of an arm: the origin of its last joint's link is fixed in the TCP frame,
-/// and lies at most the sum of the link offsets on the path down from the first joint's link
-/// away from that link's origin (a revolute joint turns its child about the child's origin).
-WristBound arm_wrist_bound(const RobotModel& model, Arm arm) {
-  WristBound b;
-  b.radius = std::numeric_limits<double>::infinity();
-  const auto& links = model.links();
-  int first = -1, last = -1;
-  for (std::size_t l = 0; l < links.size(); ++l) {
-    if (links[l].q_index == arm_offset(arm)) first = static_cast<int>(l);
-    if (links[l].q_index == arm_offset(arm) + kArmDof - 1) last = static_cast<int>(l);
-  }
-  if (first < 0 || last < 0) return b;
-  double sum = 0.0;
-  int l = last;
-  for (; l >= 0 && l != first; l = links[static_cast<std::size_t>(l)].parent) {
-    const LinkInfo& li = links[static_cast<std::size_t>(l)];
-    if (li.joint_type == JointType::Prismatic) return b;
-    sum += li.T_parent_joint.translation().norm();
-  }
-  if (l != first) return b;
-  // The tip must be a fixed descendant of the last joint's link.
-  const int tip = model.link_index(model.tcp_link(arm));
-  int t = tip;
-  for (; t >= 0 && t != last; t = links[static_cast<std::size_t>(t)].parent)
-    if (links[static_cast<std::size_t>(t)].joint_type != JointType::Fixed) return b;
-  if (t != last) return b;
-  const Vector12 q12 = Vector12::Zero();
-  const Eigen::Isometry3d T_tip = model.link_pose(links[static_cast<std::size_t>(tip)].name, q12);
-  const Eigen::Isometry3d T_last = model.link_pose(links[static_cast<std::size_t>(last)].name, q12);
-  b.p_tcp_wrist = (T_tip.inverse() * T_last).translation();
-  b.shoulder = model.link_pose(links[static_cast<std::size_t>(first)].name, q12).translation();
-  b.radius = sum + 1e-3;  // IK answers are within its tolerance (≪ 1 mm) of the target
-  return b;
-}
-
 std::uint64_t assembly_ik_seed(std::uint64_t seed, int arm, int part, int grasp, int candidate,
                                int pose) {
   return search_detail::key_seed(seed, arm, part, grasp, candidate, pose);

@@ -56,9 +56,28 @@ TEST_F(IkSolverTest, RoundTripWithinToleranceAndLimits) {
 
 namespace {
 
-// Behind and below the shoulders, inside the body: within the reach radius (so not rejected at
-// once) but unreachable, so the solver spends its whole attempt budget.
-Eigen::Isometry3d odd_pose() { return Eigen::Isometry3d(Eigen::Translation3d(-0.4, 0.0, -0.25)); }
+/// A target within the arm's wrist bound (so solve() must search) that has no IK: the first
+/// of a fixed list of poses around the robot, turned about x or y, that 40 attempts fail on.
+/// (A target outside the bound is answered at once.)
+Eigen::Isometry3d odd_pose(const RobotModel& model, Arm arm) {
+  const IkSolver ik(model, arm, 2000);
+  auto ws = ik.make_workspace();
+  const WristBound bound = arm_wrist_bound(model, arm);
+  IkOptions o;
+  o.max_attempts = 40;
+  const double side = arm == Arm::Right ? -1.0 : 1.0;
+  for (double x : {-0.2, 0.0, 0.2, 0.4})
+    for (double z : {-0.25, 0.0, 0.25})
+      for (int turn = 0; turn < 4; ++turn) {
+        Eigen::Isometry3d T(Eigen::Translation3d(x, side * 0.3, z));
+        T.linear() = Eigen::AngleAxisd(M_PI / 2 * (turn + 1), turn % 2 ? Eigen::Vector3d::UnitX()
+                                                                       : Eigen::Vector3d::UnitY())
+                         .toRotationMatrix();
+        if (bound.admits(T) && !ik.solve(T, nullptr, o, *ws).ok) return T;
+      }
+  ADD_FAILURE() << "no unreachable pose inside the wrist bound in the list";
+  return Eigen::Isometry3d::Identity();
+}
 
 }  // namespace
 
@@ -67,7 +86,7 @@ TEST_F(IkSolverTest, UnreachableSpendsTheAttemptBudget) {
   auto ws = ik.make_workspace();
   IkOptions o;
   o.max_attempts = 40;
-  const IkResult odd = ik.solve(odd_pose(), nullptr, o, *ws);
+  const IkResult odd = ik.solve(odd_pose(*model_, Arm::Right), nullptr, o, *ws);
   ASSERT_FALSE(odd.ok);
   EXPECT_EQ(odd.attempts, o.max_attempts);
   EXPECT_FALSE(odd.stopped);
@@ -83,7 +102,7 @@ TEST_F(IkSolverTest, SameAnswerOnABusyMachine) {
   // is a count of attempts now, so busy-looping threads change nothing, attempts included.
   const IkSolver ik(*model_, Arm::Left, 2000);
   std::mt19937 rng(3);
-  std::vector<Eigen::Isometry3d> targets{odd_pose()};
+  std::vector<Eigen::Isometry3d> targets{odd_pose(*model_, Arm::Left)};
   for (int k = 0; k < 40; ++k) targets.push_back(model_->fk(Arm::Left, random_q(Arm::Left, rng)));
   IkOptions o;
   o.seed = 9;
@@ -118,7 +137,7 @@ TEST_F(IkSolverTest, TerminationStopsBetweenAttempts) {
   // Cancelled before the call: no attempt at all, even from the caller's seed.
   Termination cancelled;
   cancelled.cancel();
-  const IkResult r0 = ik.solve(odd_pose(), &home, o, *ws, cancelled);
+  const IkResult r0 = ik.solve(odd_pose(*model_, Arm::Right), &home, o, *ws, cancelled);
   EXPECT_FALSE(r0.ok);
   EXPECT_TRUE(r0.stopped);
   EXPECT_EQ(r0.attempts, 0);
@@ -128,14 +147,14 @@ TEST_F(IkSolverTest, TerminationStopsBetweenAttempts) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
     t.cancel();
   });
-  const IkResult r1 = ik.solve(odd_pose(), &home, o, *ws, t);
+  const IkResult r1 = ik.solve(odd_pose(*model_, Arm::Right), &home, o, *ws, t);
   canceller.join();
   EXPECT_FALSE(r1.ok);
   EXPECT_TRUE(r1.stopped);
   EXPECT_GE(r1.attempts, 1);
   EXPECT_LT(r1.attempts, o.max_attempts);
   // A time cap works the same way; a batch leaves the targets it did not begin as stopped.
-  const std::vector<Eigen::Isometry3d> targets(3, odd_pose());
+  const std::vector<Eigen::Isometry3d> targets(3, odd_pose(*model_, Arm::Right));
   const auto b = ik.solve_batch(targets, &home, o, 1, nullptr, Termination(0.01));
   for (const auto& r : b) {
     EXPECT_FALSE(r.ok);
@@ -157,5 +176,31 @@ TEST_F(IkSolverTest, SameSeedSameAnswerAndBatchIndependentOfWorkers) {
   for (std::size_t i = 0; i < targets.size(); ++i) {
     ASSERT_EQ(a[i].ok, b[i].ok);
     EXPECT_EQ(a[i].q, b[i].q);
+  }
+}
+
+// The wrist bound is exact (every pose the arm reaches lies inside it) and a target outside it
+// costs no restart.
+TEST_F(IkSolverTest, WristBoundAdmitsEveryReachablePoseAndRejectsTheRestAtOnce) {
+  for (Arm arm : {Arm::Right, Arm::Left}) {
+    const WristBound bound = arm_wrist_bound(*model_, arm);
+    ASSERT_TRUE(std::isfinite(bound.radius));
+    std::mt19937 rng(5);
+    for (int k = 0; k < 500; ++k)
+      EXPECT_TRUE(bound.admits(model_->fk(arm, random_q(arm, rng)))) << to_string(arm) << k;
+    // Turned so that its wrist point lies along +x from the TCP, 1 cm beyond the bound.
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear() = Eigen::Quaterniond::FromTwoVectors(bound.p_tcp_wrist, Eigen::Vector3d::UnitX())
+                     .toRotationMatrix();
+    T.translation() = bound.shoulder +
+                      Eigen::Vector3d::UnitX() * (bound.radius + 0.01 - bound.p_tcp_wrist.norm());
+    ASSERT_FALSE(bound.admits(T));
+    const IkSolver ik(*model_, arm, 2000);
+    auto ws = ik.make_workspace();
+    IkOptions o;
+    o.max_attempts = 40;
+    const IkResult r = ik.solve(T, nullptr, o, *ws);
+    EXPECT_FALSE(r.ok);
+    EXPECT_LE(r.attempts, 1);
   }
 }

@@ -171,23 +171,7 @@ struct SearchResult {
 std::uint64_t assembly_ik_seed(std::uint64_t seed, int arm, int part, int grasp, int candidate,
                                int pose);
 
-/// A necessary condition for IK, cheaper than IK (SearchOptions::workspace_test): the wrist
-/// point (the origin of the arm's last joint link, fixed in the TCP frame) of any reachable
-/// TCP pose lies within `radius` of `shoulder` (the first arm joint's origin, fixed in the
-/// world), the sum of the link offsets between them: a revolute joint turns its child about
-/// the child's own origin, so each offset keeps its length.
-struct WristBound {
-  Eigen::Vector3d p_tcp_wrist = Eigen::Vector3d::Zero();  ///< wrist point in the TCP frame, m
-  Eigen::Vector3d shoulder = Eigen::Vector3d::Zero();     ///< world, m
-  double radius = 0.0;  ///< m; infinite if the chain has a prismatic joint or no fixed wrist
-  /// Whether a TCP pose may be reachable (false: certainly not).
-  bool admits(const Eigen::Isometry3d& T_world_tcp) const {
-    return (T_world_tcp * p_tcp_wrist - shoulder).norm() <= radius;
-  }
-};
-/// The wrist bound of `arm` of `model` (joints held as in `model`), with 1 mm of slack for IK
-/// tolerances.
-WristBound arm_wrist_bound(const RobotModel& model, Arm arm);
+// WristBound and arm_wrist_bound (the workspace test) live in kinematics/ik_solver.h.
 
 class AssemblySearch {
  public:

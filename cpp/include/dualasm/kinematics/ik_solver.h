@@ -55,6 +55,24 @@ class IkWorkspace {
   std::mt19937_64 rng;
 };
 
+/// A necessary condition for IK, cheaper than IK (SearchOptions::workspace_test, and every
+/// IkSolver::solve): the wrist point (the origin of the arm's last joint link, fixed in the TCP
+/// frame) of any reachable TCP pose lies within `radius` of `shoulder` (the first arm joint's
+/// origin, fixed in the world), the sum of the link offsets between them: a revolute joint turns
+/// its child about the child's own origin, so each offset keeps its length.
+struct WristBound {
+  Eigen::Vector3d p_tcp_wrist = Eigen::Vector3d::Zero();  ///< wrist point in the TCP frame, m
+  Eigen::Vector3d shoulder = Eigen::Vector3d::Zero();     ///< world, m
+  double radius = 0.0;  ///< m; infinite if the chain has a prismatic joint or no fixed wrist
+  /// Whether a TCP pose may be reachable (false: certainly not).
+  bool admits(const Eigen::Isometry3d& T_world_tcp) const {
+    return (T_world_tcp * p_tcp_wrist - shoulder).norm() <= radius;
+  }
+};
+/// The wrist bound of `arm` of `model` (joints held as in `model`), with 1 mm of slack for IK
+/// tolerances.
+WristBound arm_wrist_bound(const RobotModel& model, Arm arm);
+
 /// Immutable after construction: share one solver between threads, one IkWorkspace each. The
 /// seed table is the expensive part (~20 ms per 20k entries), so planners that need IK take a
 /// solver (or a std::shared_ptr<const IkSolver>) instead of building their own.
@@ -128,6 +146,7 @@ class IkSolver {
   std::vector<std::vector<int>> grid_;
   Eigen::Vector3d shoulder_ = Eigen::Vector3d::Zero();
   double reach_radius_ = 0.0;
+  WristBound wrist_;  ///< no solution outside it: solve() answers at once
 };
 
 }  // namespace dualasm

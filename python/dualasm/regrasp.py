@@ -626,15 +626,9 @@ def plan_place_regrasp(
                 stopped = termination.reason if termination.should_stop() else None
         if stopped is not None:
             break
-    _funnel(task, direct, direct, tried, n_options, ok=False)
-    if stopped is not None:
-        direct.status = getattr(Status, stopped.label)
-    detail = "; ".join(f"{o}: {w}" for o, w in tried) or "no other stable placement on the table"
-    direct.message = f"{direct.message}; place-and-regrasp: {detail}"
-    direct.timings["regrasp"] = progress.done(
-        "regrasp", f"none of {len(tried)} option(s) planned", seconds=time.perf_counter() - t0
-    )
-    return direct
+    return _none_planned(task, direct, tried, n_options, stopped, progress, t0, kind="place",
+                         what="place-and-regrasp", empty="no other stable placement on the table",
+                         unit="option", timing="regrasp")  # fmt: skip
 
 
 # ----------------------------------------------------------------------------- two regrasps
@@ -721,13 +715,23 @@ def plan_place_twice(
                     "regrasp", f"planned with {name} ({len(tried)} other sequence(s) failed)"
                 )
                 return whole
-    _funnel(task, direct, direct, tried, n_seq, ok=False, kind="place, place")
+    return _none_planned(task, direct, tried, n_seq, stopped, progress, t0, kind="place, place",
+                         what="two place-and-regrasps", empty="no sequence of two put-downs",
+                         unit="sequence", timing="regrasp place, place")  # fmt: skip
+
+
+def _none_planned(task, direct: Plan, tried, n: int, stopped, progress, t0: float, *, kind: str,
+                  what: str, empty: str, unit: str, timing: str) -> Plan:  # fmt: skip
+    """The direct plan, when no option of ``kind`` planned: the funnel's regrasp stage, the
+    status of a termination that fired (``stopped``), every option's failure in the message
+    (``empty`` when there was none to try) and the stage's time."""
+    _funnel(task, direct, direct, tried, n, ok=False, kind=kind)
     if stopped is not None:
         direct.status = getattr(Status, stopped.label)
-    detail = "; ".join(f"{o}: {w}" for o, w in tried) or "no sequence of two put-downs"
-    direct.message = f"{direct.message}; two place-and-regrasps: {detail}"
-    direct.timings["regrasp place, place"] = progress.done(
-        "regrasp", f"none of {len(tried)} sequence(s) planned", seconds=time.perf_counter() - t0
+    detail = "; ".join(f"{o}: {w}" for o, w in tried) or empty
+    direct.message = f"{direct.message}; {what}: {detail}"
+    direct.timings[timing] = progress.done(
+        "regrasp", f"none of {len(tried)} {unit}(s) planned", seconds=time.perf_counter() - t0
     )
     return direct
 

@@ -31,6 +31,15 @@ def robot():
 
 
 @pytest.fixture(scope="module")
+def db(tmp_path_factory):
+    """A grasp DB (SQLite) in a temporary folder, one per test module."""
+    from dualasm.grasps.db import GraspDB
+
+    with GraspDB(tmp_path_factory.mktemp("grasps") / "grasps.sqlite") as d:
+        yield d
+
+
+@pytest.fixture(scope="module")
 def plan(robot):
     """A small successful plan built without planning (tests/python/_sample_plan.py)."""
     return sample_plan(robot)

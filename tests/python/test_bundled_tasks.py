@@ -11,8 +11,6 @@ import pytest
 trimesh = pytest.importorskip("trimesh")
 manifold3d = pytest.importorskip("manifold3d")
 
-from dualasm import Robot  # noqa: E402
-from dualasm.grasps import GraspDB  # noqa: E402
 from dualasm.pipeline import plan  # noqa: E402
 from dualasm.plan import Status  # noqa: E402
 from dualasm.task import TaskError, bundled_tasks, load_task, task_from_dict  # noqa: E402
@@ -20,17 +18,6 @@ from dualasm.world import World  # noqa: E402
 
 TASKS = bundled_tasks()
 NEW = ["hex_nut", "key_slot", "fine_pin", "cap_post", "gear_shaft", "flat_block"]
-
-
-@pytest.fixture(scope="module")
-def robot():
-    return Robot.nextage()
-
-
-@pytest.fixture(scope="module")
-def db(tmp_path_factory):
-    with GraspDB(tmp_path_factory.mktemp("grasps") / "grasps.sqlite") as d:
-        yield d
 
 
 def plan_task(task, robot, db):

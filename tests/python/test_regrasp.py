@@ -10,8 +10,6 @@ import json
 import numpy as np
 import pytest
 
-from dualasm import Robot
-from dualasm.grasps import GraspDB
 from dualasm.pipeline import plan, verify
 from dualasm.plan import Plan, SegmentName, Status
 from dualasm.regrasp import PREFIX
@@ -23,17 +21,6 @@ trimesh = pytest.importorskip("trimesh")
 TASKS = bundled_tasks()
 #: The bundled regrasp tasks: the peg moved within the left arm's reach, the block turned.
 REGRASP_TASKS = ("peg_hole_regrasp", "bracket_block_regrasp")
-
-
-@pytest.fixture(scope="module")
-def robot():
-    return Robot.nextage()
-
-
-@pytest.fixture(scope="module")
-def db(tmp_path_factory):
-    with GraspDB(tmp_path_factory.mktemp("grasps") / "grasps.sqlite") as d:
-        yield d
 
 
 def raw_of(path) -> dict:

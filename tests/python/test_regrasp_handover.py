@@ -12,8 +12,6 @@ import json
 import numpy as np
 import pytest
 
-from dualasm import Robot
-from dualasm.grasps import GraspDB
 from dualasm.pipeline import plan, verify
 from dualasm.plan import Plan, SegmentName, Status
 from dualasm.task import bundled_tasks, load_task, task_from_dict
@@ -30,17 +28,6 @@ SEGMENTS = [
     S.INSERT, S.RELEASE_INSERT, S.RETREAT_INSERT, S.TO_PREPLACE, S.PLACE_DOWN, S.PLACE_RELEASE,
     S.PLACE_RETREAT, S.TO_HOME,
 ]  # fmt: skip
-
-
-@pytest.fixture(scope="module")
-def robot():
-    return Robot.nextage()
-
-
-@pytest.fixture(scope="module")
-def db(tmp_path_factory):
-    with GraspDB(tmp_path_factory.mktemp("grasps") / "grasps.sqlite") as d:
-        yield d
 
 
 def raw_of(path) -> dict:

@@ -16,8 +16,7 @@ import json
 import numpy as np
 import pytest
 
-from dualasm import Robot, regrasp
-from dualasm.grasps import GraspDB
+from dualasm import regrasp
 from dualasm.pipeline import plan, verify
 from dualasm.placement import stable_placements
 from dualasm.plan import Plan, Status
@@ -30,17 +29,6 @@ TASKS = bundled_tasks()
 PATH = TASKS["wide_cap"]
 #: A task with a one-regrasp plan (the block turned onto a side face).
 BRACKET = TASKS["bracket_block_regrasp"]
-
-
-@pytest.fixture(scope="module")
-def robot():
-    return Robot.nextage()
-
-
-@pytest.fixture(scope="module")
-def db(tmp_path_factory):
-    with GraspDB(tmp_path_factory.mktemp("grasps") / "grasps.sqlite") as d:
-        yield d
 
 
 def plan_raw(raw, path, robot, db) -> Plan:

@@ -236,6 +236,25 @@ def plane_basis(direction: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return u, np.cross(d, u)
 
 
+def _projected(origins: np.ndarray, direction: np.ndarray, triangles: np.ndarray):
+    """The lines and triangles projected on the plane across ``direction``: (unit d,
+    triangles (K, 3, 2), origins (M, 2), the edges e1, e2 (K, 2) from the first corner, each
+    triangle's extent (K,), whether it is seen face-on (K,), and 1 / det of its edges (0 for a
+    triangle seen edge-on))."""
+    d = direction / np.linalg.norm(direction)
+    u, v = plane_basis(d)
+    B = np.stack([u, v], axis=1)  # (3, 2)
+    T2 = triangles @ B  # (K, 3, 2)
+    P2 = origins @ B  # (M, 2)
+    e1 = T2[:, 1] - T2[:, 0]
+    e2 = T2[:, 2] - T2[:, 0]
+    det = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+    scale = np.maximum(np.abs(e1).max(axis=1), np.abs(e2).max(axis=1))
+    ok_tri = np.abs(det) > 1e-12 * np.maximum(scale * scale, 1e-300)
+    inv_det = np.where(ok_tri, 1.0 / np.where(ok_tri, det, 1.0), 0.0)
+    return d, T2, P2, e1, e2, scale, ok_tri, inv_det
+
+
 def cast_along(
     origins: np.ndarray, direction: np.ndarray, triangles: np.ndarray, *, forward: bool = True
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -252,19 +271,9 @@ def cast_along(
     t_out = np.full(m, np.nan)
     if m == 0 or len(triangles) == 0:
         return tri_out, t_out
-    d = direction / np.linalg.norm(direction)
-    u, v = plane_basis(d)
-    B = np.stack([u, v], axis=1)  # (3, 2)
-    T2 = triangles @ B  # (K, 3, 2)
+    d, T2, P2, e1, e2, scale, ok_tri, inv_det = _projected(origins, direction, triangles)
     H = triangles @ d  # (K, 3)
-    P2 = origins @ B  # (M, 2)
     h0 = origins @ d  # (M,)
-    e1 = T2[:, 1] - T2[:, 0]
-    e2 = T2[:, 2] - T2[:, 0]
-    det = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
-    scale = np.maximum(np.abs(e1).max(axis=1), np.abs(e2).max(axis=1))
-    ok_tri = np.abs(det) > 1e-12 * np.maximum(scale * scale, 1e-300)
-    inv_det = np.where(ok_tri, 1.0 / np.where(ok_tri, det, 1.0), 0.0)
 
     def test(pi: np.ndarray, ti: np.ndarray) -> None:
         r = P2[pi] - T2[ti, 0]
@@ -352,17 +361,7 @@ def lines_hit(origins: np.ndarray, direction: np.ndarray, triangles: np.ndarray)
     out = np.zeros(m, dtype=bool)
     if m == 0 or len(triangles) == 0:
         return out
-    d = direction / np.linalg.norm(direction)
-    u, v = plane_basis(d)
-    B = np.stack([u, v], axis=1)  # (3, 2)
-    T2 = triangles @ B  # (K, 3, 2)
-    P2 = origins @ B  # (M, 2)
-    e1 = T2[:, 1] - T2[:, 0]
-    e2 = T2[:, 2] - T2[:, 0]
-    det = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
-    scale = np.maximum(np.abs(e1).max(axis=1), np.abs(e2).max(axis=1))
-    ok_tri = np.abs(det) > 1e-12 * np.maximum(scale * scale, 1e-300)
-    inv_det = np.where(ok_tri, 1.0 / np.where(ok_tri, det, 1.0), 0.0)
+    _, T2, P2, e1, e2, scale, ok_tri, inv_det = _projected(origins, direction, triangles)
     # A point inside a triangle (to 1e-9 in barycentric terms) lies in its bounding box
     # grown by 1e-9 of twice its edge extent: only those pairs are tested.
     grow = 4e-9 * np.maximum(scale, 1e-300)[:, None] + 1e-15
